@@ -110,6 +110,30 @@ fn rays(scene: &Scene) -> Vec<(Vec3A, Vec3A)> {
         .collect()
 }
 
+/// The same rays reordered in blocks of 8 x 8 pixels, as the renderer traces them.
+fn blocked(rays: &[(Vec3A, Vec3A)], (w, h): (u32, u32)) -> Vec<(Vec3A, Vec3A)> {
+    let (w, h) = (w as usize, h as usize);
+    (0..h.div_ceil(8))
+        .flat_map(|by| (0..w.div_ceil(8)).map(move |bx| (bx, by)))
+        .flat_map(|(bx, by)| {
+            (8 * by..(8 * by + 8).min(h))
+                .flat_map(move |y| (8 * bx..(8 * bx + 8).min(w)).map(move |x| y * w + x))
+        })
+        .map(|i| rays[i])
+        .collect()
+}
+
+/// Packets of up to 64 rays (`Accel::closest_hits`), over rays in blocks of 8 x 8.
+fn trace_packets(accel: &Accel, rays: &[(Vec3A, Vec3A)]) -> usize {
+    rays.par_chunks(4096)
+        .map(|chunk| {
+            let mut hits = vec![None; chunk.len()];
+            accel.closest_hits(chunk, &mut hits);
+            hits.iter().filter(|h| h.is_some()).count()
+        })
+        .sum()
+}
+
 fn trace_all(accel: &Accel, rays: &[(Vec3A, Vec3A)]) -> usize {
     rays.par_chunks(4096)
         .map(|chunk| {
@@ -151,7 +175,9 @@ fn traversal(c: &mut Criterion) {
         let preset = BvhPreset::auto(faces);
         let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset);
         let rays = rays(&scene);
+        let blocks = blocked(&rays, (w, h));
         let hits = trace_all(&accel, &rays);
+        assert_eq!(hits, trace_packets(&accel, &blocks), "packets hit as many rays");
         println!(
             "traversal: {} {faces} triangles, bvh {preset:?}, {hits} of {} rays hit",
             mesh.name,
@@ -160,6 +186,9 @@ fn traversal(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new(mesh.name, "1thread"), |b| {
             b.iter(|| one.install(|| trace_all(black_box(&accel), black_box(&rays))));
         });
+        group.bench_function(BenchmarkId::new(mesh.name, "packets-1thread"), |b| {
+            b.iter(|| one.install(|| trace_packets(black_box(&accel), black_box(&blocks))));
+        });
         group.bench_function(BenchmarkId::new(mesh.name, "obvhs-stock-1thread"), |b| {
             b.iter(|| one.install(|| trace_all_stock(black_box(&accel), black_box(&rays))));
         });
@@ -167,6 +196,12 @@ fn traversal(c: &mut Criterion) {
             BenchmarkId::new(mesh.name, format!("{threads}threads")),
             |b| {
                 b.iter(|| trace_all(black_box(&accel), black_box(&rays)));
+            },
+        );
+        group.bench_function(
+            BenchmarkId::new(mesh.name, format!("packets-{threads}threads")),
+            |b| {
+                b.iter(|| trace_packets(black_box(&accel), black_box(&blocks)));
             },
         );
     }

@@ -15,8 +15,9 @@ use obvhs::splits::split_aabbs_preset;
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
 
-use super::bvh4::Bvh4;
+use super::bvh4::{Bvh4, PACKET};
 use super::intersect::{sphere, RayShear};
+use super::leaves::{Leaves, Shape};
 use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
 use crate::real::{Real, Vector};
 
@@ -69,73 +70,6 @@ impl BvhPreset {
             BvhPreset::Slow => BvhBuildParams::slow_build(),
             BvhPreset::VerySlow => BvhBuildParams::very_slow_build(),
         }
-    }
-}
-
-#[derive(Clone, Copy, Debug)]
-enum Shape {
-    Triangle([Vec3A; 3]),
-    Sphere { center: Vec3A, radius: f32 },
-}
-
-/// A primitive in tree order, with its index among the scene's faces or spheres.
-#[derive(Clone, Copy, Debug)]
-struct Leaf {
-    shape: Shape,
-    index: u32,
-}
-
-/// Marks a sphere in [`Leaves::refs`].
-const SPHERE: u32 = 1 << 31;
-
-/// The primitives in tree order, structure of arrays: 48 bytes of corners per primitive
-/// (a sphere stores its centre and radius there) and a 4-byte reference, instead of an
-/// 80-byte enum, so the leaf tests touch less memory.
-#[derive(Clone, Debug, Default)]
-struct Leaves {
-    verts: Vec<[Vec3A; 3]>,
-    /// Index among the faces, or `SPHERE |` index among the spheres.
-    refs: Vec<u32>,
-}
-
-impl Leaves {
-    fn push(&mut self, leaf: Leaf) {
-        let (v, r) = match leaf.shape {
-            Shape::Triangle(v) => (v, leaf.index),
-            Shape::Sphere { center, radius } => (
-                [center, Vec3A::splat(radius), Vec3A::ZERO],
-                SPHERE | leaf.index,
-            ),
-        };
-        self.verts.push(v);
-        self.refs.push(r);
-    }
-
-    #[inline(always)]
-    fn get(&self, id: usize) -> Leaf {
-        let (v, r) = (self.verts[id], self.refs[id]);
-        if r & SPHERE == 0 {
-            Leaf {
-                shape: Shape::Triangle(v),
-                index: r,
-            }
-        } else {
-            Leaf {
-                shape: Shape::Sphere {
-                    center: v[0],
-                    radius: v[1].x,
-                },
-                index: r & !SPHERE,
-            }
-        }
-    }
-
-    fn len(&self) -> usize {
-        self.refs.len()
-    }
-
-    fn is_empty(&self) -> bool {
-        self.refs.is_empty()
     }
 }
 
@@ -202,31 +136,33 @@ impl Accel {
                 indices.push((triangles.len() + i) as u32);
             }
         }
-        let bvh = if aabbs.is_empty() {
+        let mut bvh = if aabbs.is_empty() {
             Bvh2::default()
         } else {
             build_bvh2(&aabbs, indices, params)
         };
+        let shape = |i: u32| {
+            let i = i as usize;
+            if i < triangles.len() {
+                let t = &triangles[i];
+                (Shape::Triangle([t.v0, t.v1, t.v2]), kept[i])
+            } else {
+                let s = i - triangles.len();
+                (sphere_shapes[s], s as u32)
+            }
+        };
+        // Each leaf from a block boundary, in tree order; the nodes then refer to slots.
+        let mut leaf_nodes: Vec<usize> = (0..bvh.nodes.len())
+            .filter(|&n| bvh.nodes[n].is_leaf())
+            .collect();
+        leaf_nodes.sort_by_key(|&n| bvh.nodes[n].first_index);
         let mut leaves = Leaves::default();
-        bvh.primitive_indices
-            .iter()
-            .map(|&i| {
-                let i = i as usize;
-                if i < triangles.len() {
-                    let t = &triangles[i];
-                    Leaf {
-                        shape: Shape::Triangle([t.v0, t.v1, t.v2]),
-                        index: kept[i],
-                    }
-                } else {
-                    let s = i - triangles.len();
-                    Leaf {
-                        shape: sphere_shapes[s],
-                        index: s as u32,
-                    }
-                }
-            })
-            .for_each(|l| leaves.push(l));
+        for n in leaf_nodes {
+            let node = &mut bvh.nodes[n];
+            let range = node.first_index as usize..(node.first_index + node.prim_count) as usize;
+            node.first_index =
+                leaves.push_leaf(bvh.primitive_indices[range].iter().map(|&i| shape(i)));
+        }
         Accel {
             bvh4: Bvh4::from_bvh2(&bvh),
             bvh,
@@ -254,7 +190,7 @@ impl Accel {
     pub fn stats(&self) -> (usize, usize, usize) {
         let bytes = self.bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
             + self.bvh4.bytes()
-            + self.leaves.len() * (std::mem::size_of::<[Vec3A; 3]>() + 4);
+            + self.leaves.bytes();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
 
@@ -270,17 +206,67 @@ impl Accel {
             dir,
             f32::INFINITY,
             Bvh4::SLACK,
-            |first, count, mut tmax| {
-                for id in first..first + count {
-                    if let Some((t, b)) = self.test(id, &shear, origin, dir, tmax) {
-                        tmax = t;
-                        best = Some(Hit { t, b, leaf: id });
-                    }
-                }
-                tmax
+            |first, count, tmax| {
+                self.leaf_hit(first, count, &shear, (origin, dir), tmax, &mut best)
             },
         );
         best
+    }
+
+    /// [`Accel::closest_hit`] of each ray in `rays`, written to `hits`: packets of rays
+    /// whose directions share their signs (as neighbouring camera rays do) traverse the
+    /// tree together. Same hits as one ray at a time, up to which of two primitives at
+    /// exactly the same distance is reported.
+    pub fn closest_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
+        for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
+            let shears: [RayShear<f32, Vec3A>; PACKET] = std::array::from_fn(|i| {
+                let (o, d) = rays[i.min(rays.len() - 1)];
+                RayShear::new(o, d)
+            });
+            hits.fill(None);
+            let traced = self
+                .bvh4
+                .traverse_packet(rays, Bvh4::SLACK, |ray, first, count, tmax| {
+                    self.leaf_hit(first, count, &shears[ray], rays[ray], tmax, &mut hits[ray])
+                });
+            if traced.is_none() {
+                for (&(o, d), hit) in rays.iter().zip(hits.iter_mut()) {
+                    *hit = self.closest_hit(o, d);
+                }
+            }
+        }
+    }
+
+    /// Tests the primitives in slots `first..first + count` against one ray: updates `best`
+    /// and returns its distance, or `tmax` if nothing nearer was hit.
+    #[inline(always)]
+    fn leaf_hit(
+        &self,
+        first: u32,
+        count: u32,
+        shear: &RayShear<f32, Vec3A>,
+        (origin, dir): (Vec3A, Vec3A),
+        mut tmax: f32,
+        best: &mut Option<Hit<f32>>,
+    ) -> f32 {
+        for (slot, block, triangles, spheres) in self.leaves.blocks(first, count) {
+            if let Some((lane, t, b1, b2)) = shear.triangles4(block, triangles, tmax) {
+                tmax = t;
+                *best = Some(Hit {
+                    t,
+                    b: [b1, b2],
+                    leaf: (slot + lane) as u32,
+                });
+            }
+            for lane in (0..4).filter(|l| spheres & (1 << l) != 0) {
+                let id = (slot + lane) as u32;
+                if let Some((t, b)) = self.test(id, shear, origin, dir, tmax) {
+                    tmax = t;
+                    *best = Some(Hit { t, b, leaf: id });
+                }
+            }
+        }
+        tmax
     }
 
     /// [`Accel::closest_hit`] with obvhs's own BVH2 traversal (`ray_traverse`): the
@@ -321,13 +307,8 @@ impl Accel {
         dir: Vec3A,
         tmax: f32,
     ) -> Option<(f32, [f32; 2])> {
-        let id = id as usize;
-        let v = &self.leaves.verts[id];
-        if self.leaves.refs[id] & SPHERE == 0 {
-            return shear.triangle(v, tmax).map(|(t, b1, b2)| (t, [b1, b2]));
-        }
-        match self.leaves.get(id).shape {
-            Shape::Triangle(_) => None,
+        match self.leaves.get(id as usize).0 {
+            Shape::Triangle(v) => shear.triangle(&v, tmax).map(|(t, b1, b2)| (t, [b1, b2])),
             Shape::Sphere { center, radius } => {
                 sphere(origin, dir, center, radius, tmax).map(|t| (t, [0.0; 2]))
             }
@@ -352,17 +333,17 @@ impl Accel {
         self.bvh4
             .traverse(o32, d32, f32::INFINITY, 1e-5, |first, count, tmax32| {
                 for id in first..first + count {
-                    let leaf = self.leaves.get(id as usize);
+                    let (shape, index) = self.leaves.get(id as usize);
                     let tmax = best.map_or(f64::INFINITY, |h| h.t);
-                    let found = match leaf.shape {
+                    let found = match shape {
                         Shape::Triangle(_) => {
                             let v = tris
-                                .corners(&tris.faces[leaf.index as usize])
+                                .corners(&tris.faces[index as usize])
                                 .map(|p| p - self.origin);
                             shear.triangle(&v, tmax).map(|(t, b1, b2)| (t, [b1, b2]))
                         }
                         Shape::Sphere { .. } => {
-                            let s = &spheres[leaf.index as usize];
+                            let s = &spheres[index as usize];
                             sphere(origin, dir, s.center - self.origin, s.radius, tmax)
                                 .map(|t| (t, [0.0; 2]))
                         }
@@ -390,12 +371,12 @@ impl Accel {
         tris: &Triangles,
         spheres: &[Sphere],
     ) -> SurfacePoint<R> {
-        let leaf = self.leaves.get(hit.leaf as usize);
+        let (shape, index) = self.leaves.get(hit.leaf as usize);
         let local = |p: DVec3| R::V3::of((p - self.origin).to_array());
         let zero = R::zero();
-        match leaf.shape {
+        match shape {
             Shape::Triangle(_) => {
-                let face: &Face = &tris.faces[leaf.index as usize];
+                let face: &Face = &tris.faces[index as usize];
                 let [b1, b2] = hit.b;
                 let b0 = R::one() - b1 - b2;
                 let [a, b, c] = tris.corners(face);
@@ -431,11 +412,11 @@ impl Accel {
                     color,
                     material: face.material,
                     back_facing: dir.dot(ng) > zero,
-                    prim_id: leaf.index,
+                    prim_id: index,
                 }
             }
             Shape::Sphere { .. } => {
-                let s = &spheres[leaf.index as usize];
+                let s = &spheres[index as usize];
                 let center = local(s.center);
                 let n = unit::<R>(origin + dir * hit.t - center);
                 SurfacePoint {
@@ -446,7 +427,7 @@ impl Accel {
                     color: None,
                     material: s.material,
                     back_facing: dir.dot(n) > zero,
-                    prim_id: self.face_count + leaf.index,
+                    prim_id: self.face_count + index,
                 }
             }
         }
@@ -542,6 +523,50 @@ mod tests {
                 }
             }
             assert!(hits > 1000, "only {hits} hits");
+        }
+    }
+
+    #[test]
+    fn packets_find_the_same_hits_as_single_rays() {
+        let (tris, spheres) = soup();
+        let accel = Accel::build(
+            &tris,
+            &spheres,
+            DVec3::new(0.0, 0.0, 9.0),
+            BvhPreset::VerySlow,
+        );
+        // Camera-like rays on a 72 x 72 grid in blocks of 8 x 8, from two origins; the
+        // blocks on the axes mix signs and take the one-ray path.
+        for origin in [Vec3A::ZERO, Vec3A::new(0.3, -0.2, 0.1)] {
+            let rays: Vec<(Vec3A, Vec3A)> = (0..72 * 72)
+                .map(|i| {
+                    let (block, k) = (i / 64, i % 64);
+                    let x = (block % 9 * 8 + k % 8) as f32 / 36.0 - 0.99;
+                    let y = (block / 9 * 8 + k / 8) as f32 / 36.0 - 0.99;
+                    (origin, Vec3A::new(0.6 * x, 0.6 * y, -1.0).normalize())
+                })
+                .collect();
+            let uniform = rays
+                .chunks(PACKET)
+                .filter(|p| {
+                    p.iter()
+                        .all(|r| r.1.is_negative_bitmask() == p[0].1.is_negative_bitmask())
+                })
+                .count();
+            assert!(uniform >= 60, "{uniform} packets of one sign");
+            let mut hits = vec![None; rays.len()];
+            accel.closest_hits(&rays, &mut hits);
+            let mut found = 0;
+            for (i, (&(o, d), hit)) in rays.iter().zip(&hits).enumerate() {
+                let single = accel.closest_hit(o, d);
+                assert_eq!(
+                    hit.map(|h| (h.t, h.b, h.leaf)),
+                    single.map(|h| (h.t, h.b, h.leaf)),
+                    "ray {i}"
+                );
+                found += usize::from(hit.is_some());
+            }
+            assert!(found > 1000, "only {found} hits");
         }
     }
 }

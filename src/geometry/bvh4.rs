@@ -218,6 +218,137 @@ impl Bvh4 {
     }
 }
 
+/// Rays traced together by [`Bvh4::traverse_packet`]: at most 64, one bit each in a mask.
+pub const PACKET: usize = 64;
+
+impl Bvh4 {
+    /// [`Bvh4::traverse`] for up to [`PACKET`] rays at once, whose directions all have the
+    /// same sign on each axis (`None` if not, or if there are more rays): each node is
+    /// fetched once for all the rays that reach it and tested against each of them, and
+    /// children are visited in the order of the nearest ray's entry. `leaf(ray, first,
+    /// count, tmax)` tests the primitives for ray number `ray` and returns its new best
+    /// distance. Returns every ray's final `tmax`.
+    #[inline]
+    pub fn traverse_packet(
+        &self,
+        rays: &[(Vec3A, Vec3A)],
+        slack: f32,
+        mut leaf: impl FnMut(usize, u32, u32, f32) -> f32,
+    ) -> Option<[f32; PACKET]> {
+        let n = rays.len();
+        // The sign bit decides the sign of `safe_inverse`, also for zeros.
+        let sign = |d: Vec3A| d.is_negative_bitmask();
+        if n > PACKET || n == 0 || rays.iter().any(|r| sign(r.1) != sign(rays[0].1)) {
+            return None;
+        }
+        let mut tmax = [f32::INFINITY; PACKET];
+        let all = u64::MAX >> (64 - n);
+        if self.root & LEAF != 0 {
+            for (ray, t) in tmax.iter_mut().enumerate().take(n) {
+                *t = leaf(ray, (self.root & !LEAF) >> 4, self.root & 15, *t);
+            }
+            return Some(tmax);
+        }
+        if self.nodes.is_empty() {
+            return Some(tmax);
+        }
+        // Per ray: origin and inverse direction, each coordinate in all four lanes.
+        let mut splat = [[Vec4::ZERO; 6]; PACKET];
+        for (s, &(o, d)) in splat.iter_mut().zip(rays) {
+            let inv = [safe_inverse(d.x), safe_inverse(d.y), safe_inverse(d.z)];
+            *s = [
+                Vec4::splat(o.x),
+                Vec4::splat(o.y),
+                Vec4::splat(o.z),
+                Vec4::splat(inv[0]),
+                Vec4::splat(inv[1]),
+                Vec4::splat(inv[2]),
+            ];
+        }
+        let negative = sign(rays[0].1);
+        let near = [0, 1, 2].map(|axis| {
+            if negative & (1 << axis) == 0 {
+                axis
+            } else {
+                axis + 3
+            }
+        });
+        let far = near.map(|k| (k + 3) % 6);
+        let grow = Vec4::splat(1.0 + slack);
+        let need = 3 * self.depth + 4;
+        let mut fixed = [(0u32, 0u64); 64];
+        let mut heap = Vec::new();
+        let stack: &mut [(u32, u64)] = if need <= fixed.len() {
+            &mut fixed
+        } else {
+            heap.resize(need, (0, 0));
+            &mut heap
+        };
+        let mut top = 1usize;
+        stack[0] = (self.root, all);
+        while top > 0 {
+            top -= 1;
+            let (r, mask) = stack[top];
+            if r & LEAF != 0 {
+                let mut m = mask;
+                while m != 0 {
+                    let ray = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    tmax[ray] = leaf(ray, (r & !LEAF) >> 4, r & 15, tmax[ray]);
+                }
+                continue;
+            }
+            let b = &self.nodes[r as usize].bounds;
+            let mut kids = [0u64; 4];
+            let mut entry = Vec4::INFINITY;
+            let mut m = mask;
+            while m != 0 {
+                let ray = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let [ox, oy, oz, ix, iy, iz] = &splat[ray];
+                let tnear = ((b[near[0]] - *ox) * *ix)
+                    .max((b[near[1]] - *oy) * *iy)
+                    .max((b[near[2]] - *oz) * *iz)
+                    .max(Vec4::ZERO);
+                let tfar = (((b[far[0]] - *ox) * *ix)
+                    .min((b[far[1]] - *oy) * *iy)
+                    .min((b[far[2]] - *oz) * *iz)
+                    * grow)
+                    .min(Vec4::splat(tmax[ray]));
+                let hit = tnear.cmple(tfar);
+                entry = entry.min(Vec4::select(hit, tnear, Vec4::INFINITY));
+                let h = hit.bitmask();
+                let bit = 1u64 << ray;
+                for (lane, k) in kids.iter_mut().enumerate() {
+                    *k |= (u64::from(h >> lane) & 1).wrapping_neg() & bit;
+                }
+            }
+            // Push the reached children farthest first, so the nearest is popped next.
+            let t = entry.to_array();
+            let mut hits = [(0u32, 0u64, 0f32); 4];
+            let mut k = 0;
+            for lane in 0..4 {
+                if kids[lane] != 0 {
+                    hits[k] = (self.nodes[r as usize].child[lane], kids[lane], t[lane]);
+                    k += 1;
+                }
+            }
+            for i in 1..k {
+                let mut j = i;
+                while j > 0 && hits[j - 1].2 < hits[j].2 {
+                    hits.swap(j - 1, j);
+                    j -= 1;
+                }
+            }
+            for &(child, kmask, _) in &hits[..k] {
+                stack[top] = (child, kmask);
+                top += 1;
+            }
+        }
+        Some(tmax)
+    }
+}
+
 fn empty_node() -> Node4 {
     Node4 {
         bounds: [

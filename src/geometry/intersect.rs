@@ -1,5 +1,7 @@
 //! Ray–primitive tests: a watertight triangle test and a numerically careful sphere test.
 
+use glam::{Vec3A, Vec4};
+
 use crate::real::{Real, Vector};
 
 /// Per-ray data of the watertight triangle test (Woop, Benthin and Wald, "Watertight
@@ -13,7 +15,9 @@ pub struct RayShear<R, V> {
     /// frame and `p . mz` its scaled distance. Dot products with unit-axis rows compute
     /// exactly `p[kx] - sx p[kz]` etc. of the paper, without indexing by a runtime axis.
     m: [V; 3],
-    _r: std::marker::PhantomData<R>,
+    /// The permuted axes `kx, ky, kz` and shear factors `sx, sy, sz` of the paper.
+    k: [usize; 3],
+    s: [R; 3],
 }
 
 impl<R: Real, V: Vector<R>> RayShear<R, V> {
@@ -48,7 +52,8 @@ impl<R: Real, V: Vector<R>> RayShear<R, V> {
                 row(ky, R::one(), -sy),
                 row(kz, sz, sz),
             ],
-            _r: std::marker::PhantomData,
+            k: [kx, ky, kz],
+            s: [sx, sy, sz],
         }
     }
 
@@ -102,6 +107,85 @@ impl<R: Real, V: Vector<R>> RayShear<R, V> {
         }
         let inv = R::one() / det;
         Some((t_scaled * inv, v_ * inv, w * inv))
+    }
+}
+
+/// Four triangles by coordinate, one per SIMD lane: `c[3 * corner + axis]`.
+pub type Triangles4 = [Vec4; 9];
+
+impl RayShear<f32, Vec3A> {
+    /// [`RayShear::triangle`] on the `active` lanes (bit per lane) of four triangles: the
+    /// nearest hit `(lane, t, b1, b2)` with `t` in `(0, tmax)`. Bit for bit the result of
+    /// testing the lanes one after another, each against the best distance so far: the
+    /// same operations in the same order, four lanes at once; lanes on an edge or with an
+    /// overflowing distance take the one-triangle path.
+    #[inline(always)]
+    #[must_use]
+    pub fn triangles4(
+        &self,
+        c: &Triangles4,
+        active: u32,
+        tmax: f32,
+    ) -> Option<(usize, f32, f32, f32)> {
+        let [kx, ky, kz] = self.k;
+        let [sx, sy, sz] = self.s.map(Vec4::splat);
+        let o = self.origin.to_array().map(Vec4::splat);
+        // A corner's 2-D coordinates in the ray's frame and its scaled distance; the
+        // products by the shear rows' zeros and ones in `triangle` are exact, so these
+        // are the same numbers.
+        let corner = |j: usize| {
+            let (x, y, z) = (
+                c[3 * j + kx] - o[kx],
+                c[3 * j + ky] - o[ky],
+                c[3 * j + kz] - o[kz],
+            );
+            (x - sx * z, y - sy * z, z * sz)
+        };
+        let (ax, ay, az) = corner(0);
+        let (bx, by, bz) = corner(1);
+        let (cx, cy, cz) = corner(2);
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        let zero = Vec4::ZERO;
+        let on_edge = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
+        let outside = (u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero))
+            & (u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero));
+        let det = u + v + w;
+        let t_scaled = u * az + v * bz + w * cz;
+        let limit = Vec4::splat(tmax) * det;
+        let inside = (det.cmpgt(zero) & t_scaled.cmpgt(zero) & t_scaled.cmplt(limit))
+            | (det.cmplt(zero) & t_scaled.cmplt(zero) & t_scaled.cmpgt(limit));
+        let special = (on_edge | !t_scaled.is_finite_mask()).bitmask() & active;
+        let mut candidates = ((!outside & inside).bitmask() & active) | special;
+        let mut best = None;
+        let mut tmax = tmax;
+        while candidates != 0 {
+            let lane = candidates.trailing_zeros() as usize;
+            candidates &= candidates - 1;
+            let found = if special & (1 << lane) != 0 {
+                let at =
+                    |j: usize| Vec3A::new(c[3 * j][lane], c[3 * j + 1][lane], c[3 * j + 2][lane]);
+                self.triangle(&[at(0), at(1), at(2)], tmax)
+            } else {
+                let (ts, d) = (t_scaled[lane], det[lane]);
+                let limit = tmax * d;
+                let inside = if d > 0.0 {
+                    ts > 0.0 && ts < limit
+                } else {
+                    ts < 0.0 && ts > limit
+                };
+                inside.then(|| {
+                    let inv = 1.0 / d;
+                    (ts * inv, v[lane] * inv, w[lane] * inv)
+                })
+            };
+            if let Some((t, b1, b2)) = found {
+                tmax = t;
+                best = Some((lane, t, b1, b2));
+            }
+        }
+        best
     }
 }
 
@@ -191,6 +275,66 @@ mod tests {
         let r = RayShear::new(Vec3A::ZERO, Vec3A::new(0.5, 0.5, -1.0));
         assert!(r.triangle(&collinear, f32::INFINITY).is_none());
         assert!(r.triangle(&point, f32::INFINITY).is_none());
+    }
+
+    #[test]
+    fn four_lanes_give_the_sequential_result_bit_for_bit() {
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut hits = 0;
+        for case in 0..20_000 {
+            // Small integer-ish corners make shared edges, vertex hits and ties common.
+            let mut corner = || {
+                Vec3A::new(
+                    (rnd() * 3.0).round(),
+                    (rnd() * 3.0).round(),
+                    -2.0 - (rnd() * 2.0).round(),
+                )
+            };
+            let tris: [[Vec3A; 3]; 4] = std::array::from_fn(|_| [corner(), corner(), corner()]);
+            let mut c = [Vec4::ZERO; 9];
+            for (lane, t) in tris.iter().enumerate() {
+                for j in 0..3 {
+                    for axis in 0..3 {
+                        c[3 * j + axis][lane] = t[j][axis];
+                    }
+                }
+            }
+            let origin =
+                Vec3A::new(rnd(), rnd(), 1.0 + rnd()) * if case % 2 == 0 { 0.0 } else { 1.0 };
+            // Half the rays aim exactly at a corner.
+            let target = if case % 4 < 2 {
+                tris[case % 4][case % 3]
+            } else {
+                Vec3A::new(rnd() * 3.0, rnd() * 3.0, -3.0)
+            };
+            let dir = target - origin;
+            let r = RayShear::new(origin, dir);
+            let active = (case as u32 * 7) % 16;
+            let tmax = if case % 5 == 0 { 3.0 } else { f32::INFINITY };
+            let mut expect = None;
+            let mut t_best = tmax;
+            for (lane, t) in tris.iter().enumerate() {
+                if active & (1 << lane) != 0 {
+                    if let Some((t, b1, b2)) = r.triangle(t, t_best) {
+                        t_best = t;
+                        expect = Some((lane, t, b1, b2));
+                    }
+                }
+            }
+            let got = r.triangles4(&c, active, tmax);
+            let bits = |h: Option<(usize, f32, f32, f32)>| {
+                h.map(|(l, t, b1, b2)| (l, t.to_bits(), b1.to_bits(), b2.to_bits()))
+            };
+            assert_eq!(bits(got), bits(expect), "case {case}");
+            hits += u32::from(got.is_some());
+        }
+        assert!(hits > 3000, "only {hits} hits");
     }
 
     #[test]

@@ -4,6 +4,7 @@
 mod bvh;
 mod bvh4;
 mod intersect;
+mod leaves;
 
 pub use bvh::{Accel, BvhPreset, Hit};
 
