@@ -4,13 +4,13 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use glam::{DVec3, Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3, Vec3A};
 use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::camera::{sample_offset, Camera, Projection};
 use crate::film::{Film, LayerSum, PixelSum, Sample, SampleHit};
-use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint};
+use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint, PACKET};
 use crate::modes::{DepthQuantity, FogDistance};
 use crate::real::{Real, Vector};
 use crate::scene::{LightDesc, Scene};
@@ -108,6 +108,8 @@ pub fn contributes(l: &LightDesc) -> bool {
 trait Trace: Real {
     fn ray(view: &Camera, x: f64, y: f64) -> (Self::V3, Self::V3);
     fn hit(r: &Renderer, org: Self::V3, dir: Self::V3) -> Option<Hit<Self>>;
+    /// [`Trace::hit`] of each ray, written to `hits`.
+    fn hits(r: &Renderer, rays: &[(Self::V3, Self::V3)], hits: &mut [Option<Hit<Self>>]);
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<Self>;
 }
 
@@ -121,6 +123,15 @@ impl Trace for f32 {
     fn hit(r: &Renderer, org: Vec3, dir: Vec3) -> Option<Hit<f32>> {
         r.accel.closest_hit(org.into(), dir.into())
     }
+    fn hits(r: &Renderer, rays: &[(Vec3, Vec3)], hits: &mut [Option<Hit<f32>>]) {
+        let mut wide = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
+        for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
+            for (w, &(o, d)) in wide.iter_mut().zip(rays) {
+                *w = (o.into(), d.into());
+            }
+            r.accel.closest_hits(&wide[..rays.len()], hits);
+        }
+    }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f32> {
         &r.shading32
     }
@@ -133,6 +144,11 @@ impl Trace for f64 {
     fn hit(r: &Renderer, org: DVec3, dir: DVec3) -> Option<Hit<f64>> {
         r.accel
             .closest_hit_f64(org, dir, &r.scene.triangles, &r.scene.spheres)
+    }
+    fn hits(r: &Renderer, rays: &[(DVec3, DVec3)], hits: &mut [Option<Hit<f64>>]) {
+        for (&(o, d), hit) in rays.iter().zip(hits) {
+            *hit = Self::hit(r, o, d);
+        }
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
         &r.shading64
@@ -157,6 +173,8 @@ pub struct Renderer<'a> {
 
 /// Side length of a square tile, in pixels.
 const TILE: u32 = 16;
+/// Side of the blocks of pixels whose samples are traced together, in pixels.
+const BLOCK: u32 = 8;
 
 impl<'a> Renderer<'a> {
     /// Builds the BVH (with `preset`, or [`BvhPreset::auto`]) and prepares lights and
@@ -346,64 +364,73 @@ impl<'a> Renderer<'a> {
 
     fn render_tile<R: Trace>(&self, rect: [u32; 4]) -> TileResult {
         let [x0, y0, x1, y1] = rect;
-        let spp = self.scene.image.samples;
+        let (w, spp) = ((x1 - x0) as usize, self.scene.image.samples as usize);
+        let n = w * (y1 - y0) as usize;
         let mode = self.scene.shading.mode;
-        let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-        let mut layers = Vec::with_capacity(if self.layers { pixels.capacity() } else { 0 });
-        let mut q = Vec::with_capacity(if mode == Mode::Depth {
-            pixels.capacity() * spp as usize
-        } else {
-            0
-        });
-        for y in y0..y1 {
-            for x in x0..x1 {
-                let mut sum = PixelSum::default();
-                let mut layer = LayerSum::default();
-                for k in 0..spp {
-                    let o = sample_offset(x, y, k, spp);
-                    let (view, quadrant, px, py) = self.view_of(x, y);
-                    let at = Vec2::new(px as f32, py as f32) + o;
-                    let (org, dir) = R::ray(view, at.x as f64, at.y as f64);
-                    let s = match R::hit(self, org, dir) {
-                        None => {
-                            if mode == Mode::Depth {
-                                q.push(f32::NAN);
-                            }
-                            Sample {
-                                color: self.scene.image.background,
-                                hit: None,
-                            }
+        // Depth shading without an EXR: only the hit point matters; its colour comes
+        // from `q` once the range is known.
+        let depth_only = mode == Mode::Depth && !self.layers;
+        let mut pixels = vec![PixelSum::default(); n];
+        let mut layers = vec![LayerSum::default(); if self.layers { n } else { 0 }];
+        let mut q = vec![f32::NAN; if mode == Mode::Depth { n * spp } else { 0 }];
+        let cap = (BLOCK * BLOCK) as usize * spp;
+        let (mut rays, mut samples, mut hits) = (
+            Vec::with_capacity(cap),
+            Vec::with_capacity(cap),
+            Vec::with_capacity(cap),
+        );
+        for by in (y0..y1).step_by(BLOCK as usize) {
+            for bx in (x0..x1).step_by(BLOCK as usize) {
+                // Every sample of a block of pixels, traced together, then shaded.
+                rays.clear();
+                samples.clear();
+                for y in by..(by + BLOCK).min(y1) {
+                    for x in bx..(bx + BLOCK).min(x1) {
+                        let (view, quadrant, px, py) = self.view_of(x, y);
+                        let i = (y - y0) as usize * w + (x - x0) as usize;
+                        for k in 0..spp {
+                            let at = Vec2::new(px as f32, py as f32)
+                                + sample_offset(x, y, k as u32, spp as u32);
+                            rays.push(R::ray(view, at.x as f64, at.y as f64));
+                            samples.push((i * spp + k, at, quadrant, view));
                         }
-                        Some(hit) if mode == Mode::Depth && !self.layers => {
-                            // Depth shading without an EXR: only the hit point matters.
-                            // Its colour comes from `q` once the range is known.
+                    }
+                }
+                hits.resize(rays.len(), None);
+                R::hits(self, &rays, &mut hits);
+                for ((&(org, dir), hit), &(j, at, quadrant, view)) in
+                    rays.iter().zip(&hits).zip(&samples)
+                {
+                    let i = j / spp;
+                    let s = match hit {
+                        None => Sample {
+                            color: self.scene.image.background,
+                            hit: None,
+                        },
+                        Some(hit) if depth_only => {
                             let (qh, depth) = self.depth_quantity::<R>(org + dir * hit.t);
-                            q.push(qh);
-                            sum.add_depth(depth);
+                            q[j] = qh;
+                            pixels[i].add_depth(depth);
                             continue;
                         }
                         Some(hit) => {
                             let sp = self.accel.surface(
-                                &hit,
+                                hit,
                                 org,
                                 dir,
                                 &self.scene.triangles,
                                 &self.scene.spheres,
                             );
                             if mode == Mode::Depth {
-                                q.push(self.depth_quantity::<R>(org + dir * hit.t).0);
+                                q[j] = self.depth_quantity::<R>(org + dir * hit.t).0;
                             }
                             self.sample(&sp, org, dir, at, quadrant, view)
                         }
                     };
-                    sum.add(&s);
+                    pixels[i].add(&s);
                     if self.layers {
-                        layer.add(&s);
+                        layers[i].add(&s);
                     }
-                }
-                pixels.push(sum);
-                if self.layers {
-                    layers.push(layer);
                 }
             }
         }

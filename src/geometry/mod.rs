@@ -7,6 +7,7 @@ mod intersect;
 mod leaves;
 
 pub use bvh::{Accel, BvhPreset, Hit};
+pub use bvh4::PACKET;
 
 use glam::{DVec3, Vec2, Vec3};
 
