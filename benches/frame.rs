@@ -185,20 +185,28 @@ material = "glossy"
     Scene::from_str(&text, &dir.path().join("sphere80k.toml"), &[]).expect("the sphere scene loads")
 }
 
-/// Bare traversal: the renderer's BVH and the same camera rays, made per pixel as the
-/// renderer makes them, with nothing but the closest hit. Returns the number of hits.
+/// Bare traversal: the renderer's BVH and the same camera rays (pixel centres), traced as
+/// the renderer traces them, in packets of 8 x 8 pixels, with nothing but the closest hit.
+/// Returns the number of hits.
 fn traversal(renderer: &Renderer, scene: &Scene, (w, h): (u32, u32)) -> usize {
     let camera = Camera::new(&scene.camera, w, h);
     let accel = renderer.accel();
-    (0..h)
+    (0..h.div_ceil(8))
         .into_par_iter()
-        .map(|y| {
-            (0..w)
-                .filter(|&x| {
-                    let (o, d) = camera.ray(f64::from(x) + 0.5, f64::from(y) + 0.5);
-                    black_box(accel).closest_hit(o, d).is_some()
-                })
-                .count()
+        .map(|by| {
+            let (mut rays, mut hits, mut found) = (Vec::with_capacity(64), vec![None; 64], 0);
+            for bx in 0..w.div_ceil(8) {
+                rays.clear();
+                for y in 8 * by..(8 * by + 8).min(h) {
+                    for x in 8 * bx..(8 * bx + 8).min(w) {
+                        rays.push(camera.ray(f64::from(x) + 0.5, f64::from(y) + 0.5));
+                    }
+                }
+                let hits = &mut hits[..rays.len()];
+                black_box(accel).closest_hits(&rays, hits);
+                found += hits.iter().filter(|h| h.is_some()).count();
+            }
+            found
         })
         .sum()
 }

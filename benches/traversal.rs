@@ -177,7 +177,11 @@ fn traversal(c: &mut Criterion) {
         let rays = rays(&scene);
         let blocks = blocked(&rays, (w, h));
         let hits = trace_all(&accel, &rays);
-        assert_eq!(hits, trace_packets(&accel, &blocks), "packets hit as many rays");
+        assert_eq!(
+            hits,
+            trace_packets(&accel, &blocks),
+            "packets hit as many rays"
+        );
         println!(
             "traversal: {} {faces} triangles, bvh {preset:?}, {hits} of {} rays hit",
             mesh.name,

@@ -220,14 +220,26 @@ impl Bvh4 {
 
 /// Rays traced together by [`Bvh4::traverse_packet`]: at most 64, one bit each in a mask.
 pub const PACKET: usize = 64;
+/// Groups of four rays in a packet: one SIMD lane per ray.
+const GROUPS: usize = PACKET / 4;
+
+/// A packet's rays by coordinate, four to a group.
+struct Packet {
+    /// Origin x, y, z and inverse direction x, y, z.
+    o: [[Vec4; GROUPS]; 3],
+    inv: [[Vec4; GROUPS]; 3],
+    /// Best distance so far; `-inf` in lanes without a ray, so they never enter a box.
+    tmax: [Vec4; GROUPS],
+    groups: usize,
+}
 
 impl Bvh4 {
     /// [`Bvh4::traverse`] for up to [`PACKET`] rays at once, whose directions all have the
     /// same sign on each axis (`None` if not, or if there are more rays): each node is
-    /// fetched once for all the rays that reach it and tested against each of them, and
-    /// children are visited in the order of the nearest ray's entry. `leaf(ray, first,
-    /// count, tmax)` tests the primitives for ray number `ray` and returns its new best
-    /// distance. Returns every ray's final `tmax`.
+    /// fetched once for all the rays that reach it, and each child's box is tested against
+    /// four rays per SIMD operation; children are visited in the order of the nearest
+    /// ray's entry. `leaf(ray, first, count, tmax)` tests the primitives for ray number
+    /// `ray` and returns its new best distance. Returns every ray's final `tmax`.
     #[inline]
     pub fn traverse_packet(
         &self,
@@ -241,30 +253,21 @@ impl Bvh4 {
         if n > PACKET || n == 0 || rays.iter().any(|r| sign(r.1) != sign(rays[0].1)) {
             return None;
         }
-        let mut tmax = [f32::INFINITY; PACKET];
-        let all = u64::MAX >> (64 - n);
-        if self.root & LEAF != 0 {
-            for (ray, t) in tmax.iter_mut().enumerate().take(n) {
-                *t = leaf(ray, (self.root & !LEAF) >> 4, self.root & 15, *t);
+        let mut p = Packet {
+            o: [[Vec4::ZERO; GROUPS]; 3],
+            inv: [[Vec4::ZERO; GROUPS]; 3],
+            tmax: [Vec4::NEG_INFINITY; GROUPS],
+            groups: n.div_ceil(4),
+        };
+        for (i, &(o, d)) in rays.iter().enumerate() {
+            let (g, lane) = (i / 4, i % 4);
+            for axis in 0..3 {
+                p.o[axis][g][lane] = o[axis];
+                p.inv[axis][g][lane] = safe_inverse(d[axis]);
             }
-            return Some(tmax);
+            p.tmax[g][lane] = f32::INFINITY;
         }
-        if self.nodes.is_empty() {
-            return Some(tmax);
-        }
-        // Per ray: origin and inverse direction, each coordinate in all four lanes.
-        let mut splat = [[Vec4::ZERO; 6]; PACKET];
-        for (s, &(o, d)) in splat.iter_mut().zip(rays) {
-            let inv = [safe_inverse(d.x), safe_inverse(d.y), safe_inverse(d.z)];
-            *s = [
-                Vec4::splat(o.x),
-                Vec4::splat(o.y),
-                Vec4::splat(o.z),
-                Vec4::splat(inv[0]),
-                Vec4::splat(inv[1]),
-                Vec4::splat(inv[2]),
-            ];
-        }
+        let shared = rays.iter().all(|r| r.0 == rays[0].0);
         let negative = sign(rays[0].1);
         let near = [0, 1, 2].map(|axis| {
             if negative & (1 << axis) == 0 {
@@ -274,79 +277,147 @@ impl Bvh4 {
             }
         });
         let far = near.map(|k| (k + 3) % 6);
-        let grow = Vec4::splat(1.0 + slack);
-        let need = 3 * self.depth + 4;
-        let mut fixed = [(0u32, 0u64); 64];
-        let mut heap = Vec::new();
-        let stack: &mut [(u32, u64)] = if need <= fixed.len() {
-            &mut fixed
-        } else {
-            heap.resize(need, (0, 0));
-            &mut heap
+        let all = u64::MAX >> (64 - n);
+        let mut leaf_rays = |p: &mut Packet, r: u32, mut mask: u64| {
+            while mask != 0 {
+                let ray = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (g, lane) = (ray / 4, ray % 4);
+                p.tmax[g][lane] = leaf(ray, (r & !LEAF) >> 4, r & 15, p.tmax[g][lane]);
+            }
         };
-        let mut top = 1usize;
-        stack[0] = (self.root, all);
-        while top > 0 {
-            top -= 1;
-            let (r, mask) = stack[top];
-            if r & LEAF != 0 {
-                let mut m = mask;
-                while m != 0 {
-                    let ray = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    tmax[ray] = leaf(ray, (r & !LEAF) >> 4, r & 15, tmax[ray]);
+        if self.root & LEAF != 0 {
+            leaf_rays(&mut p, self.root, all);
+        } else if !self.nodes.is_empty() {
+            let grow = Vec4::splat(1.0 + slack);
+            let need = 3 * self.depth + 4;
+            let mut fixed = [(0u32, 0u64, 0f32); 64];
+            let mut heap = Vec::new();
+            let stack: &mut [(u32, u64, f32)] = if need <= fixed.len() {
+                &mut fixed
+            } else {
+                heap.resize(need, (0, 0, 0.0));
+                &mut heap
+            };
+            let mut top = 1usize;
+            stack[0] = (self.root, all, 0.0);
+            // The largest best distance of any ray: entries beyond it reach no ray.
+            let mut reach = f32::INFINITY;
+            while top > 0 {
+                top -= 1;
+                let (r, mask, entry) = stack[top];
+                if entry >= reach {
+                    continue;
                 }
-                continue;
-            }
-            let b = &self.nodes[r as usize].bounds;
-            let mut kids = [0u64; 4];
-            let mut entry = Vec4::INFINITY;
-            let mut m = mask;
-            while m != 0 {
-                let ray = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let [ox, oy, oz, ix, iy, iz] = &splat[ray];
-                let tnear = ((b[near[0]] - *ox) * *ix)
-                    .max((b[near[1]] - *oy) * *iy)
-                    .max((b[near[2]] - *oz) * *iz)
-                    .max(Vec4::ZERO);
-                let tfar = (((b[far[0]] - *ox) * *ix)
-                    .min((b[far[1]] - *oy) * *iy)
-                    .min((b[far[2]] - *oz) * *iz)
-                    * grow)
-                    .min(Vec4::splat(tmax[ray]));
-                let hit = tnear.cmple(tfar);
-                entry = entry.min(Vec4::select(hit, tnear, Vec4::INFINITY));
-                let h = hit.bitmask();
-                let bit = 1u64 << ray;
-                for (lane, k) in kids.iter_mut().enumerate() {
-                    *k |= (u64::from(h >> lane) & 1).wrapping_neg() & bit;
+                if r & LEAF != 0 {
+                    leaf_rays(&mut p, r, mask);
+                    reach = p.tmax[..p.groups]
+                        .iter()
+                        .fold(Vec4::NEG_INFINITY, |m, &t| m.max(t))
+                        .max_element();
+                    continue;
                 }
-            }
-            // Push the reached children farthest first, so the nearest is popped next.
-            let t = entry.to_array();
-            let mut hits = [(0u32, 0u64, 0f32); 4];
-            let mut k = 0;
-            for lane in 0..4 {
-                if kids[lane] != 0 {
-                    hits[k] = (self.nodes[r as usize].child[lane], kids[lane], t[lane]);
-                    k += 1;
+                let node = &self.nodes[r as usize];
+                let (kids, entries) = if shared {
+                    node_test::<true>(node, &p, mask, near, far, grow)
+                } else {
+                    node_test::<false>(node, &p, mask, near, far, grow)
+                };
+                // Push the reached children farthest first, so the nearest is popped next.
+                let mut hits = [(0u32, 0u64, 0f32); 4];
+                let mut k = 0;
+                for lane in 0..4 {
+                    if kids[lane] != 0 {
+                        hits[k] = (node.child[lane], kids[lane], entries[lane]);
+                        k += 1;
+                    }
                 }
-            }
-            for i in 1..k {
-                let mut j = i;
-                while j > 0 && hits[j - 1].2 < hits[j].2 {
-                    hits.swap(j - 1, j);
-                    j -= 1;
+                for i in 1..k {
+                    let mut j = i;
+                    while j > 0 && hits[j - 1].2 < hits[j].2 {
+                        hits.swap(j - 1, j);
+                        j -= 1;
+                    }
                 }
+                stack[top..top + k].copy_from_slice(&hits[..k]);
+                top += k;
             }
-            for &(child, kmask, _) in &hits[..k] {
-                stack[top] = (child, kmask);
-                top += 1;
-            }
+        }
+        let mut tmax = [0.0; PACKET];
+        for (i, t) in tmax.iter_mut().enumerate().take(n) {
+            *t = p.tmax[i / 4][i % 4];
         }
         Some(tmax)
     }
+}
+
+/// Slab tests of a node's four boxes against the `mask` rays of packet `p`: the rays that
+/// enter each child (bit per ray) and each child's nearest entry. With `SHARED`, every ray
+/// starts at the first lane's origin, so the planes are moved there once per node.
+#[inline(always)]
+fn node_test<const SHARED: bool>(
+    node: &Node4,
+    p: &Packet,
+    mask: u64,
+    near: [usize; 3],
+    far: [usize; 3],
+    grow: Vec4,
+) -> ([u64; 4], [f32; 4]) {
+    let b = node.bounds.map(|v| v.to_array());
+    let origin = [p.o[0][0].x, p.o[1][0].x, p.o[2][0].x];
+    // Per child: its near and far planes, splatted (minus the shared origin).
+    let planes: [[Vec4; 6]; 4] = std::array::from_fn(|c| {
+        std::array::from_fn(|k| {
+            let (plane, axis) = if k < 3 {
+                (near[k], k)
+            } else {
+                (far[k - 3], k - 3)
+            };
+            if SHARED {
+                Vec4::splat(b[plane][c] - origin[axis])
+            } else {
+                Vec4::splat(b[plane][c])
+            }
+        })
+    });
+    let live: [bool; 4] = std::array::from_fn(|c| node.child[c] != EMPTY);
+    let mut kids = [0u64; 4];
+    let mut entries = [Vec4::INFINITY; 4];
+    for g in 0..p.groups {
+        let active = (mask >> (4 * g)) & 15;
+        if active == 0 {
+            continue;
+        }
+        let [ix, iy, iz] = [p.inv[0][g], p.inv[1][g], p.inv[2][g]];
+        let tmax = p.tmax[g];
+        for c in 0..4 {
+            if !live[c] {
+                continue;
+            }
+            let q = &planes[c];
+            let (tn, tf) = if SHARED {
+                (
+                    (q[0] * ix).max(q[1] * iy).max(q[2] * iz),
+                    (q[3] * ix).min(q[4] * iy).min(q[5] * iz),
+                )
+            } else {
+                let [ox, oy, oz] = [p.o[0][g], p.o[1][g], p.o[2][g]];
+                (
+                    ((q[0] - ox) * ix)
+                        .max((q[1] - oy) * iy)
+                        .max((q[2] - oz) * iz),
+                    ((q[3] - ox) * ix)
+                        .min((q[4] - oy) * iy)
+                        .min((q[5] - oz) * iz),
+                )
+            };
+            let tn = tn.max(Vec4::ZERO);
+            let hit = tn.cmple((tf * grow).min(tmax));
+            kids[c] |= (u64::from(hit.bitmask()) & active) << (4 * g);
+            entries[c] = entries[c].min(Vec4::select(hit, tn, Vec4::INFINITY));
+        }
+    }
+    (kids, entries.map(Vec4::min_element))
 }
 
 fn empty_node() -> Node4 {
