@@ -1,6 +1,6 @@
 //! The camera and the sample pattern: which ray each sample of each pixel shoots.
 
-use glam::{DVec3, Vec2, Vec3, Vec3A};
+use glam::{DVec2, DVec3, Vec2, Vec3A};
 
 /// Perspective (pinhole) or orthographic projection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -92,19 +92,18 @@ impl Camera {
 
     /// The size of one pixel, in world units, at eye-relative point `p`.
     #[must_use]
-    pub fn pixel_size(&self, p: Vec3) -> f32 {
+    pub fn pixel_size(&self, p: DVec3) -> f64 {
         let scale = 2.0 * self.half[1] / self.size[1];
         match self.projection {
-            Projection::Perspective => (scale * p.as_dvec3().dot(self.forward)) as f32,
-            Projection::Orthographic => scale as f32,
+            Projection::Perspective => scale * p.dot(self.forward),
+            Projection::Orthographic => scale,
         }
     }
 
     /// The image positions (pixels) of the segment `a b` (eye-relative), clipped to the part
     /// in front of the eye; `None` if it is wholly behind.
     #[must_use]
-    pub fn project_segment(&self, a: Vec3, b: Vec3) -> Option<(Vec2, Vec2)> {
-        let (a, b) = (a.as_dvec3(), b.as_dvec3());
+    pub fn project_segment(&self, a: DVec3, b: DVec3) -> Option<(DVec2, DVec2)> {
         let (za, zb) = (a.dot(self.forward), b.dot(self.forward));
         let (a, b) = match self.projection {
             Projection::Orthographic => (a, b),
@@ -127,16 +126,16 @@ impl Camera {
     }
 
     /// Image position (pixels) of eye-relative point `p`, in front of the eye.
-    fn project(&self, p: DVec3) -> Vec2 {
+    fn project(&self, p: DVec3) -> DVec2 {
         let z = match self.projection {
             Projection::Perspective => p.dot(self.forward),
             Projection::Orthographic => 1.0,
         };
         let sx = p.dot(self.right) / (z * self.half[0]);
         let sy = p.dot(self.up) / (z * self.half[1]);
-        Vec2::new(
-            ((sx + 1.0) * 0.5 * self.size[0]) as f32,
-            ((1.0 - sy) * 0.5 * self.size[1]) as f32,
+        DVec2::new(
+            (sx + 1.0) * 0.5 * self.size[0],
+            (1.0 - sy) * 0.5 * self.size[1],
         )
     }
 

@@ -4,7 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use glam::{DVec3, Vec2, Vec3, Vec3A};
+use glam::{DVec2, DVec3, Vec2, Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 use serde::Deserialize;
 
@@ -331,25 +331,59 @@ impl<'a> Renderer<'a> {
         }
     }
 
+    /// The surface point (world space) that the ray through `offset` (in `[0, 1)^2`, e.g.
+    /// a [`sample_offset`]) within pixel `(x, y)` meets, traced in this renderer's
+    /// precision. `None` for a miss.
+    #[must_use]
+    pub fn surface_at(&self, x: u32, y: u32, offset: Vec2) -> Option<SurfacePoint<f64>> {
+        match self.precision {
+            Precision::F32 => self
+                .trace_at::<f32>(x, y, offset)
+                .map(|t| self.world(&t.sp)),
+            Precision::F64 => self
+                .trace_at::<f64>(x, y, offset)
+                .map(|t| self.world(&t.sp)),
+        }
+    }
+
     fn probe_in<R: Trace>(&self, x: u32, y: u32) -> Option<(SurfacePoint<f64>, Sample)> {
-        let (view, quadrant, px, py) = self.view_of(x, y);
-        let at = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
-        let (org, dir) = R::ray(view, at.x as f64, at.y as f64);
-        let hit = R::hit(self, org, dir)?;
-        let sp = self
-            .accel
-            .surface(&hit, org, dir, &self.scene.triangles, &self.scene.spheres);
-        let mut sample = self.sample(&sp, org, dir, at, quadrant, view);
+        let t = self.trace_at::<R>(x, y, Vec2::splat(0.5))?;
+        let mut sample = self.sample(&t.sp, t.org, t.dir, t.at, t.quadrant, t.view);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
-            let q = self.depth_quantity::<R>(org + dir * hit.t).0 as f64;
+            let q = self.depth_quantity::<R>(t.org + t.dir * t.hit.t).0 as f64;
             let c = ds
                 .colormap
                 .color(ds.u(q, self.depth_range_of_image()) as f32);
             sample.color = [c.x, c.y, c.z, 1.0];
         }
+        Some((self.world(&t.sp), sample))
+    }
+
+    /// Traces the ray through `offset` within pixel `(x, y)` in precision `R`.
+    fn trace_at<R: Trace>(&self, x: u32, y: u32, offset: Vec2) -> Option<Traced<'_, R>> {
+        let (view, quadrant, px, py) = self.view_of(x, y);
+        let at = Vec2::new(px as f32, py as f32) + offset;
+        let (org, dir) = R::ray(view, at.x as f64, at.y as f64);
+        let hit = R::hit(self, org, dir)?;
+        let sp = self
+            .accel
+            .surface(&hit, org, dir, &self.scene.triangles, &self.scene.spheres);
+        Some(Traced {
+            hit,
+            sp,
+            org,
+            dir,
+            at,
+            quadrant,
+            view,
+        })
+    }
+
+    /// An eye-relative surface point in world space and f64.
+    fn world<R: Real>(&self, sp: &SurfacePoint<R>) -> SurfacePoint<f64> {
         let v = |v: R::V3| DVec3::from(v.to_array().map(R::wide));
-        let world = SurfacePoint {
+        SurfacePoint {
             p: self.accel.origin() + v(sp.p),
             n: v(sp.n),
             ng: v(sp.ng),
@@ -358,8 +392,7 @@ impl<'a> Renderer<'a> {
             material: sp.material,
             back_facing: sp.back_facing,
             prim_id: sp.prim_id,
-        };
-        Some((world, sample))
+        }
     }
 
     fn render_tile<R: Trace>(&self, rect: [u32; 4]) -> TileResult {
@@ -509,19 +542,16 @@ impl<'a> Renderer<'a> {
             Mode::Normals => f32s::<R>(n) * 0.5 + 0.5,
             Mode::Depth => Vec3::ZERO,
             Mode::Wireframe => {
-                if self.on_edge(sp.prim_id, f32s::<R>(org), f32s::<R>(dir), at, view) {
-                    Vec3::ONE
-                } else {
-                    let [r, g, b, a] = self.scene.image.background;
-                    return Sample {
-                        color: [r, g, b, a],
-                        hit: Some(SampleHit {
-                            depth: depth as f32,
-                            normal: f32s::<R>(n),
-                            components,
-                        }),
-                    };
-                }
+                let c = self.edge_coverage::<R>(sp.prim_id, org, dir, at, view) as f32;
+                let background = Vec4::from(self.scene.image.background);
+                return Sample {
+                    color: background.lerp(Vec4::ONE, c).to_array(),
+                    hit: Some(SampleHit {
+                        depth: depth as f32,
+                        normal: f32s::<R>(n),
+                        components,
+                    }),
+                };
             }
             Mode::Primid => primid_color(sp.prim_id),
         };
@@ -622,35 +652,60 @@ impl<'a> Renderer<'a> {
         });
     }
 
-    /// Wireframe: whether the sample at image position `at` (pixels) lies within half a
-    /// pixel of a projected triangle edge, or within a pixel inside a sphere's silhouette.
-    fn on_edge(&self, prim_id: u32, org: Vec3, dir: Vec3, at: Vec2, view: &Camera) -> bool {
+    /// Wireframe: how much of the edge colour the sample at image position `at` (pixels)
+    /// on primitive `prim_id` takes, in `[0, 1]`. A triangle: `1 - d` for the distance `d`
+    /// (pixels) to its nearest projected edge. A sphere: `1.5 - s`, where the ray passes
+    /// `s` pixels (at the centre's depth) inside its silhouette. Both clamped to `[0, 1]`.
+    fn edge_coverage<R: Real>(
+        &self,
+        prim_id: u32,
+        org: R::V3,
+        dir: R::V3,
+        at: Vec2,
+        view: &Camera,
+    ) -> f64 {
         let faces = self.scene.triangles.faces.len();
-        let local = |p: DVec3| (p - self.accel.origin()).as_vec3();
-        if prim_id as usize >= faces {
+        let local = |p: DVec3| R::V3::of((p - self.accel.origin()).to_array());
+        let wide = |v: R::V3| DVec3::from(v.to_array().map(R::wide));
+        let coverage = if prim_id as usize >= faces {
             let s = &self.scene.spheres[prim_id as usize - faces];
             let c = local(s.center);
             let rho = (org + dir * (c - org).dot(dir) - c).length();
-            return (s.radius as f32 - rho) < view.pixel_size(c);
-        }
-        let f = &self.scene.triangles.faces[prim_id as usize];
-        let v = self.scene.triangles.corners(f).map(local);
-        (0..3).any(|k| {
-            view.project_segment(v[k], v[(k + 1) % 3])
-                .is_some_and(|(a, b)| segment_distance(at, a, b) < 0.5)
-        })
+            1.5 - (R::of(s.radius) - rho).wide() / view.pixel_size(wide(c))
+        } else {
+            let f = &self.scene.triangles.faces[prim_id as usize];
+            let v = self.scene.triangles.corners(f).map(|p| wide(local(p)));
+            let d = (0..3)
+                .filter_map(|k| view.project_segment(v[k], v[(k + 1) % 3]))
+                .map(|(a, b)| segment_distance(at.as_dvec2(), a, b))
+                .fold(f64::INFINITY, f64::min);
+            1.0 - d
+        };
+        coverage.clamp(0.0, 1.0)
     }
 }
 
 /// Distance from `p` to the segment `a b` (2-D).
-fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
+fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
-    let s = if ab == Vec2::ZERO {
+    let s = if ab == DVec2::ZERO {
         0.0
     } else {
         ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
     };
     (p - (a + ab * s)).length()
+}
+
+/// A traced ray: its hit and surface point, and where it came from.
+struct Traced<'a, R: Real> {
+    hit: Hit<R>,
+    sp: SurfacePoint<R>,
+    org: R::V3,
+    dir: R::V3,
+    /// Image position in `view`'s image, pixels.
+    at: Vec2,
+    quadrant: usize,
+    view: &'a Camera,
 }
 
 /// A tile's pixels and, in depth mode, each sample's `q` (NaN for a miss).
