@@ -695,60 +695,82 @@ fn wire_scene(width: usize, height: usize, camera: Camera, mesh: Mesh) -> Scene 
     s
 }
 
-/// The projected edges of the scene's single mesh.
-fn projected_edges(scene: &Scene) -> Vec<([f64; 2], [f64; 2])> {
+/// The projected edges of each face of the scene's single mesh.
+fn face_edges(scene: &Scene) -> Vec<[([f64; 2], [f64; 2]); 3]> {
     let m = &scene.meshes[0];
-    let mut edges = Vec::new();
-    for f in &m.faces {
-        for k in 0..3 {
-            let (a, b) = (f[k], f[(k + 1) % 3]);
-            let (a, b) = (a.min(b), a.max(b));
-            let e = (
-                project(scene, m.transform_point(m.positions[a])),
-                project(scene, m.transform_point(m.positions[b])),
-            );
-            if !edges.contains(&e) {
-                edges.push(e);
-            }
+    let at = |k: usize| project(scene, m.transform_point(m.positions[k]));
+    m.faces
+        .iter()
+        .map(|f| [0, 1, 2].map(|k| (at(f[k]), at(f[(k + 1) % 3]))))
+        .collect()
+}
+
+/// The projected edges of the scene's single mesh, each once.
+fn projected_edges(scene: &Scene) -> Vec<([f64; 2], [f64; 2])> {
+    let mut edges: Vec<([f64; 2], [f64; 2])> = Vec::new();
+    for (a, b) in face_edges(scene).into_iter().flatten() {
+        if !edges.contains(&(a, b)) && !edges.contains(&(b, a)) {
+            edges.push((a, b));
         }
     }
     edges
 }
 
-/// Pixels whose centre lies on the surface within 0.5 px of a projected edge are white;
-/// pixels more than 1.5 px from every edge, and misses, show the background. Returns the
-/// image and the number of white pixels checked.
+/// Distance from `c` to the nearest of `edges`.
+fn edge_distance(c: [f64; 2], edges: &[([f64; 2], [f64; 2])]) -> f64 {
+    edges
+        .iter()
+        .map(|&(a, b)| segment_distance(c, a, b))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The README's wireframe colour of a sample whose edge coverage is `c`: the background
+/// blended towards white.
+fn wire_colour(c: f64) -> [f64; 4] {
+    WIRE_BACKGROUND.map(|b| b + c.clamp(0.0, 1.0) * (1.0 - b))
+}
+
+/// How much of the edge colour a pixel shows: `(R - background) / (1 - background)`.
+fn measured_coverage(exr: &Exr, i: usize, j: usize) -> f64 {
+    (exr.at("R", i, j) as f64 - WIRE_BACKGROUND[0]) / (1.0 - WIRE_BACKGROUND[0])
+}
+
+/// Every pixel whose centre hits a triangle shows coverage `1 - d` (clamped to [0, 1]) for
+/// the distance `d` in pixels from its centre to that triangle's nearest projected edge;
+/// misses show the background. Returns the image and the number of pixels checked with
+/// coverage above one half (the inner half of a one-pixel line along the edges).
 fn check_wireframe(scene: &Scene) -> (Exr, usize) {
     let exr = render(scene, &["--mode", "wireframe"]);
+    let faces = face_edges(scene);
     let edges = projected_edges(scene);
     let reference = Reference::new(scene);
-    let (mut white, mut plain) = (0, 0);
+    let (mut core, mut plain) = (0, 0);
     let mut bad = Vec::new();
     for j in 0..scene.height {
         for i in 0..scene.width {
             let c = [i as f64 + 0.5, j as f64 + 0.5];
-            let d = edges
-                .iter()
-                .map(|&(a, b)| segment_distance(c, a, b))
-                .fold(f64::INFINITY, f64::min);
-            let hit = hits_at(scene, &reference, i, j).is_some();
-            // Centres within 0.02 px of an edge may fall either side in f32.
-            let want = if d < 0.02 {
+            // Centres within 0.02 px of an edge may hit the other side in f32.
+            if edge_distance(c, &edges) < 0.02 {
                 continue;
-            } else if hit && d < 0.48 {
-                white += 1;
-                [1.0, 1.0, 1.0, 1.0]
-            } else if !hit || d > 1.5 {
-                plain += 1;
-                WIRE_BACKGROUND
-            } else {
-                continue;
+            }
+            let hit = hits_at(scene, &reference, i, j);
+            let (want, d) = match &hit {
+                Some(h) => {
+                    let d = edge_distance(c, &faces[h.face]);
+                    (wire_colour(1.0 - d), d)
+                }
+                None => (WIRE_BACKGROUND, f64::INFINITY),
             };
+            if d < 0.5 {
+                core += 1;
+            } else if d > 1.0 {
+                plain += 1;
+            }
             let got = pixel_rgba(&exr, i, j);
             if (0..4).any(|k| (got[k] - want[k]).abs() > RENDER_TOL) {
                 bad.push(format!(
-                    "pixel ({i}, {j}), {d:.3} px from an edge, {}: expected {want:?}, got {got:?}",
-                    if hit { "on the triangle" } else { "off it" }
+                    "pixel ({i}, {j}), {d:.3} px from its triangle's edges: expected {want:?}, \
+                     got {got:?}"
                 ));
             }
         }
@@ -760,7 +782,7 @@ fn check_wireframe(scene: &Scene) -> (Exr, usize) {
         bad[..bad.len().min(20)].join("\n")
     );
     assert!(plain > 100, "only {plain} background pixels checked");
-    (exr, white)
+    (exr, core)
 }
 
 fn one_triangle() -> Mesh {
@@ -782,12 +804,11 @@ fn perimeter(scene: &Scene) -> f64 {
 fn wireframe_edges_of_a_triangle_land_on_its_projected_edges() {
     let camera = Camera::perspective(v3(0.2, 0.1, 4.0), v3(0.0, 0.0, 0.0), 40.0);
     let scene = wire_scene(96, 72, camera, one_triangle());
-    let (_, white) = check_wireframe(&scene);
-    // The inner half of a one-pixel line along each edge.
+    let (_, core) = check_wireframe(&scene);
     let p = perimeter(&scene);
     assert!(
-        white as f64 > 0.35 * p,
-        "{white} white pixels along {p:.0} px of edges"
+        core as f64 > 0.35 * p,
+        "{core} pixels within 0.5 px inside {p:.0} px of edges"
     );
 }
 
@@ -795,12 +816,13 @@ fn wireframe_edges_of_a_triangle_land_on_its_projected_edges() {
 fn wireframe_orthographic_triangle() {
     let camera = Camera::orthographic(v3(0.3, 0.2, 5.0), v3(0.1, 0.0, 0.0), 3.0);
     let scene = wire_scene(90, 70, camera, one_triangle());
-    let (_, white) = check_wireframe(&scene);
-    assert!(white as f64 > 0.35 * perimeter(&scene));
+    let (_, core) = check_wireframe(&scene);
+    assert!(core as f64 > 0.35 * perimeter(&scene));
 }
 
-/// Two triangles sharing an edge: the shared edge is drawn from both sides, a line about
-/// one pixel wide, at any resolution.
+/// Two triangles sharing an edge: the shared edge is drawn from both sides, and the lines
+/// are one pixel wide at any resolution: the coverage summed over the image is the length
+/// of the shared edge plus half that of the outline (only its inner half is on the mesh).
 #[test]
 fn wireframe_shared_edge_is_one_pixel_wide_at_any_resolution() {
     for (w, h) in [(80, 60), (320, 240)] {
@@ -812,44 +834,35 @@ fn wireframe_shared_edge_is_one_pixel_wide_at_any_resolution() {
             project(&scene, m.positions[2]),
         );
         let diagonal = (b[0] - a[0]).hypot(b[1] - a[1]);
-        let edges = projected_edges(&scene);
         let reference = Reference::new(&scene);
-        // White pixels within half a pixel of the diagonal, on each side; white pixels
-        // 0.6 to 1.5 px from every edge (a line wider than about a pixel).
-        let (mut sides, mut wide) = ([0usize; 2], 0);
+        let (mut sides, mut total) = ([0usize; 2], 0.0);
         for j in 0..h {
             for i in 0..w {
-                if exr.at("R", i, j) != 1.0 || exr.at("B", i, j) != 1.0 {
-                    continue;
-                }
-                let c = [i as f64 + 0.5, j as f64 + 0.5];
-                let d = edges
-                    .iter()
-                    .map(|&(p, q)| segment_distance(c, p, q))
-                    .fold(f64::INFINITY, f64::min);
-                if (0.6..1.5).contains(&d) {
-                    wide += 1;
-                }
-                if segment_distance(c, a, b) < 0.5 {
+                let c = measured_coverage(&exr, i, j);
+                total += c;
+                let centre = [i as f64 + 0.5, j as f64 + 0.5];
+                if c > 0.5 && segment_distance(centre, a, b) < 0.5 {
                     if let Some(hit) = hits_at(&scene, &reference, i, j) {
                         sides[hit.face] += 1;
                     }
                 }
             }
         }
-        let p = perimeter(&scene);
         assert!(
             sides.iter().all(|&n| n as f64 > 0.3 * diagonal),
-            "{w}x{h}: white pixels by the {diagonal:.0} px diagonal, per side: {sides:?}"
+            "{w}x{h}: pixels over half covered by the {diagonal:.0} px diagonal, per side: \
+             {sides:?}"
         );
+        let line = diagonal + 0.5 * (perimeter(&scene) - diagonal);
         assert!(
-            (wide as f64) < 0.1 * p,
-            "{w}x{h}: {wide} white pixels 0.6 to 1.5 px from the edges ({p:.0} px of edges)"
+            (0.9..1.05).contains(&(total / line)),
+            "{w}x{h}: coverage {total:.1} px^2 along a one-pixel line of {line:.1} px^2"
         );
     }
 }
 
-/// A sphere is drawn as its silhouette: a ring about a pixel wide inside its outline.
+/// A sphere is drawn as its silhouette: coverage `1.5 - s` (clamped to [0, 1]) where the
+/// ray passes `s` pixels inside its outline, a ring one pixel wide.
 #[test]
 fn wireframe_sphere_is_its_silhouette() {
     let camera = Camera::perspective(v3(0.0, 0.0, 4.0), v3(0.0, 0.0, 0.0), 40.0);
@@ -873,12 +886,13 @@ fn wireframe_sphere_is_its_silhouette() {
             let depth_in = (1.0 - rho) / pixel;
             let want = if depth_in < -0.05 {
                 WIRE_BACKGROUND
-            } else if (0.05..0.9).contains(&depth_in) {
-                ring += 1;
-                [1.0, 1.0, 1.0, 1.0]
-            } else if depth_in > 1.5 {
-                inside += 1;
-                WIRE_BACKGROUND
+            } else if depth_in > 0.05 {
+                if depth_in < 1.5 {
+                    ring += 1;
+                } else {
+                    inside += 1;
+                }
+                wire_colour(1.5 - depth_in)
             } else {
                 continue;
             };
@@ -922,11 +936,7 @@ fn face_colours(scene: &Scene, exr: &Exr) -> Vec<[f32; 3]> {
     let mut counts = vec![0; colours.len()];
     for j in 0..scene.height {
         for i in 0..scene.width {
-            let c = [i as f64 + 0.5, j as f64 + 0.5];
-            let d = edges
-                .iter()
-                .map(|&(a, b)| segment_distance(c, a, b))
-                .fold(f64::INFINITY, f64::min);
+            let d = edge_distance([i as f64 + 0.5, j as f64 + 0.5], &edges);
             let got = [exr.at("R", i, j), exr.at("G", i, j), exr.at("B", i, j)];
             match hits_at(scene, &reference, i, j) {
                 Some(h) if d > 1.5 => {
