@@ -41,10 +41,10 @@ fn main() {
         scenes.sort();
     }
     println!(
-        "| scene | max abs | RMSE | PSNR (dB) | pixels > {tol:e} | ambiguous | \
+        "| scene | max abs | at | RMSE | PSNR (dB) | pixels > {tol:e} | ambiguous | \
          same-primitive max abs | at |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---|");
+    println!("|---|---:|---|---:|---:|---:|---:|---:|---|");
     for path in &scenes {
         let name = path.file_stem().unwrap_or_default().to_string_lossy();
         let scene = match raylit::Scene::load(path) {
@@ -55,9 +55,9 @@ fn main() {
             }
         };
         let e = raylit::accuracy::f32_against_f64(&scene, tol);
-        let [x, y] = e.same_prim_worst;
+        let ([x, y], [sx, sy]) = (e.worst, e.same_prim_worst);
         println!(
-            "| {name} | {:.1e} | {:.1e} | {:.1} | {} | {} | {:.1e} | ({x}, {y}) |",
+            "| {name} | {:.2e} | ({x}, {y}) | {:.1e} | {:.1} | {} | {} | {:.2e} | ({sx}, {sy}) |",
             e.max_abs, e.rmse, e.psnr, e.over, e.ambiguous, e.same_prim_max_abs
         );
         if e.coverage > 0 {

@@ -13,6 +13,8 @@ use crate::scene::Scene;
 pub struct PrecisionError {
     /// Largest absolute difference of any channel.
     pub max_abs: f64,
+    /// Pixel `[x, y]` of `max_abs`.
+    pub worst: [u32; 2],
     /// Root mean square difference over all channels.
     pub rmse: f64,
     /// `10 log10(1 / mse)`; infinite when equal.
@@ -56,6 +58,7 @@ pub fn f32_against_f64(scene: &Scene, tol: f64) -> PrecisionError {
     };
     let mut out = PrecisionError {
         max_abs: rgba.max_abs,
+        worst: [rgba.worst as u32 % w, rgba.worst as u32 / w],
         rmse: rgba.rmse,
         psnr: rgba.psnr,
         pixels: rgba.pixels,

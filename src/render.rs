@@ -31,7 +31,7 @@ pub enum Mode {
     Normals,
     /// A 2x2 mosaic of ambient, diffuse, specular and all combined.
     Components,
-    /// Triangle edges about one pixel wide over the background; sphere silhouettes.
+    /// Anti-aliased triangle edges one pixel wide over the background; sphere silhouettes.
     Wireframe,
     /// A stable colour per primitive.
     Primid,

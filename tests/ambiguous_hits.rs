@@ -117,6 +117,7 @@ fn hits_on_the_other_side_of_a_crease_are_told_apart() {
         "colour steps at the flipped spokes: {steps:?}"
     );
 
+    println!("spokes meeting different faces: {flipped:?}; {report:?}");
     assert_eq!(
         report.ambiguous,
         flipped.len(),
