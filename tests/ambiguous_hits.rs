@@ -73,7 +73,7 @@ fn face_colour(s: &Scene, k: usize, point: DVec3) -> DVec3 {
 fn hits_on_the_other_side_of_a_crease_are_told_apart() {
     let dir = tempfile::tempdir().unwrap();
     let scene = cone_scene();
-    let loaded = raylit::Scene::load(&scene.write(dir.path())).unwrap();
+    let loaded = raylit::Scene::load(scene.write(dir.path())).unwrap();
     let report = raylit::accuracy::f32_against_f64(&loaded, TOL);
 
     // Which spoke rays meet different faces in the two precisions, traced one by one.
