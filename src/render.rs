@@ -108,6 +108,8 @@ pub fn contributes(l: &LightDesc) -> bool {
 trait Trace: Real {
     fn ray(view: &Camera, x: f64, y: f64) -> (Self::V3, Self::V3);
     fn hit(r: &Renderer, org: Self::V3, dir: Self::V3) -> Option<Hit<Self>>;
+    /// Where the ray meets the surface at `hit`, as exactly as this precision allows.
+    fn point(r: &Renderer, hit: &Hit<Self>, org: Self::V3, dir: Self::V3) -> Self::V3;
     /// [`Trace::hit`] of each ray, written to `hits`.
     fn hits(r: &Renderer, rays: &[(Self::V3, Self::V3)], hits: &mut [Option<Hit<Self>>]);
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<Self>;
@@ -122,6 +124,9 @@ impl Trace for f32 {
     #[inline]
     fn hit(r: &Renderer, org: Vec3, dir: Vec3) -> Option<Hit<f32>> {
         r.accel.closest_hit(org.into(), dir.into())
+    }
+    fn point(r: &Renderer, hit: &Hit<f32>, org: Vec3, dir: Vec3) -> Vec3 {
+        r.accel.point(hit, org.into(), dir.into()).into()
     }
     fn hits(r: &Renderer, rays: &[(Vec3, Vec3)], hits: &mut [Option<Hit<f32>>]) {
         let mut wide = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
@@ -144,6 +149,9 @@ impl Trace for f64 {
     fn hit(r: &Renderer, org: DVec3, dir: DVec3) -> Option<Hit<f64>> {
         r.accel
             .closest_hit_f64(org, dir, &r.scene.triangles, &r.scene.spheres)
+    }
+    fn point(_: &Renderer, hit: &Hit<f64>, org: DVec3, dir: DVec3) -> DVec3 {
+        org + dir * hit.t
     }
     fn hits(r: &Renderer, rays: &[(DVec3, DVec3)], hits: &mut [Option<Hit<f64>>]) {
         for (&(o, d), hit) in rays.iter().zip(hits) {
@@ -351,7 +359,9 @@ impl<'a> Renderer<'a> {
         let mut sample = self.sample(&t.sp, t.org, t.dir, t.at, t.quadrant, t.view);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
-            let q = self.depth_quantity::<R>(t.org + t.dir * t.hit.t).0 as f64;
+            let q = self
+                .depth_quantity::<R>(R::point(self, &t.hit, t.org, t.dir))
+                .0 as f64;
             let c = ds
                 .colormap
                 .color(ds.u(q, self.depth_range_of_image()) as f32);
@@ -441,7 +451,8 @@ impl<'a> Renderer<'a> {
                             hit: None,
                         },
                         Some(hit) if depth_only => {
-                            let (qh, depth) = self.depth_quantity::<R>(org + dir * hit.t);
+                            let (qh, depth) =
+                                self.depth_quantity::<R>(R::point(self, hit, org, dir));
                             q[j] = qh;
                             pixels[i].add_depth(depth);
                             continue;
@@ -455,7 +466,7 @@ impl<'a> Renderer<'a> {
                                 &self.scene.spheres,
                             );
                             if mode == Mode::Depth {
-                                q[j] = self.depth_quantity::<R>(org + dir * hit.t).0;
+                                q[j] = self.depth_quantity::<R>(R::point(self, hit, org, dir)).0;
                             }
                             self.sample(&sp, org, dir, at, quadrant, view)
                         }

@@ -269,6 +269,26 @@ impl Accel {
         tmax
     }
 
+    /// The point of the f32 `hit` of the ray `origin + t dir`: for a triangle, the ray met
+    /// again in f64 with the plane of the corners it was tested against. The f32 distance
+    /// `t` loses precision as `1 / cos` of the angle of incidence (220 ulps at 0.09°, the
+    /// terrain's grazing slopes); this keeps only the f32 rounding of the inputs.
+    #[must_use]
+    pub fn point(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> Vec3A {
+        let (Shape::Triangle(v), _) = self.leaves.get(hit.leaf as usize) else {
+            return origin + dir * hit.t;
+        };
+        let [a, b, c] = v.map(Vec3A::as_dvec3);
+        let (o, d) = (origin.as_dvec3(), dir.as_dvec3());
+        let n = (b - a).cross(c - a);
+        let t = (a - o).dot(n) / d.dot(n);
+        if t.is_finite() {
+            (o + d * t).as_vec3a()
+        } else {
+            origin + dir * hit.t
+        }
+    }
+
     /// [`Accel::closest_hit`] with obvhs's own BVH2 traversal (`ray_traverse`): the
     /// baseline the benchmarks compare against. Same hits.
     #[must_use]
@@ -523,6 +543,45 @@ mod tests {
                 }
             }
             assert!(hits > 1000, "only {hits} hits");
+        }
+    }
+
+    #[test]
+    fn hit_points_at_grazing_incidence_are_exact_to_the_inputs() {
+        // A ground triangle and rays meeting it at 0.05° .. 1°: the point must be the f64
+        // intersection of the same (f32) ray and triangle, whatever f32's t loses.
+        let tris = Triangles {
+            positions: vec![
+                DVec3::new(-50.0, -0.02, -50.0),
+                DVec3::new(50.0, -0.017, -50.0),
+                DVec3::new(0.0, -0.023, 50.0),
+            ],
+            faces: vec![Face {
+                p: [0, 1, 2],
+                n: [NONE; 3],
+                uv: [NONE; 3],
+                colored: false,
+                material: 0,
+            }],
+            ..Triangles::default()
+        };
+        let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
+        let [a, b, c] = tris.positions.clone().try_into().unwrap();
+        let n = (b - a).cross(c - a).normalize();
+        for k in 0..200 {
+            let angle = (0.05 + 0.95 * k as f64 / 200.0).to_radians();
+            let dir =
+                Vec3A::new(0.01 * k as f32 - 1.0, -8.0 * angle.tan() as f32, -8.0).normalize();
+            let hit = accel
+                .closest_hit(Vec3A::ZERO, dir)
+                .expect("the ground is hit");
+            let d = dir.as_dvec3();
+            let exact = d * (a.dot(n) / d.dot(n));
+            let got = accel.point(&hit, Vec3A::ZERO, dir).as_dvec3();
+            assert!(
+                (got - exact).length() < 2e-7 * exact.length(),
+                "ray {k}: {got} vs {exact}"
+            );
         }
     }
 
