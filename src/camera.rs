@@ -43,6 +43,8 @@ pub struct Camera {
     /// Half extents of the image plane: at distance 1 (perspective) or in world units.
     half: [f64; 2],
     size: [f64; 2],
+    /// `2 / size`: image positions to `[0, 2]` by a product instead of a division per ray.
+    scale: [f64; 2],
 }
 
 impl Camera {
@@ -66,6 +68,7 @@ impl Camera {
             projection: desc.projection,
             half: [half_height * aspect, half_height],
             size: [width as f64, height as f64],
+            scale: [2.0 / width as f64, 2.0 / height as f64],
         }
     }
 
@@ -79,8 +82,8 @@ impl Camera {
     /// spans `[i, i+1] x [j, j+1]`): origin relative to the eye, and unit direction, f64.
     #[must_use]
     pub fn ray_f64(&self, x: f64, y: f64) -> (DVec3, DVec3) {
-        let sx = (2.0 * x / self.size[0] - 1.0) * self.half[0];
-        let sy = (1.0 - 2.0 * y / self.size[1]) * self.half[1];
+        let sx = (x * self.scale[0] - 1.0) * self.half[0];
+        let sy = (1.0 - y * self.scale[1]) * self.half[1];
         match self.projection {
             Projection::Perspective => (
                 DVec3::ZERO,

@@ -101,6 +101,12 @@ impl PixelSum {
         self.hits += 1;
     }
 
+    /// Counts a sample that hit nothing (its colour added with [`PixelSum::add_color`]).
+    #[inline]
+    pub fn add_miss(&mut self) {
+        self.samples += 1;
+    }
+
     /// Adds a sample.
     #[inline]
     pub fn add(&mut self, s: &Sample) {

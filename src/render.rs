@@ -258,14 +258,17 @@ impl<'a> Renderer<'a> {
     pub fn render_region(&self, region: [u32; 4], progress: &(dyn Fn(u64) + Sync)) -> Film {
         let [rx0, ry0, rx1, ry1] = region;
         let mut done = self.trace_tiles(region, progress);
+        let mut range = [0.0; 2];
         if self.scene.shading.mode == Mode::Depth {
             let image = &self.scene.image;
-            let range = if region == [0, 0, image.width, image.height] {
+            range = if region == [0, 0, image.width, image.height] {
                 self.depth_range(&done)
             } else {
                 self.depth_range_of_image()
             };
-            self.color_by_depth(&mut done, range);
+            if self.layers {
+                self.color_by_depth(&mut done, range);
+            }
         }
         let mut film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
         if self.layers {
@@ -291,9 +294,22 @@ impl<'a> Renderer<'a> {
                 for tile in tiles {
                     let [x0, _, x1, _] = tile.rect;
                     let tw = (x1 - x0) as usize;
-                    for (k, p) in tile.pixels.iter().enumerate() {
-                        let i = (k / tw) * w + (x0 - rx0) as usize + k % tw;
-                        (color[i], depth[i]) = p.resolve();
+                    for (row, pixels) in tile.pixels.chunks(tw).enumerate() {
+                        let i = row * w + (x0 - rx0) as usize;
+                        let out = color[i..i + tw].iter_mut().zip(&mut depth[i..i + tw]);
+                        for ((c, d), p) in out.zip(pixels) {
+                            (*c, *d) = p.resolve();
+                        }
+                    }
+                    // Depth shading without layers: straight from the samples' `q`.
+                    let spp = self.scene.image.samples as usize;
+                    for (row, nearest) in tile.nearest.chunks(tw).enumerate() {
+                        let i = row * w + (x0 - rx0) as usize;
+                        let qs = tile.q[row * tw * spp..].chunks_exact(spp);
+                        let out = color[i..i + tw].iter_mut().zip(&mut depth[i..i + tw]);
+                        for (((c, d), &z), qs) in out.zip(nearest).zip(qs) {
+                            (*c, *d) = self.depth_pixel(qs, z, range);
+                        }
                     }
                 }
             });
@@ -317,6 +333,7 @@ impl<'a> Renderer<'a> {
                         pixels: Vec::new(),
                         layers: Vec::new(),
                         q: Vec::new(),
+                        nearest: Vec::new(),
                     };
                 }
                 let r = match self.precision {
@@ -413,7 +430,8 @@ impl<'a> Renderer<'a> {
         // Depth shading without an EXR: only the hit point matters; its colour comes
         // from `q` once the range is known.
         let depth_only = mode == Mode::Depth && !self.layers;
-        let mut pixels = vec![PixelSum::default(); n];
+        let mut pixels = vec![PixelSum::default(); if depth_only { 0 } else { n }];
+        let mut nearest = vec![f32::INFINITY; if depth_only { n } else { 0 }];
         let mut layers = vec![LayerSum::default(); if self.layers { n } else { 0 }];
         let mut q = vec![f32::NAN; if mode == Mode::Depth { n * spp } else { 0 }];
         let cap = (BLOCK * BLOCK) as usize * spp;
@@ -446,6 +464,7 @@ impl<'a> Renderer<'a> {
                 {
                     let i = j / spp;
                     let s = match hit {
+                        None if depth_only => continue,
                         None => Sample {
                             color: self.scene.image.background,
                             hit: None,
@@ -454,7 +473,7 @@ impl<'a> Renderer<'a> {
                             let (qh, depth) =
                                 self.depth_quantity::<R>(R::point(self, hit, org, dir));
                             q[j] = qh;
-                            pixels[i].add_depth(depth);
+                            nearest[i] = nearest[i].min(depth);
                             continue;
                         }
                         Some(hit) => {
@@ -465,10 +484,17 @@ impl<'a> Renderer<'a> {
                                 &self.scene.triangles,
                                 &self.scene.spheres,
                             );
+                            let mut s = self.sample(&sp, org, dir, at, quadrant, view);
                             if mode == Mode::Depth {
-                                q[j] = self.depth_quantity::<R>(R::point(self, hit, org, dir)).0;
+                                // The same quantity and depth as without layers.
+                                let (qh, depth) =
+                                    self.depth_quantity::<R>(R::point(self, hit, org, dir));
+                                q[j] = qh;
+                                if let Some(h) = &mut s.hit {
+                                    h.depth = depth;
+                                }
                             }
-                            self.sample(&sp, org, dir, at, quadrant, view)
+                            s
                         }
                     };
                     pixels[i].add(&s);
@@ -483,6 +509,7 @@ impl<'a> Renderer<'a> {
             pixels,
             layers,
             q,
+            nearest,
         }
     }
 
@@ -644,23 +671,40 @@ impl<'a> Renderer<'a> {
 
     /// Depth mode: colours every sample from its `q` once the range is known.
     fn color_by_depth(&self, tiles: &mut [TileResult], range: [f64; 2]) {
-        let ds = &self.scene.depth_shading;
         let spp = self.scene.image.samples as usize;
-        let background = self.scene.image.background;
         tiles.par_iter_mut().for_each(|tile| {
             for (p, qs) in tile.pixels.iter_mut().zip(tile.q.chunks_exact(spp)) {
                 p.clear_color();
                 for &q in qs {
-                    let color = if q.is_nan() {
-                        background
-                    } else {
-                        let c = ds.colormap.color(ds.u(q as f64, range) as f32);
-                        [c.x, c.y, c.z, 1.0]
-                    };
-                    p.add_color(color);
+                    p.add_color(self.depth_color(q, range));
                 }
             }
         });
+    }
+
+    /// Depth mode without layers: a pixel's colour and depth from its samples' `q` (NaN
+    /// for a miss) and its nearest hit's depth, as [`PixelSum`] would resolve them.
+    fn depth_pixel(&self, qs: &[f32], nearest: f32, range: [f64; 2]) -> ([f32; 4], f32) {
+        let mut p = PixelSum::default();
+        for &q in qs {
+            p.add_color(self.depth_color(q, range));
+            if q.is_nan() {
+                p.add_miss();
+            } else {
+                p.add_depth(nearest);
+            }
+        }
+        p.resolve()
+    }
+
+    /// The colour of a sample of quantity `q` (NaN for a miss: the background).
+    fn depth_color(&self, q: f32, range: [f64; 2]) -> [f32; 4] {
+        if q.is_nan() {
+            return self.scene.image.background;
+        }
+        let ds = &self.scene.depth_shading;
+        let c = ds.colormap.color(ds.u(q as f64, range) as f32);
+        [c.x, c.y, c.z, 1.0]
     }
 
     /// Wireframe: how much of the edge colour the sample at image position `at` (pixels)
@@ -725,7 +769,11 @@ struct TileResult {
     pixels: Vec<PixelSum>,
     /// Per pixel, when the film has layers; else empty.
     layers: Vec<LayerSum>,
+    /// Per sample in depth mode: the quantity shaded, NaN for a miss; else empty.
     q: Vec<f32>,
+    /// Per pixel in depth mode without layers (instead of `pixels`): the nearest hit's
+    /// depth, `+inf` without one; else empty.
+    nearest: Vec<f32>,
 }
 
 /// Width of the left and height of the top quadrants of the components mosaic.

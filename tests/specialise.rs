@@ -94,6 +94,34 @@ fn a_film_without_layers_has_the_same_colour_and_depth() {
 }
 
 #[test]
+fn depth_shading_without_layers_has_the_same_colour_and_depth() {
+    let text = BASE
+        .replace("ATT", "[1, 0.1, 0]")
+        .replace("SPEC", "0.5")
+        .replace("EXTRA", "");
+    for quantity in ["depth", "elevation"] {
+        let set = [
+            ("shading.mode", "\"depth\""),
+            ("image.samples", "5"),
+            ("depth_shading.quantity", &format!("\"{quantity}\"")),
+        ]
+        .map(|(k, v)| (k.to_string(), v.to_string()));
+        let scene = Scene::from_str(&text, Path::new("specialise.toml"), &set).unwrap();
+        let film = |layers| {
+            Renderer::new(&scene, None, Precision::F32)
+                .with_layers(layers)
+                .render(&|_| {})
+        };
+        let (layered, lean) = (film(true), film(false));
+        assert_eq!(max_diff(&layered, &lean), 0.0, "{quantity}");
+        assert_eq!(layered.depth, lean.depth);
+        // Edge pixels mix hits and misses, and the colours span the map.
+        assert!(lean.color.iter().any(|c| c[3] > 0.1 && c[3] < 0.9));
+        assert!(lean.depth.iter().any(|d| d.is_finite()));
+    }
+}
+
+#[test]
 fn a_crop_without_layers_is_the_window_of_the_full_film() {
     let text = BASE
         .replace("ATT", "[1, 0.1, 0]")
