@@ -459,48 +459,12 @@ impl<'a> Renderer<'a> {
                 }
                 hits.resize(rays.len(), None);
                 R::hits(self, &rays, &mut hits);
-                for ((&(org, dir), hit), &(j, at, quadrant, view)) in
-                    rays.iter().zip(&hits).zip(&samples)
-                {
-                    let i = j / spp;
-                    let s = match hit {
-                        None if depth_only => continue,
-                        None => Sample {
-                            color: self.scene.image.background,
-                            hit: None,
-                        },
-                        Some(hit) if depth_only => {
-                            let (qh, depth) =
-                                self.depth_quantity::<R>(R::point(self, hit, org, dir));
-                            q[j] = qh;
-                            nearest[i] = nearest[i].min(depth);
-                            continue;
-                        }
-                        Some(hit) => {
-                            let sp = self.accel.surface(
-                                hit,
-                                org,
-                                dir,
-                                &self.scene.triangles,
-                                &self.scene.spheres,
-                            );
-                            let mut s = self.sample(&sp, org, dir, at, quadrant, view);
-                            if mode == Mode::Depth {
-                                // The same quantity and depth as without layers.
-                                let (qh, depth) =
-                                    self.depth_quantity::<R>(R::point(self, hit, org, dir));
-                                q[j] = qh;
-                                if let Some(h) = &mut s.hit {
-                                    h.depth = depth;
-                                }
-                            }
-                            s
-                        }
-                    };
-                    pixels[i].add(&s);
-                    if self.layers {
-                        layers[i].add(&s);
-                    }
+                let traced = rays.iter().zip(&hits).zip(&samples);
+                if depth_only {
+                    self.depth_block::<R>(traced, spp, &mut q, &mut nearest);
+                } else {
+                    let sums = (&mut pixels[..], &mut layers[..], &mut q[..]);
+                    self.shade_block::<R>(traced, spp, sums);
                 }
             }
         }
@@ -510,6 +474,67 @@ impl<'a> Renderer<'a> {
             layers,
             q,
             nearest,
+        }
+    }
+
+    /// Depth shading without layers: each hit's quantity and depth, nothing else.
+    #[inline(never)]
+    fn depth_block<'t, R: Trace>(
+        &self,
+        traced: impl Iterator<Item = (TracedRay<'t, R>, &'t SampleAt<'t>)>,
+        spp: usize,
+        q: &mut [f32],
+        nearest: &mut [f32],
+    ) {
+        for ((&(org, dir), hit), &(j, ..)) in traced {
+            if let Some(hit) = hit {
+                let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, org, dir));
+                q[j] = qh;
+                nearest[j / spp] = nearest[j / spp].min(depth);
+            }
+        }
+    }
+
+    /// Shades each traced sample into its pixel's sums (and layers, when kept).
+    #[inline(never)]
+    fn shade_block<'t, R: Trace>(
+        &self,
+        traced: impl Iterator<Item = (TracedRay<'t, R>, &'t SampleAt<'t>)>,
+        spp: usize,
+        (pixels, layers, q): (&mut [PixelSum], &mut [LayerSum], &mut [f32]),
+    ) {
+        let mode = self.scene.shading.mode;
+        for ((&(org, dir), hit), &(j, at, quadrant, view)) in traced {
+            let i = j / spp;
+            let s = match hit {
+                None => Sample {
+                    color: self.scene.image.background,
+                    hit: None,
+                },
+                Some(hit) => {
+                    let sp = self.accel.surface(
+                        hit,
+                        org,
+                        dir,
+                        &self.scene.triangles,
+                        &self.scene.spheres,
+                    );
+                    let mut s = self.sample(&sp, org, dir, at, quadrant, view);
+                    if mode == Mode::Depth {
+                        // The same quantity and depth as without layers.
+                        let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, org, dir));
+                        q[j] = qh;
+                        if let Some(h) = &mut s.hit {
+                            h.depth = depth;
+                        }
+                    }
+                    s
+                }
+            };
+            pixels[i].add(&s);
+            if self.layers {
+                layers[i].add(&s);
+            }
         }
     }
 
@@ -648,12 +673,13 @@ impl<'a> Renderer<'a> {
     /// the image's samples, so no ray is traced twice).
     fn depth_range(&self, tiles: &[TileResult]) -> [f64; 2] {
         self.scene.depth_shading.range.unwrap_or_else(|| {
+            // `min` and `max` pass over the misses' NaN.
+            let span = |(lo, hi): (f32, f32), (l, h): (f32, f32)| (lo.min(l), hi.max(h));
+            let none = (f32::INFINITY, f32::NEG_INFINITY);
             let (lo, hi) = tiles
-                .iter()
-                .flat_map(|t| t.q.iter().copied().filter(|q| !q.is_nan()))
-                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), q| {
-                    (lo.min(q), hi.max(q))
-                });
+                .par_iter()
+                .map(|t| t.q.iter().fold(none, |s, &q| span(s, (q, q))))
+                .reduce(|| none, span);
             [lo as f64, hi as f64]
         })
     }
@@ -764,6 +790,11 @@ struct Traced<'a, R: Real> {
 }
 
 /// A tile's pixels and, in depth mode, each sample's `q` (NaN for a miss).
+/// A traced sample: its ray and closest hit.
+type TracedRay<'a, R> = (&'a (<R as Real>::V3, <R as Real>::V3), &'a Option<Hit<R>>);
+/// Where a sample was taken: its index in the tile, image position, quadrant and camera.
+type SampleAt<'a> = (usize, Vec2, usize, &'a Camera);
+
 struct TileResult {
     rect: [u32; 4],
     pixels: Vec<PixelSum>,
