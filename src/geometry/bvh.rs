@@ -586,6 +586,55 @@ mod tests {
     }
 
     #[test]
+    fn packets_aimed_at_shared_vertices_find_the_same_hits_as_single_rays() {
+        // A 40 x 40 grid of squares at z = -2, each split in two; rays aimed exactly at its
+        // vertices and edge midpoints, in 8 x 8 blocks, take the edge path of the leaf test.
+        let mut tris = Triangles::default();
+        let at = |i: u32, j: u32| DVec3::new(i as f64 * 0.05 - 1.0, j as f64 * 0.05 - 1.0, -2.0);
+        for j in 0..=40 {
+            for i in 0..=40 {
+                tris.positions.push(at(i, j));
+            }
+        }
+        let id = |i: u32, j: u32| j * 41 + i;
+        let face = |p| Face {
+            p,
+            n: [NONE; 3],
+            uv: [NONE; 3],
+            colored: false,
+            material: 0,
+        };
+        for j in 0..40 {
+            for i in 0..40 {
+                tris.faces
+                    .push(face([id(i, j), id(i + 1, j), id(i + 1, j + 1)]));
+                tris.faces
+                    .push(face([id(i, j), id(i + 1, j + 1), id(i, j + 1)]));
+            }
+        }
+        let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
+        let rays: Vec<(Vec3A, Vec3A)> = (0..64 * 64)
+            .map(|k| {
+                let (block, l) = (k / 64, k % 64);
+                let (x, y) = (block % 8 * 8 + l % 8, block / 8 * 8 + l / 8);
+                let p = at(0, 0) + DVec3::new(x as f64 * 0.025, y as f64 * 0.025, 0.0);
+                (Vec3A::ZERO, p.as_vec3a())
+            })
+            .collect();
+        let mut hits = vec![None; rays.len()];
+        accel.closest_hits(&rays, &mut hits);
+        for (i, (&(o, d), hit)) in rays.iter().zip(&hits).enumerate() {
+            let single = accel.closest_hit(o, d);
+            assert_eq!(
+                hit.map(|h| (h.t, h.b, h.leaf)),
+                single.map(|h| (h.t, h.b, h.leaf)),
+                "ray {i}"
+            );
+            assert!(hit.is_some(), "ray {i} slipped through the grid");
+        }
+    }
+
+    #[test]
     fn packets_find_the_same_hits_as_single_rays() {
         let (tris, spheres) = soup();
         let accel = Accel::build(
