@@ -208,6 +208,21 @@ fn traversal(c: &mut Criterion) {
                 b.iter(|| trace_packets(black_box(&accel), black_box(&blocks)));
             },
         );
+        if preset != BvhPreset::VerySlow {
+            // The best tree obvhs builds (`--bvh very-slow`), as Embree's HIGH build is.
+            let best = Accel::build(
+                &scene.triangles,
+                &scene.spheres,
+                camera.eye,
+                BvhPreset::VerySlow,
+            );
+            group.bench_function(
+                BenchmarkId::new(mesh.name, "packets-1thread-very_slow"),
+                |b| {
+                    b.iter(|| one.install(|| trace_packets(black_box(&best), black_box(&blocks))));
+                },
+            );
+        }
     }
     group.finish();
 }
