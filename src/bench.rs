@@ -70,7 +70,7 @@ impl Settings {
 pub struct Row {
     /// The scene file's stem.
     pub scene: String,
-    /// `f32`, `f64`, `f32-1thread`, `spp4`, …, `bvh-<preset>`.
+    /// `f32`, `f64`, `f32-1thread`, `f32-single-ray`, `spp4`, …, `bvh-<preset>`.
     pub variant: String,
     /// `f32` or `f64`.
     pub precision: String,
@@ -166,13 +166,13 @@ struct Timed {
 
 fn time_renders(
     scene: &Scene,
-    preset: Option<BvhPreset>,
+    (preset, packets): (Option<BvhPreset>, bool),
     precision: Precision,
     repeats: usize,
     pool: &rayon::ThreadPool,
 ) -> Timed {
     pool.install(|| {
-        let renderer = Renderer::new(scene, preset, precision);
+        let renderer = Renderer::new(scene, preset, precision).with_packets(packets);
         let mut times = Vec::with_capacity(repeats);
         let mut films = Vec::with_capacity(2);
         for k in 0..repeats.max(1) {
@@ -270,9 +270,9 @@ fn bench_scene(
 
     // The f64 variant is the reference itself: its first render is the reference image,
     // its error is that of a repeated render (0 when rendering is deterministic).
-    let f64s = time_renders(&base, None, Precision::F64, s.repeats, all);
+    let f64s = time_renders(&base, (None, true), Precision::F64, s.repeats, all);
     let reference = f64s.first.clone();
-    let f32s = time_renders(&base, None, Precision::F32, s.repeats, all);
+    let f32s = time_renders(&base, (None, true), Precision::F32, s.repeats, all);
     rows.push(row(
         &name,
         "f32".into(),
@@ -291,7 +291,7 @@ fn bench_scene(
         &f64s,
         &reference,
     ));
-    let single = time_renders(&base, None, Precision::F32, s.repeats, one);
+    let single = time_renders(&base, (None, true), Precision::F32, s.repeats, one);
     rows.push(row(
         &name,
         "f32-1thread".into(),
@@ -302,13 +302,24 @@ fn bench_scene(
         &reference,
     ));
 
+    let rays = time_renders(&base, (None, false), Precision::F32, s.repeats, all);
+    rows.push(row(
+        &name,
+        "f32-single-ray".into(),
+        Precision::F32,
+        1,
+        n,
+        &rays,
+        &reference,
+    ));
+
     let reference_spp = {
         let scene = load(path, s.spp_size, s.reference_spp)?;
         all.install(|| Renderer::new(&scene, None, Precision::F64).render(&|_| {}))
     };
     for spp in [4, 16, 64] {
         let scene = load(path, s.spp_size, spp)?;
-        let t = time_renders(&scene, None, Precision::F32, s.repeats, all);
+        let t = time_renders(&scene, (None, true), Precision::F32, s.repeats, all);
         rows.push(row(
             &name,
             format!("spp{spp}"),
@@ -321,7 +332,7 @@ fn bench_scene(
     }
 
     for preset in BvhPreset::ALL {
-        let t = time_renders(&base, Some(preset), Precision::F32, s.repeats, all);
+        let t = time_renders(&base, (Some(preset), true), Precision::F32, s.repeats, all);
         rows.push(row(
             &name,
             format!("bvh-{}", preset_name(preset)),

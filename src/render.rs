@@ -129,6 +129,12 @@ impl Trace for f32 {
         r.accel.point(hit, org.into(), dir.into()).into()
     }
     fn hits(r: &Renderer, rays: &[(Vec3, Vec3)], hits: &mut [Option<Hit<f32>>]) {
+        if !r.packets {
+            for (&(o, d), hit) in rays.iter().zip(hits) {
+                *hit = Self::hit(r, o, d);
+            }
+            return;
+        }
         let mut wide = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
             for (w, &(o, d)) in wide.iter_mut().zip(rays) {
@@ -172,6 +178,8 @@ pub struct Renderer<'a> {
     shading32: Shading<f32>,
     shading64: Shading<f64>,
     layers: bool,
+    /// Trace f32 rays in packets (else one by one: same hits, the bench's baseline).
+    packets: bool,
     stop: Option<&'a AtomicBool>,
     /// Components mode: the camera of each quadrant (its own image size).
     quadrants: [Camera; 4],
@@ -205,6 +213,7 @@ impl<'a> Renderer<'a> {
             shading32: Shading::new(scene, &camera),
             shading64: Shading::new(scene, &camera),
             layers: true,
+            packets: true,
             stop: None,
             quadrants: {
                 let (w, h) = (image.width, image.height);
@@ -230,6 +239,14 @@ impl<'a> Renderer<'a> {
     #[must_use]
     pub fn with_layers(mut self, layers: bool) -> Self {
         self.layers = layers;
+        self
+    }
+
+    /// Whether f32 rays are traced in packets of up to 64 (the default) or one by one:
+    /// the same hits but for which of two primitives at exactly the same distance.
+    #[must_use]
+    pub fn with_packets(mut self, packets: bool) -> Self {
+        self.packets = packets;
         self
     }
 

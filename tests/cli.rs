@@ -619,3 +619,60 @@ fn interrupt_stops_promptly_and_keeps_the_old_output() {
         .collect();
     assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
 }
+
+/// `raylit bench --quick` on a bundled scene: the CSV has the design's eleven columns and
+/// one row per variant; the f64 row is the reference, the f32 rows (packets, one ray at a
+/// time, one thread) all make the same image within 1e-4 of it, more samples per pixel
+/// come closer to the 256-sample reference, and the JSON and the plot are written.
+#[test]
+fn bench_quick_writes_the_table_json_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/lights-spot.toml");
+    let out = raylit()
+        .args(["bench", "--quick", "--out"])
+        .arg(dir.path())
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("bench.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("scene,variant,precision,samples,threads,time_s,mrays_s,mshades_s,max_abs,rmse,psnr")
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let max_abs = |variant: &str| -> f64 {
+        let row = rows.iter().find(|r| r[1] == variant).expect(variant);
+        assert!(row[5].parse::<f64>().unwrap() > 0.0, "{variant}: time");
+        row[8].parse().unwrap()
+    };
+    assert_eq!(max_abs("f64"), 0.0);
+    let f32 = max_abs("f32");
+    assert!(f32 > 0.0 && f32 < 1e-4, "f32 against f64: {f32}");
+    assert_eq!(max_abs("f32-single-ray"), f32);
+    assert_eq!(max_abs("f32-1thread"), f32);
+    let spp = [4, 16, 64].map(|n| max_abs(&format!("spp{n}")));
+    assert!(spp[0] > spp[1] && spp[1] > spp[2], "{spp:?}");
+    for preset in [
+        "fastest",
+        "very_fast",
+        "fast",
+        "medium",
+        "slow",
+        "very_slow",
+    ] {
+        assert_eq!(max_abs(&format!("bvh-{preset}")), f32, "{preset}");
+    }
+    assert_eq!(rows.len(), 13);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("bench.json")).unwrap())
+            .unwrap();
+    assert!(json.to_string().contains("f32-single-ray"));
+    let png = std::fs::read(dir.path().join("bench.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+}
