@@ -621,8 +621,17 @@ mod tests {
                 (Vec3A::ZERO, p.as_vec3a())
             })
             .collect();
+        assert_eq!(
+            packets_match_single_rays(&accel, &rays),
+            rays.len(),
+            "a ray slipped through"
+        );
+    }
+
+    /// Traces `rays` in packets and one by one; asserts the same hits and counts them.
+    fn packets_match_single_rays(accel: &Accel, rays: &[(Vec3A, Vec3A)]) -> usize {
         let mut hits = vec![None; rays.len()];
-        accel.closest_hits(&rays, &mut hits);
+        accel.closest_hits(rays, &mut hits);
         for (i, (&(o, d), hit)) in rays.iter().zip(&hits).enumerate() {
             let single = accel.closest_hit(o, d);
             assert_eq!(
@@ -630,8 +639,8 @@ mod tests {
                 single.map(|h| (h.t, h.b, h.leaf)),
                 "ray {i}"
             );
-            assert!(hit.is_some(), "ray {i} slipped through the grid");
         }
+        hits.iter().filter(|h| h.is_some()).count()
     }
 
     #[test]
@@ -662,18 +671,7 @@ mod tests {
                 })
                 .count();
             assert!(uniform >= 60, "{uniform} packets of one sign");
-            let mut hits = vec![None; rays.len()];
-            accel.closest_hits(&rays, &mut hits);
-            let mut found = 0;
-            for (i, (&(o, d), hit)) in rays.iter().zip(&hits).enumerate() {
-                let single = accel.closest_hit(o, d);
-                assert_eq!(
-                    hit.map(|h| (h.t, h.b, h.leaf)),
-                    single.map(|h| (h.t, h.b, h.leaf)),
-                    "ray {i}"
-                );
-                found += usize::from(hit.is_some());
-            }
+            let found = packets_match_single_rays(&accel, &rays);
             assert!(found > 1000, "only {found} hits");
         }
     }

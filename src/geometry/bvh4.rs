@@ -193,26 +193,9 @@ impl Bvh4 {
             if mask == 0 {
                 continue;
             }
-            // Push the hit children farthest first, so the nearest is popped next.
             let t = tnear.to_array();
-            let mut hits = [(0u32, 0f32); 4];
-            let mut k = 0;
-            for (lane, (&child, &tl)) in n.child.iter().zip(&t).enumerate() {
-                if mask & (1 << lane) != 0 {
-                    hits[k] = (child, tl);
-                    k += 1;
-                }
-            }
-            // Insertion sort, farthest first: at most four entries.
-            for i in 1..k {
-                let mut j = i;
-                while j > 0 && hits[j - 1].1 < hits[j].1 {
-                    hits.swap(j - 1, j);
-                    j -= 1;
-                }
-            }
-            stack[top..top + k].copy_from_slice(&hits[..k]);
-            top += k;
+            let children = std::array::from_fn(|lane| ((n.child[lane], t[lane]), t[lane]));
+            top = push_nearest_last(stack, top, children, mask);
         }
         tmax
     }
@@ -323,24 +306,11 @@ impl Bvh4 {
                 } else {
                     node_test::<false>(node, &p, mask, near, far, grow)
                 };
-                // Push the reached children farthest first, so the nearest is popped next.
-                let mut hits = [(0u32, 0u64, 0f32); 4];
-                let mut k = 0;
-                for lane in 0..4 {
-                    if kids[lane] != 0 {
-                        hits[k] = (node.child[lane], kids[lane], entries[lane]);
-                        k += 1;
-                    }
-                }
-                for i in 1..k {
-                    let mut j = i;
-                    while j > 0 && hits[j - 1].2 < hits[j].2 {
-                        hits.swap(j - 1, j);
-                        j -= 1;
-                    }
-                }
-                stack[top..top + k].copy_from_slice(&hits[..k]);
-                top += k;
+                let children = std::array::from_fn(|lane| {
+                    ((node.child[lane], kids[lane], entries[lane]), entries[lane])
+                });
+                let reached = (0..4).filter(|&l| kids[l] != 0).fold(0, |m, l| m | 1 << l);
+                top = push_nearest_last(stack, top, children, reached);
             }
         }
         let mut tmax = [0.0; PACKET];
@@ -418,6 +388,37 @@ fn node_test<const SHARED: bool>(
         }
     }
     (kids, entries.map(Vec4::min_element))
+}
+
+/// Pushes the `reached` children (bit per lane; each a stack entry and its entry distance)
+/// onto `stack` above `top`, farthest first, so the nearest is popped next; returns the new
+/// top. An insertion sort: at most four entries.
+#[inline(always)]
+fn push_nearest_last<T: Copy>(
+    stack: &mut [T],
+    top: usize,
+    children: [(T, f32); 4],
+    reached: u32,
+) -> usize {
+    let mut hits = children;
+    let mut k = 0;
+    for (lane, &child) in children.iter().enumerate() {
+        if reached & (1 << lane) != 0 {
+            hits[k] = child;
+            k += 1;
+        }
+    }
+    for i in 1..k {
+        let mut j = i;
+        while j > 0 && hits[j - 1].1 < hits[j].1 {
+            hits.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    for (slot, &(entry, _)) in stack[top..top + k].iter_mut().zip(&hits[..k]) {
+        *slot = entry;
+    }
+    top + k
 }
 
 fn empty_node() -> Node4 {
