@@ -1,5 +1,6 @@
 //! Shading kernel throughput: `shade` evaluations per second for 1, 4, 8 and 32 lights,
-//! each light type, Phong and Blinn, local and infinite viewer, with and without specular.
+//! each light type, Phong and Blinn, local and infinite viewer, with and without specular,
+//! and directional lights with Blinn's half vector computed per point or once (`prepare`).
 //! Inputs are generated up front and black-boxed; one element is one surface point.
 //!
 //! `RAYLIT_BENCH_QUICK=1` shortens the measurement.
@@ -8,7 +9,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
-use raylit::shade::{shade, Emitter, Light, LightModel, Material, SpecularModel, Viewer};
+use raylit::shade::{prepare, shade, Emitter, Light, LightModel, Material, SpecularModel, Viewer};
 
 mod support;
 use support::config;
@@ -102,6 +103,8 @@ struct Case {
     model: SpecularModel,
     local: bool,
     specular: bool,
+    /// Lights through `shade::prepare`, as the renderer passes them.
+    prepared: bool,
 }
 
 fn case(name: &str, kind: Kind, lights: usize) -> Case {
@@ -112,6 +115,7 @@ fn case(name: &str, kind: Kind, lights: usize) -> Case {
         model: SpecularModel::Blinn,
         local: true,
         specular: true,
+        prepared: false,
     }
 }
 
@@ -146,12 +150,22 @@ fn cases() -> Vec<(&'static str, Vec<Case>)> {
             ..case("without", Kind::Point, 4)
         },
     ];
+    let infinite = |name: &str, prepared| Case {
+        local: false,
+        prepared,
+        ..case(name, Kind::Directional, 4)
+    };
+    let by_preparation = vec![infinite("as given", false), infinite("prepared", true)];
     vec![
         ("shade/lights (point, blinn, local)", by_count),
         ("shade/light_type (4 lights)", by_type),
         ("shade/model (4 point lights)", by_model),
         ("shade/viewer (4 point lights)", by_viewer),
         ("shade/specular (4 point lights)", by_specular),
+        (
+            "shade/half vector (4 directional lights, infinite viewer)",
+            by_preparation,
+        ),
     ]
 }
 
@@ -172,6 +186,11 @@ fn bench(c: &mut Criterion) {
                     Viewer::Infinite(Vec3::Z)
                 },
                 specular_model: cs.model,
+            };
+            let lights = if cs.prepared {
+                prepare(&lights, &model)
+            } else {
+                lights
             };
             group.bench_function(&cs.name, |b| {
                 b.iter(|| {

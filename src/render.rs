@@ -14,7 +14,7 @@ use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint, PACKET};
 use crate::modes::{DepthQuantity, FogDistance};
 use crate::real::{Real, Vector};
 use crate::scene::{LightDesc, Scene};
-use crate::shade::{shade, Light, LightModel, Material, Viewer};
+use crate::shade::{prepare, shade, Light, LightModel, Material, Viewer};
 
 /// What a pixel shows.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, clap::ValueEnum)]
@@ -59,7 +59,7 @@ pub(crate) struct Shading<R: Real> {
 impl<R: Real> Shading<R> {
     pub(crate) fn new(scene: &Scene, camera: &Camera) -> Self {
         let eye = camera.eye;
-        let lights = scene
+        let lights: Vec<Light<R>> = scene
             .lights
             .iter()
             .filter(|l| contributes(l))
@@ -78,13 +78,14 @@ impl<R: Real> Shading<R> {
             Viewer::Infinite(R::V3::of((-camera.forward).to_array()))
         };
         let [r, g, b, _] = s.ambient;
+        let model = LightModel {
+            ambient: R::V3::of([r, g, b]),
+            viewer,
+            specular_model: s.model,
+        };
         Shading {
-            lights,
-            model: LightModel {
-                ambient: R::V3::of([r, g, b]),
-                viewer,
-                specular_model: s.model,
-            },
+            lights: prepare(&lights, &model),
+            model,
             materials: scene
                 .materials
                 .iter()

@@ -61,6 +61,16 @@ pub enum Emitter<R: Real> {
         /// Unit vector towards the light.
         to_light: R::V3,
     },
+    /// A directional light seen by a viewer at infinity: `L`, and Blinn's `H = L + V` and
+    /// `|H|`, the same at every point, computed once ([`prepare`]).
+    DirectionalHalf {
+        /// Unit vector towards the light.
+        to_light: R::V3,
+        /// `L + V`, not normalised.
+        half: R::V3,
+        /// `|L + V|`.
+        half_length: R,
+    },
     /// A point light (also a spot light with cutoff 180, which is the same thing).
     Point {
         /// World position.
@@ -141,6 +151,32 @@ impl<R: Real> Components<R> {
     }
 }
 
+/// `lights` as [`shade`] evaluates them fastest under `model`, with the same results bit
+/// for bit: with a viewer at infinity and Blinn's model, a directional light's half vector
+/// is computed here once instead of at every point.
+#[must_use]
+pub fn prepare<R: Real>(lights: &[Light<R>], model: &LightModel<R>) -> Vec<Light<R>> {
+    lights
+        .iter()
+        .map(
+            |light| match (light.emitter, model.viewer, model.specular_model) {
+                (Emitter::Directional { to_light }, Viewer::Infinite(v), SpecularModel::Blinn) => {
+                    let half = to_light + v;
+                    Light {
+                        emitter: Emitter::DirectionalHalf {
+                            to_light,
+                            half,
+                            half_length: half.length(),
+                        },
+                        ..*light
+                    }
+                }
+                _ => *light,
+            },
+        )
+        .collect()
+}
+
 /// Shades point `p` with unit normal `n` (world space) under `lights`.
 ///
 /// Preconditions: `n` is unit length; with a local viewer, `p` is not the eye. The hard
@@ -175,7 +211,9 @@ pub fn shade<R: Real>(
     let specular = material.specular.to_array() != [zero; 3];
     for light in lights {
         let (l, scale) = match light.emitter {
-            Emitter::Directional { to_light } => (to_light, one),
+            Emitter::Directional { to_light } | Emitter::DirectionalHalf { to_light, .. } => {
+                (to_light, one)
+            }
             Emitter::Point { position } | Emitter::Spot { position, .. } => {
                 let to = position - p;
                 let (d, l) = distance_and_direction::<R>(to);
@@ -227,8 +265,15 @@ pub fn shade<R: Real>(
                     v.dot(r)
                 }
                 SpecularModel::Blinn => {
-                    let h = l + v;
-                    let len = h.length();
+                    let (h, len) = match light.emitter {
+                        Emitter::DirectionalHalf {
+                            half, half_length, ..
+                        } => (half, half_length),
+                        _ => {
+                            let h = l + v;
+                            (h, h.length())
+                        }
+                    };
                     if len > zero {
                         n.dot(h) / len
                     } else {

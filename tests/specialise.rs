@@ -144,3 +144,67 @@ fn a_crop_without_layers_is_the_window_of_the_full_film() {
     }
     assert!(compared > 200);
 }
+
+/// With a viewer at infinity and Blinn's model, `prepare` computes a directional light's
+/// `H = L + V` once; `shade` then gives bit for bit what it gives without it.
+#[test]
+fn a_precomputed_half_vector_shades_exactly_like_the_general_path() {
+    use glam::Vec3;
+    use raylit::shade::{prepare, Emitter, Light, LightModel, Material, SpecularModel, Viewer};
+    let light = |to: Vec3, c: f32| Light {
+        emitter: Emitter::Directional {
+            to_light: to.normalize(),
+        },
+        ambient: Vec3::splat(0.05),
+        diffuse: Vec3::splat(c),
+        specular: Vec3::new(c, 0.8 * c, 0.6 * c),
+        attenuation: [1.0, 0.0, 0.0],
+    };
+    let lights = [
+        light(Vec3::new(0.3, 0.8, 0.5), 0.7),
+        light(Vec3::new(-0.6, 0.2, 0.9), 0.4),
+        light(Vec3::new(0.0, -1.0, 0.1), 0.9),
+    ];
+    let material = |shininess: f32| Material {
+        emission: Vec3::ZERO,
+        ambient: Vec3::splat(0.2),
+        diffuse: Vec3::new(0.6, 0.4, 0.3),
+        alpha: 1.0,
+        specular: Vec3::splat(0.7),
+        shininess,
+    };
+    let model = |viewer, specular_model| LightModel {
+        ambient: Vec3::splat(0.1),
+        viewer,
+        specular_model,
+    };
+    let infinite = model(
+        Viewer::Infinite(Vec3::new(0.1, 0.2, 1.0).normalize()),
+        SpecularModel::Blinn,
+    );
+    let prepared = prepare(&lights, &infinite);
+    assert!(prepared
+        .iter()
+        .all(|l| matches!(l.emitter, Emitter::DirectionalHalf { .. })));
+    let mut compared = 0;
+    for i in 0..2000 {
+        let a = i as f32 * 0.7;
+        let n = Vec3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin() + 0.2).normalize();
+        let p = Vec3::new(a.cos(), 0.5 * a.sin(), -3.0);
+        let m = material([0.0, 1.0, 16.0, 128.0, 10_000.0][i % 5]);
+        let general = raylit::shade(p, n, &m, &lights, &infinite);
+        let special = raylit::shade(p, n, &m, &prepared, &infinite);
+        assert_eq!(general, special, "point {i}");
+        compared += usize::from(general.specular != Vec3::ZERO);
+    }
+    assert!(compared > 500, "only {compared} points with a highlight");
+    // A local viewer or Phong's model leaves the lights as they are.
+    for other in [
+        model(Viewer::Local(Vec3::ZERO), SpecularModel::Blinn),
+        model(Viewer::Infinite(Vec3::Z), SpecularModel::Phong),
+    ] {
+        assert!(prepare(&lights, &other)
+            .iter()
+            .all(|l| matches!(l.emitter, Emitter::Directional { .. })));
+    }
+}
