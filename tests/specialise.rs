@@ -208,3 +208,28 @@ fn a_precomputed_half_vector_shades_exactly_like_the_general_path() {
             .all(|l| matches!(l.emitter, Emitter::Directional { .. })));
     }
 }
+
+/// Texture coordinates are interpolated only for textured materials: the textured cow
+/// keeps them, the same mesh under an untextured material has none (and renders as if
+/// its OBJ had no `vt` lines).
+#[test]
+fn only_textured_materials_keep_texture_coordinates() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cow.toml");
+    let textured = Scene::load_with(&path, &[]).unwrap();
+    let faces = &textured.triangles.faces;
+    assert!(!faces.is_empty() && faces.iter().all(|f| f.uv[0] != raylit::geometry::NONE));
+    // The same scene without its `texture` key.
+    let text: String = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("texture"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let plain = Scene::from_str(&text, &path, &[]).unwrap();
+    assert!(plain.materials.iter().all(|m| m.texture.is_none()));
+    assert!(plain
+        .triangles
+        .faces
+        .iter()
+        .all(|f| f.uv == [raylit::geometry::NONE; 3]));
+}

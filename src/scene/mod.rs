@@ -617,6 +617,17 @@ impl Validator<'_> {
                 )
             })?;
         }
+        // Only textured materials read texture coordinates: the others interpolate none.
+        let textured: Vec<bool> = scene
+            .materials
+            .iter()
+            .map(|m| m.texture.is_some())
+            .collect();
+        for face in &mut scene.triangles.faces {
+            if !textured[face.material as usize] {
+                face.uv = [crate::geometry::NONE; 3];
+            }
+        }
         Ok(scene)
     }
 
