@@ -674,5 +674,17 @@ mod tests {
             let found = packets_match_single_rays(&accel, &rays);
             assert!(found > 1000, "only {found} hits");
         }
+        // Orthographic-like rays: one direction, origins on a grid (no shared origin).
+        let dir = Vec3A::new(0.01, -0.02, -1.0).normalize();
+        let rays: Vec<(Vec3A, Vec3A)> = (0..72 * 72)
+            .map(|i| {
+                let (block, k) = (i / 64, i % 64);
+                let x = (block % 9 * 8 + k % 8) as f32 / 9.0 - 4.0;
+                let y = (block / 9 * 8 + k / 8) as f32 / 9.0 - 4.0;
+                (Vec3A::new(x, y, 0.0), dir)
+            })
+            .collect();
+        let found = packets_match_single_rays(&accel, &rays);
+        assert!(found > 1000, "only {found} hits");
     }
 }
