@@ -242,13 +242,17 @@ impl Bvh4 {
             tmax: [Vec4::NEG_INFINITY; GROUPS],
             groups: n.div_ceil(4),
         };
-        for (i, &(o, d)) in rays.iter().enumerate() {
-            let (g, lane) = (i / 4, i % 4);
+        for (g, four) in rays.chunks(4).enumerate() {
+            // Lanes without a ray repeat the last one; their `tmax` keeps them out.
+            let ray = |l: usize| four[l.min(four.len() - 1)];
             for axis in 0..3 {
-                p.o[axis][g][lane] = o[axis];
-                p.inv[axis][g][lane] = safe_inverse(d[axis]);
+                p.o[axis][g] = Vec4::from_array(std::array::from_fn(|l| ray(l).0[axis]));
+                let d = Vec4::from_array(std::array::from_fn(|l| ray(l).1[axis]));
+                p.inv[axis][g] = safe_inverse4(d);
             }
-            p.tmax[g][lane] = f32::INFINITY;
+            for lane in 0..four.len() {
+                p.tmax[g][lane] = f32::INFINITY;
+            }
         }
         let shared = rays.iter().all(|r| r.0 == rays[0].0);
         let negative = sign(rays[0].1);
@@ -434,6 +438,13 @@ fn empty_node() -> Node4 {
         child: [EMPTY; 4],
         _pad: [0; 4],
     }
+}
+
+/// [`safe_inverse`] of four lanes at once, with the same results.
+#[inline(always)]
+fn safe_inverse4(x: Vec4) -> Vec4 {
+    let small = x.abs().cmple(Vec4::splat(f32::EPSILON));
+    Vec4::select(small, x.signum() / f32::EPSILON, Vec4::ONE / x)
 }
 
 /// obvhs's `safe_inverse`: `1/x`, with |x| <= f32::EPSILON mapped to ±1/EPSILON so that no
