@@ -1,9 +1,10 @@
 //! One BVH over all triangles and spheres, and closest-hit traversal for primary rays.
 //!
 //! obvhs builds the tree (a BVH2, which traced fastest on CPUs); leaves hold the primitives
-//! themselves in tree order, relative to a chosen origin (the camera), so that large world
-//! coordinates do not cost f32 precision near the eye. The leaf tests are raylit's own:
-//! watertight triangles and analytic spheres.
+//! themselves in tree order, four to a block of SIMD lanes, relative to a chosen origin
+//! (the camera), so that large world coordinates do not cost f32 precision near the eye.
+//! The leaf tests are raylit's own: watertight triangles and analytic spheres. Rays are
+//! traced one at a time or in packets of up to 64 (camera rays of a block of pixels).
 
 use glam::{DVec3, Vec3A};
 use obvhs::aabb::Aabb;

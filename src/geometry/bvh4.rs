@@ -1,7 +1,8 @@
 //! raylit's own closest-hit traversal: obvhs's BVH2 collapsed into a 4-wide BVH whose
 //! nodes hold their children's boxes in structure-of-arrays form, so one SSE slab test
-//! (glam `Vec4`) tests four boxes. Children are visited nearest first and popped entries
-//! farther than the best hit are skipped. obvhs has no wide CPU layout (its CWBVH is
+//! (glam `Vec4`) tests four boxes against one ray, or, for a packet of rays, one box
+//! against four rays. Children are visited nearest first and popped entries farther than
+//! the best hit (of every ray of a packet) are skipped. obvhs has no wide CPU layout (its CWBVH is
 //! compressed for GPUs and traced slower here), hence this file.
 
 use glam::{Vec3A, Vec4};
