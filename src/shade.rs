@@ -245,7 +245,7 @@ pub fn shade<R: Real>(
                         if t < cos_cutoff {
                             continue;
                         }
-                        t.min(one).powf(exponent)
+                        power(t.min(one), exponent)
                     }
                     _ => one,
                 };
@@ -281,7 +281,7 @@ pub fn shade<R: Real>(
                     }
                 }
             };
-            let spec = base.max(zero).min(one).powf(material.shininess);
+            let spec = power(base.max(zero).min(one), material.shininess);
             c.specular = c.specular + material.specular * light.specular * (spec * scale);
         }
     }
@@ -291,6 +291,20 @@ pub fn shade<R: Real>(
         ambient: saturate::<R>(c.ambient),
         diffuse: saturate::<R>(c.diffuse),
         specular: saturate::<R>(c.specular),
+    }
+}
+
+/// `x^n` for `x` in `[0, 1]` and `n >= 0`: by repeated multiplication when `n` is a whole
+/// number up to 128 (OpenGL's range of shininess and spot exponents; several times faster
+/// than `powf`), else `powf`. Repeated squaring errs by up to about `n` roundings relative
+/// (7.6e-6 at 128), as much as the rounding of `x` itself is amplified by the power, and
+/// within lighting.md's tolerance `1e-5 max(1, n / 32)`. `0^0 = 1` either way.
+#[inline(always)]
+fn power<R: Real>(x: R, n: R) -> R {
+    if n <= R::of(128.0) && n == n.floor() {
+        x.powi(n.to_i32().unwrap_or(0))
+    } else {
+        x.powf(n)
     }
 }
 
@@ -324,4 +338,44 @@ fn distance_and_direction<R: Real>(v: R::V3) -> (R, R::V3) {
 fn is_finite<R: Real>(v: R::V3) -> bool {
     let [x, y, z] = v.to_array();
     x.is_finite() && y.is_finite() && z.is_finite()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::power;
+
+    #[test]
+    fn whole_powers_err_by_at_most_n_roundings() {
+        let mut worst = 0.0f64;
+        for n in 0..=128 {
+            for k in 0..=2000 {
+                let x = k as f32 / 2000.0;
+                let exact = f64::from(x).powi(n);
+                let got = f64::from(power(x, n as f32));
+                let err = (got - exact).abs();
+                // About n roundings relative, absolute where f32 underflows.
+                let bound = f64::from(n.max(1)) * f64::from(f32::EPSILON) * exact + 1e-37;
+                assert!(err <= bound, "{x}^{n}: {got} vs {exact}");
+                if exact > 1e-30 {
+                    worst = worst.max(err / exact);
+                }
+            }
+        }
+        assert!(
+            worst > 0.0,
+            "no rounding at all: the test would not see a wrong power"
+        );
+        assert!(worst < 1e-5, "worst relative error {worst}");
+        assert_eq!(power(0.0f32, 0.0), 1.0);
+        assert_eq!(power(0.0f32, 1.0), 0.0);
+        // Not whole, or beyond 128: `powf` itself.
+        for (x, n) in [
+            (0.5f32, 2.5f32),
+            (0.9, 0.3),
+            (0.999, 10_000.0),
+            (0.7, 129.0),
+        ] {
+            assert_eq!(power(x, n), x.powf(n));
+        }
+    }
 }
