@@ -137,7 +137,8 @@ pub fn run(
     Ok(())
 }
 
-fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+/// A rayon pool of `threads` workers (all cores when `None`); `--threads 0` is refused.
+pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         anyhow::ensure!(n > 0, "--threads must be at least 1");

@@ -169,15 +169,6 @@ fn load(path: &Path, overrides: &Overrides) -> Result<Scene> {
     Ok(scene)
 }
 
-fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        anyhow::ensure!(n > 0, "--threads must be at least 1");
-        builder = builder.num_threads(n);
-    }
-    builder.build().context("cannot start the worker threads")
-}
-
 fn render(args: &RenderArgs) -> Result<()> {
     let mut overrides: Vec<(String, String)> = Vec::new();
     for (key, value) in [
@@ -225,7 +216,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     static STOP: AtomicBool = AtomicBool::new(false);
     // Failing to install it (another handler exists) only costs the clean stop.
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-    let pool = pool(args.threads)?;
+    let pool = bench::pool(args.threads)?;
     let spp = scene.image.samples;
     let pixels = (region[2] - region[0]) as u64 * (region[3] - region[1]) as u64;
     let (renderer, film, seconds) = pool.install(|| {
