@@ -304,6 +304,7 @@ impl<'a> Renderer<'a> {
         let w = (rx1 - rx0) as usize;
         let band = TILE as usize * w;
         let per_band = (rx1 - rx0).div_ceil(TILE) as usize;
+        let spp = self.scene.image.samples as usize;
         film.color
             .par_chunks_mut(band)
             .zip(film.depth.par_chunks_mut(band))
@@ -312,21 +313,22 @@ impl<'a> Renderer<'a> {
                 for tile in tiles {
                     let [x0, _, x1, _] = tile.rect;
                     let tw = (x1 - x0) as usize;
-                    for (row, pixels) in tile.pixels.chunks(tw).enumerate() {
-                        let i = row * w + (x0 - rx0) as usize;
-                        let out = color[i..i + tw].iter_mut().zip(&mut depth[i..i + tw]);
-                        for ((c, d), p) in out.zip(pixels) {
-                            (*c, *d) = p.resolve();
+                    // Depth shading without layers resolves straight from the samples' `q`.
+                    let lean = !tile.nearest.is_empty();
+                    let pixel = |k: usize| {
+                        if lean {
+                            let qs = &tile.q[k * spp..(k + 1) * spp];
+                            self.depth_pixel(qs, tile.nearest[k], range)
+                        } else {
+                            tile.pixels[k].resolve()
                         }
-                    }
-                    // Depth shading without layers: straight from the samples' `q`.
-                    let spp = self.scene.image.samples as usize;
-                    for (row, nearest) in tile.nearest.chunks(tw).enumerate() {
+                    };
+                    let rows = tile.pixels.len().max(tile.nearest.len()) / tw;
+                    for row in 0..rows {
                         let i = row * w + (x0 - rx0) as usize;
-                        let qs = tile.q[row * tw * spp..].chunks_exact(spp);
                         let out = color[i..i + tw].iter_mut().zip(&mut depth[i..i + tw]);
-                        for (((c, d), &z), qs) in out.zip(nearest).zip(qs) {
-                            (*c, *d) = self.depth_pixel(qs, z, range);
+                        for (col, (c, d)) in out.enumerate() {
+                            (*c, *d) = pixel(row * tw + col);
                         }
                     }
                 }
