@@ -111,8 +111,10 @@ trait Trace: Real {
     fn hit(r: &Renderer, org: Self::V3, dir: Self::V3) -> Option<Hit<Self>>;
     /// Where the ray meets the surface at `hit`, as exactly as this precision allows.
     fn point(r: &Renderer, hit: &Hit<Self>, org: Self::V3, dir: Self::V3) -> Self::V3;
-    /// [`Trace::hit`] of each ray, written to `hits`.
-    fn hits(r: &Renderer, rays: &[(Self::V3, Self::V3)], hits: &mut [Option<Hit<Self>>]);
+    /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
+    fn hits(r: &Renderer, rays: &[(Self::V3, Self::V3)], hits: &mut [Option<Hit<Self>>]) {
+        one_by_one(r, rays, hits);
+    }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<Self>;
 }
 
@@ -131,10 +133,7 @@ impl Trace for f32 {
     }
     fn hits(r: &Renderer, rays: &[(Vec3, Vec3)], hits: &mut [Option<Hit<f32>>]) {
         if !r.packets {
-            for (&(o, d), hit) in rays.iter().zip(hits) {
-                *hit = Self::hit(r, o, d);
-            }
-            return;
+            return one_by_one(r, rays, hits);
         }
         let mut wide = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
@@ -160,13 +159,15 @@ impl Trace for f64 {
     fn point(_: &Renderer, hit: &Hit<f64>, org: DVec3, dir: DVec3) -> DVec3 {
         org + dir * hit.t
     }
-    fn hits(r: &Renderer, rays: &[(DVec3, DVec3)], hits: &mut [Option<Hit<f64>>]) {
-        for (&(o, d), hit) in rays.iter().zip(hits) {
-            *hit = Self::hit(r, o, d);
-        }
-    }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
         &r.shading64
+    }
+}
+
+/// [`Trace::hit`] of each ray in turn.
+fn one_by_one<R: Trace>(r: &Renderer, rays: &[(R::V3, R::V3)], hits: &mut [Option<Hit<R>>]) {
+    for (&(o, d), hit) in rays.iter().zip(hits) {
+        *hit = R::hit(r, o, d);
     }
 }
 
