@@ -355,6 +355,7 @@ impl<'a> Renderer<'a> {
                         layers: Vec::new(),
                         q: Vec::new(),
                         nearest: Vec::new(),
+                        span: NO_SPAN,
                     };
                 }
                 let r = match self.precision {
@@ -493,6 +494,7 @@ impl<'a> Renderer<'a> {
             rect,
             pixels,
             layers,
+            span: span(&q),
             q,
             nearest,
         }
@@ -694,13 +696,7 @@ impl<'a> Renderer<'a> {
     /// the image's samples, so no ray is traced twice).
     fn depth_range(&self, tiles: &[TileResult]) -> [f64; 2] {
         self.scene.depth_shading.range.unwrap_or_else(|| {
-            // `min` and `max` pass over the misses' NaN.
-            let span = |(lo, hi): (f32, f32), (l, h): (f32, f32)| (lo.min(l), hi.max(h));
-            let none = (f32::INFINITY, f32::NEG_INFINITY);
-            let (lo, hi) = tiles
-                .par_iter()
-                .map(|t| t.q.iter().fold(none, |s, &q| span(s, (q, q))))
-                .reduce(|| none, span);
+            let (lo, hi) = tiles.iter().map(|t| t.span).fold(NO_SPAN, union);
             [lo as f64, hi as f64]
         })
     }
@@ -826,6 +822,22 @@ struct TileResult {
     /// Per pixel in depth mode without layers (instead of `pixels`): the nearest hit's
     /// depth, `+inf` without one; else empty.
     nearest: Vec<f32>,
+    /// Depth mode: the least and greatest `q` of the tile's hits (`(+inf, -inf)` without
+    /// one), folded into a fitted range without another pass over `q`.
+    span: (f32, f32),
+}
+
+/// The span of no value: `union`'s identity.
+const NO_SPAN: (f32, f32) = (f32::INFINITY, f32::NEG_INFINITY);
+
+/// The smallest interval holding both.
+fn union((lo, hi): (f32, f32), (l, h): (f32, f32)) -> (f32, f32) {
+    (lo.min(l), hi.max(h))
+}
+
+/// The span of the values in `q`; `min` and `max` pass over the misses' NaN.
+fn span(q: &[f32]) -> (f32, f32) {
+    q.iter().fold(NO_SPAN, |s, &q| union(s, (q, q)))
 }
 
 /// Width of the left and height of the top quadrants of the components mosaic.
