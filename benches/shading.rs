@@ -1,6 +1,7 @@
 //! Shading kernel throughput: `shade` evaluations per second for 1, 4, 8 and 32 lights,
 //! each light type, Phong and Blinn, local and infinite viewer, with and without specular,
-//! and directional lights with Blinn's half vector computed per point or once (`prepare`).
+//! and directional lights with Blinn's half vector computed per point or once. Lights are
+//! made ready once (`Lights::new`, as the renderer does; `Lights::general` for "as given").
 //! Inputs are generated up front and black-boxed; one element is one surface point.
 //!
 //! `RAYLIT_BENCH_QUICK=1` shortens the measurement.
@@ -9,7 +10,7 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
-use raylit::shade::{prepare, shade, Emitter, Light, LightModel, Material, SpecularModel, Viewer};
+use raylit::shade::{Emitter, Light, LightModel, Lights, Material, SpecularModel, Viewer};
 
 mod support;
 use support::config;
@@ -103,8 +104,8 @@ struct Case {
     model: SpecularModel,
     local: bool,
     specular: bool,
-    /// Lights through `shade::prepare`, as the renderer passes them.
-    prepared: bool,
+    /// `Lights::new` (specialised, as the renderer makes them), else `Lights::general`.
+    specialised: bool,
 }
 
 fn case(name: &str, kind: Kind, lights: usize) -> Case {
@@ -115,7 +116,7 @@ fn case(name: &str, kind: Kind, lights: usize) -> Case {
         model: SpecularModel::Blinn,
         local: true,
         specular: true,
-        prepared: false,
+        specialised: true,
     }
 }
 
@@ -150,12 +151,12 @@ fn cases() -> Vec<(&'static str, Vec<Case>)> {
             ..case("without", Kind::Point, 4)
         },
     ];
-    let infinite = |name: &str, prepared| Case {
+    let infinite = |name: &str, specialised| Case {
         local: false,
-        prepared,
+        specialised,
         ..case(name, Kind::Directional, 4)
     };
-    let by_preparation = vec![infinite("as given", false), infinite("prepared", true)];
+    let by_preparation = vec![infinite("general", false), infinite("specialised", true)];
     vec![
         ("shade/lights (point, blinn, local)", by_count),
         ("shade/light_type (4 lights)", by_type),
@@ -187,20 +188,19 @@ fn bench(c: &mut Criterion) {
                 },
                 specular_model: cs.model,
             };
-            let lights = if cs.prepared {
-                prepare(&lights, &model)
+            let lights = if cs.specialised {
+                Lights::new(&lights, &model)
             } else {
-                lights
+                Lights::general(&lights, &model)
             };
             group.bench_function(&cs.name, |b| {
                 b.iter(|| {
                     let mut sum = Vec3::ZERO;
                     for &(p, n) in black_box(&pts) {
-                        let c = shade(
+                        let c = black_box(&lights).shade(
                             black_box(p),
                             black_box(n),
                             black_box(&material),
-                            black_box(&lights),
                             black_box(&model),
                         );
                         sum += c.total();

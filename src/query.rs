@@ -9,7 +9,7 @@ use crate::modes::FogDistance;
 use crate::real::{Real, Vector};
 use crate::render::Shading;
 use crate::scene::Scene;
-use crate::shade::{shade, Components, Viewer};
+use crate::shade::{Components, Viewer};
 
 /// One input line.
 #[derive(Debug, Deserialize)]
@@ -87,11 +87,10 @@ impl<'a, R: Real + Serialize> Shader<'a, R> {
         let back = q.back && self.scene.shading.two_sided;
         let material = &self.shading.materials[index][back as usize];
         let n = if back { -n } else { n };
-        let c: Components<R> = shade(
+        let c: Components<R> = self.shading.lights.shade(
             R::V3::of(p.to_array()),
             R::V3::of(n.to_array()),
             material,
-            &self.shading.lights,
             &self.shading.model,
         );
         let alpha = material.alpha;

@@ -3,14 +3,18 @@
 //! code it checks.
 
 use std::fmt::Debug;
-use std::ops::{Add, Index, Mul, Neg, Sub};
+use std::ops::{Add, BitAnd, BitOr, Div, Index, Mul, Neg, Not, Sub};
 
-use glam::{DVec3, Vec3, Vec3A};
+use glam::{BVec4, BVec4A, DVec3, DVec4, Vec3, Vec3A, Vec4};
 
 /// A float precision: `f32` or `f64`, with its 3-vector type from glam.
 pub trait Real: num_traits::Float + Debug + Send + Sync + 'static {
     /// The glam 3-vector of this precision (`Vec3` or `DVec3`).
     type V3: Vector<Self>;
+    /// Four lanes of this precision (`Vec4` or `DVec4`).
+    type V4: Lanes<Self>;
+    /// One lane of this precision: the scalar as [`Lanes`].
+    type V1: Lanes<Self>;
     /// Converts from f64, rounding to nearest.
     fn of(x: f64) -> Self;
     /// Widens to f64 (exact).
@@ -45,9 +49,11 @@ pub trait Vector<R>:
 }
 
 macro_rules! impl_real {
-    ($r:ty, $v:ty) => {
+    ($r:ty, $v:ty, $v4:ty, $m:ty) => {
         impl Real for $r {
             type V3 = $v;
+            type V4 = $v4;
+            type V1 = One<$r>;
             #[inline(always)]
             fn of(x: f64) -> Self {
                 x as $r
@@ -58,6 +64,8 @@ macro_rules! impl_real {
             }
         }
         impl_vector!($r, $v);
+        impl_lanes!($r, $v4, $m);
+        impl_one!($r);
     };
 }
 
@@ -89,6 +97,220 @@ macro_rules! impl_vector {
     };
 }
 
-impl_real!(f32, Vec3);
-impl_real!(f64, DVec3);
+/// Values side by side, the lanes that [`crate::shade::Lights`] evaluates lights in: four
+/// (glam's `Vec4`, SIMD, for f32; `DVec4` for f64) or one ([`One`]). Every operation is
+/// lane by lane and rounds as the scalar one does.
+pub trait Lanes<R>:
+    Copy
+    + Debug
+    + Send
+    + Sync
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// One boolean per lane.
+    type Mask: Copy
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
+    /// The number of lanes.
+    const N: usize;
+    /// `x` in every lane.
+    fn splat(x: R) -> Self;
+    /// Lane `i` is `f(i)`.
+    fn from_fn(f: impl FnMut(usize) -> R) -> Self;
+    /// Lane `i`, `< N`.
+    fn lane(self, i: usize) -> R;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// The lesser (either where a lane is NaN).
+    fn min(self, other: Self) -> Self;
+    /// The greater (either where a lane is NaN).
+    fn max(self, other: Self) -> Self;
+    /// `self > other` (false for NaN).
+    fn gt(self, other: Self) -> Self::Mask;
+    /// `self >= other` (false for NaN).
+    fn ge(self, other: Self) -> Self::Mask;
+    /// Neither infinite nor NaN.
+    fn finite(self) -> Self::Mask;
+    /// `yes` where `mask`, else `no`.
+    fn select(mask: Self::Mask, yes: Self, no: Self) -> Self;
+    /// Whether every lane of `mask` is set.
+    fn all(mask: Self::Mask) -> bool;
+    /// Whether some lane of `mask` is set.
+    fn any(mask: Self::Mask) -> bool;
+    /// The sum of the four lanes.
+    fn sum(self) -> R;
+}
+
+macro_rules! impl_lanes {
+    ($r:ty, $v:ty, $m:ty) => {
+        impl Lanes<$r> for $v {
+            type Mask = $m;
+            const N: usize = 4;
+            #[inline(always)]
+            fn splat(x: $r) -> Self {
+                <$v>::splat(x)
+            }
+            #[inline(always)]
+            fn from_fn(f: impl FnMut(usize) -> $r) -> Self {
+                <$v>::from_array(std::array::from_fn(f))
+            }
+            #[inline(always)]
+            fn lane(self, i: usize) -> $r {
+                self[i]
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$v>::sqrt(self)
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                <$v>::min(self, other)
+            }
+            #[inline(always)]
+            fn max(self, other: Self) -> Self {
+                <$v>::max(self, other)
+            }
+            #[inline(always)]
+            fn gt(self, other: Self) -> $m {
+                self.cmpgt(other)
+            }
+            #[inline(always)]
+            fn ge(self, other: Self) -> $m {
+                self.cmpge(other)
+            }
+            #[inline(always)]
+            fn finite(self) -> $m {
+                self.is_finite_mask()
+            }
+            #[inline(always)]
+            fn select(mask: $m, yes: Self, no: Self) -> Self {
+                <$v>::select(mask, yes, no)
+            }
+            #[inline(always)]
+            fn all(mask: $m) -> bool {
+                mask.all()
+            }
+            #[inline(always)]
+            fn any(mask: $m) -> bool {
+                mask.any()
+            }
+            #[inline(always)]
+            fn sum(self) -> $r {
+                self.element_sum()
+            }
+        }
+    };
+}
+
+/// One value as [`Lanes`]: the scalar code of the lane-wise equations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct One<R>(pub R);
+
+macro_rules! impl_one {
+    ($r:ty) => {
+        impl Add for One<$r> {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                One(self.0 + o.0)
+            }
+        }
+        impl Sub for One<$r> {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                One(self.0 - o.0)
+            }
+        }
+        impl Mul for One<$r> {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                One(self.0 * o.0)
+            }
+        }
+        impl Div for One<$r> {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                One(self.0 / o.0)
+            }
+        }
+        impl Neg for One<$r> {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                One(-self.0)
+            }
+        }
+        impl Lanes<$r> for One<$r> {
+            type Mask = bool;
+            const N: usize = 1;
+            #[inline(always)]
+            fn splat(x: $r) -> Self {
+                One(x)
+            }
+            #[inline(always)]
+            fn from_fn(mut f: impl FnMut(usize) -> $r) -> Self {
+                One(f(0))
+            }
+            #[inline(always)]
+            fn lane(self, _: usize) -> $r {
+                self.0
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                One(self.0.sqrt())
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                One(self.0.min(other.0))
+            }
+            #[inline(always)]
+            fn max(self, other: Self) -> Self {
+                One(self.0.max(other.0))
+            }
+            #[inline(always)]
+            fn gt(self, other: Self) -> bool {
+                self.0 > other.0
+            }
+            #[inline(always)]
+            fn ge(self, other: Self) -> bool {
+                self.0 >= other.0
+            }
+            #[inline(always)]
+            fn finite(self) -> bool {
+                self.0.is_finite()
+            }
+            #[inline(always)]
+            fn select(mask: bool, yes: Self, no: Self) -> Self {
+                if mask {
+                    yes
+                } else {
+                    no
+                }
+            }
+            #[inline(always)]
+            fn all(mask: bool) -> bool {
+                mask
+            }
+            #[inline(always)]
+            fn any(mask: bool) -> bool {
+                mask
+            }
+            #[inline(always)]
+            fn sum(self) -> $r {
+                self.0
+            }
+        }
+    };
+}
+
+impl_real!(f32, Vec3, Vec4, BVec4A);
+impl_real!(f64, DVec3, DVec4, BVec4);
 impl_vector!(f32, Vec3A);

@@ -14,7 +14,7 @@ use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint, PACKET};
 use crate::modes::{DepthQuantity, FogDistance};
 use crate::real::{Real, Vector};
 use crate::scene::{LightDesc, Scene};
-use crate::shade::{prepare, shade, Light, LightModel, Material, Viewer};
+use crate::shade::{Light, LightModel, Lights, Material, Viewer};
 
 /// What a pixel shows.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, clap::ValueEnum)]
@@ -51,7 +51,7 @@ pub enum Precision {
 /// Lights, light model and materials in one precision, relative to the eye: what the
 /// renderer and the shading query evaluate [`shade`] with.
 pub(crate) struct Shading<R: Real> {
-    pub(crate) lights: Vec<Light<R>>,
+    pub(crate) lights: Lights<R>,
     pub(crate) model: LightModel<R>,
     pub(crate) materials: Vec<[Material<R>; 2]>,
 }
@@ -84,7 +84,7 @@ impl<R: Real> Shading<R> {
             specular_model: s.model,
         };
         Shading {
-            lights: prepare(&lights, &model),
+            lights: Lights::new(&lights, &model),
             model,
             materials: scene
                 .materials
@@ -608,7 +608,7 @@ impl<'a> Renderer<'a> {
         let mut components = [Vec3::ZERO; 4];
         let rgb = match shading.mode {
             Mode::Lit | Mode::Components => {
-                let mut c = shade(sp.p, n, &material, &prepared.lights, &prepared.model);
+                let mut c = prepared.lights.shade(sp.p, n, &material, &prepared.model);
                 if let Some(t) = texel {
                     let t = R::V3::of(t.truncate().as_dvec3().to_array());
                     c = c.modulate(t, shading.separate_specular);

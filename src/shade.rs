@@ -4,7 +4,7 @@
 //! type ([`Real`]): the renderer uses it in `f32`, the reference in `f64`, and the shading
 //! query in either. Everything is in world space; colours are linear RGB.
 
-use crate::real::{Real, Vector};
+use crate::real::{Lanes, Real, Vector};
 
 /// Which specular term: the classic Phong `(V.R)^n` or OpenGL's Blinn `(N.H)^n`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -60,16 +60,6 @@ pub enum Emitter<R: Real> {
     Directional {
         /// Unit vector towards the light.
         to_light: R::V3,
-    },
-    /// A directional light seen by a viewer at infinity: `L`, and Blinn's `H = L + V` and
-    /// `|H|`, the same at every point, computed once ([`prepare`]).
-    DirectionalHalf {
-        /// Unit vector towards the light.
-        to_light: R::V3,
-        /// `L + V`, not normalised.
-        half: R::V3,
-        /// `|L + V|`.
-        half_length: R,
     },
     /// A point light (also a spot light with cutoff 180, which is the same thing).
     Point {
@@ -151,39 +141,9 @@ impl<R: Real> Components<R> {
     }
 }
 
-/// `lights` as [`shade`] evaluates them fastest under `model`, with the same results bit
-/// for bit: with a viewer at infinity and Blinn's model, a directional light's half vector
-/// is computed here once instead of at every point.
-#[must_use]
-pub fn prepare<R: Real>(lights: &[Light<R>], model: &LightModel<R>) -> Vec<Light<R>> {
-    lights
-        .iter()
-        .map(
-            |light| match (light.emitter, model.viewer, model.specular_model) {
-                (Emitter::Directional { to_light }, Viewer::Infinite(v), SpecularModel::Blinn) => {
-                    let half = to_light + v;
-                    Light {
-                        emitter: Emitter::DirectionalHalf {
-                            to_light,
-                            half,
-                            half_length: half.length(),
-                        },
-                        ..*light
-                    }
-                }
-                _ => *light,
-            },
-        )
-        .collect()
-}
-
-/// Shades point `p` with unit normal `n` (world space) under `lights`.
-///
-/// Preconditions: `n` is unit length; with a local viewer, `p` is not the eye. The hard
-/// cases of `lighting.md` are answered here: `0^0 = 1`, dot products are clamped to at
-/// most 1 before a power, a light at `p` gives only its ambient term (point lights with
-/// `kc > 0`) or nothing, and the result is finite for finite input.
-#[inline]
+/// Shades point `p` with unit normal `n` (world space) under `lights`: [`Lights::shade`]
+/// of `Lights::new(lights, model)`. To shade many points under the same lights, make the
+/// [`Lights`] once.
 #[must_use]
 pub fn shade<R: Real>(
     p: R::V3,
@@ -192,119 +152,440 @@ pub fn shade<R: Real>(
     lights: &[Light<R>],
     model: &LightModel<R>,
 ) -> Components<R> {
-    let zero = R::zero();
-    let one = R::one();
-    let v = match model.viewer {
-        Viewer::Local(eye) => {
-            let d = eye - p;
-            d * (one / d.length())
-        }
-        Viewer::Infinite(v) => v,
-    };
-    let mut c: Components<R> = Components {
-        emission: material.emission,
-        ambient: material.ambient * model.ambient,
-        diffuse: R::V3::ZERO,
-        specular: R::V3::ZERO,
-    };
-    // A material without specular never needs V, R or H.
-    let specular = material.specular.to_array() != [zero; 3];
-    for light in lights {
-        let (l, scale) = match light.emitter {
-            Emitter::Directional { to_light } | Emitter::DirectionalHalf { to_light, .. } => {
-                (to_light, one)
-            }
-            Emitter::Point { position } | Emitter::Spot { position, .. } => {
-                let to = position - p;
-                let (d, l) = distance_and_direction::<R>(to);
-                let [kc, kl, kq] = light.attenuation;
-                if d <= zero || !is_finite::<R>(l) {
-                    // The light is at the point: L is undefined, only ambient remains.
-                    if matches!(light.emitter, Emitter::Point { .. }) && kc > zero {
-                        let att = (one / kc).min(R::max_value());
-                        c.ambient = c.ambient + material.ambient * light.ambient * att;
-                    }
-                    continue;
-                }
-                // kl = kq = 0 (e.g. OpenGL's [1, 0, 0]): no distance terms; same value.
-                let att = if kl == zero && kq == zero {
-                    one / kc
-                } else {
-                    one / (kc + kl * d + kq * d * d)
-                }
-                // A denominator that underflows would give inf, and 0 * inf = NaN.
-                .min(R::max_value());
-                let spot = match light.emitter {
-                    Emitter::Spot {
-                        axis,
-                        cos_cutoff,
-                        exponent,
-                        ..
-                    } => {
-                        let t = -l.dot(axis);
-                        if t < cos_cutoff {
-                            continue;
-                        }
-                        power(t.min(one), exponent)
-                    }
-                    _ => one,
-                };
-                (l, att * spot)
-            }
-        };
-        c.ambient = c.ambient + material.ambient * light.ambient * scale;
-        let n_dot_l = n.dot(l);
-        if n_dot_l > zero {
-            c.diffuse = c.diffuse + material.diffuse * light.diffuse * (n_dot_l * scale);
-            if !specular {
-                continue;
-            }
-            let base = match model.specular_model {
-                SpecularModel::Phong => {
-                    let r = n * (n_dot_l + n_dot_l) - l;
-                    v.dot(r)
-                }
-                SpecularModel::Blinn => {
-                    let (h, len) = match light.emitter {
-                        Emitter::DirectionalHalf {
-                            half, half_length, ..
-                        } => (half, half_length),
-                        _ => {
-                            let h = l + v;
-                            (h, h.length())
-                        }
-                    };
-                    if len > zero {
-                        n.dot(h) / len
-                    } else {
-                        zero
-                    }
-                }
-            };
-            let spec = power(base.max(zero).min(one), material.shininess);
-            c.specular = c.specular + material.specular * light.specular * (spec * scale);
-        }
+    Lights::new(lights, model).shade(p, n, material, model)
+}
+
+/// Lights made ready for [`Lights::shade`]: grouped by kind into fours, each group's
+/// values side by side, so that four lights are evaluated at once (SIMD lanes in f32). A
+/// kind's one light left over is evaluated alone, in the same equations on one lane.
+#[derive(Clone, Debug)]
+pub struct Lights<R: Real> {
+    fours: Vec<Group<R, R::V4>>,
+    ones: Vec<Group<R, R::V1>>,
+}
+
+/// What the lights of a group are; the group evaluates only what its kind needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Directional,
+    /// Directional under Blinn's model and a viewer at infinity: `H` is the same at every
+    /// point, computed once.
+    DirectionalHalf,
+    Point,
+    Spot,
+}
+
+/// Lights of one kind, one per lane. Lanes beyond the lights repeat light 0 with black
+/// colours: they add exact zeros.
+#[derive(Clone, Copy, Debug)]
+struct Group<R: Real, L: Lanes<R>> {
+    kind: Kind,
+    /// Lights in use.
+    count: usize,
+    /// Directional: the unit `L`; point and spot: the position. `[x, y, z]`.
+    at: [L; 3],
+    /// `DirectionalHalf`: `H = L + V` (not normalised) and `|H|`.
+    half: [L; 3],
+    half_length: L,
+    /// `a_cl`, `d_cl`, `s_cl`, each `[r, g, b]`.
+    ambient: [L; 3],
+    diffuse: [L; 3],
+    specular: [L; 3],
+    /// `kc`, `kl`, `kq`.
+    attenuation: [L; 3],
+    /// Whether some light of the group has `kl` or `kq` non-zero (else `att = 1 / kc`).
+    distance_terms: bool,
+    /// The ambient factor of a point light at the shaded point: `1 / kc` (at most the
+    /// largest float) where `kc > 0`, else 0; 0 for spots.
+    ambient_at_light: L,
+    /// Spot: unit axis `S`, `cos(cutoff)`, exponent `x`, and `Some(x)` when all share it.
+    axis: [L; 3],
+    cos_cutoff: L,
+    exponent: L,
+    shared_exponent: Option<Exponent<R>>,
+}
+
+impl<R: Real> Lights<R> {
+    /// `lights` for shading under `model`, specialised: with Blinn's model and a viewer at
+    /// infinity a directional light's half vector is computed here once, and a group of
+    /// lights whose `kl` and `kq` are all zero skips the distance terms. The results are
+    /// those of [`Lights::general`] bit for bit.
+    #[must_use]
+    pub fn new(lights: &[Light<R>], model: &LightModel<R>) -> Self {
+        Self::build(lights, model, true)
     }
-    // Absurd attenuations (a denominator of 1e-40) can exceed the float range: saturate.
-    Components {
-        emission: c.emission,
-        ambient: saturate::<R>(c.ambient),
-        diffuse: saturate::<R>(c.diffuse),
-        specular: saturate::<R>(c.specular),
+
+    /// `lights` evaluated without specialisation: every directional light computes `H`
+    /// per point, every point and spot light its distance terms.
+    #[must_use]
+    pub fn general(lights: &[Light<R>], model: &LightModel<R>) -> Self {
+        Self::build(lights, model, false)
+    }
+
+    /// How many lights have Blinn's half vector computed once.
+    #[must_use]
+    pub fn precomputed_halves(&self) -> usize {
+        let fours = self
+            .fours
+            .iter()
+            .filter(|g| g.kind == Kind::DirectionalHalf);
+        let ones = self.ones.iter().filter(|g| g.kind == Kind::DirectionalHalf);
+        fours.map(|g| g.count).sum::<usize>() + ones.map(|g| g.count).sum::<usize>()
+    }
+
+    fn build(lights: &[Light<R>], model: &LightModel<R>, specialise: bool) -> Self {
+        let viewer_at_infinity = match model.viewer {
+            Viewer::Infinite(v) if specialise && model.specular_model == SpecularModel::Blinn => {
+                Some(v)
+            }
+            _ => None,
+        };
+        let kind = |l: &Light<R>| match l.emitter {
+            Emitter::Directional { .. } if viewer_at_infinity.is_some() => Kind::DirectionalHalf,
+            Emitter::Directional { .. } => Kind::Directional,
+            Emitter::Point { .. } => Kind::Point,
+            Emitter::Spot { .. } => Kind::Spot,
+        };
+        let (mut fours, mut ones) = (Vec::new(), Vec::new());
+        for k in [
+            Kind::DirectionalHalf,
+            Kind::Directional,
+            Kind::Point,
+            Kind::Spot,
+        ] {
+            let of_kind: Vec<&Light<R>> = lights.iter().filter(|l| kind(l) == k).collect();
+            for group in of_kind.chunks(4) {
+                if group.len() == 1 {
+                    ones.push(Group::new(k, group, viewer_at_infinity, specialise));
+                } else {
+                    fours.push(Group::new(k, group, viewer_at_infinity, specialise));
+                }
+            }
+        }
+        Lights { fours, ones }
+    }
+
+    /// The local illumination sum at point `p` with unit normal `n` (world space).
+    ///
+    /// Preconditions: `n` is unit length; with a local viewer, `p` is not the eye. The hard
+    /// cases of `lighting.md` are answered here: `0^0 = 1`, dot products are clamped to at
+    /// most 1 before a power, a light at `p` gives only its ambient term (point lights with
+    /// `kc > 0`) or nothing, and the result is finite for finite input.
+    #[inline]
+    #[must_use]
+    pub fn shade(
+        &self,
+        p: R::V3,
+        n: R::V3,
+        material: &Material<R>,
+        model: &LightModel<R>,
+    ) -> Components<R> {
+        let zero = R::zero();
+        // A material without specular never needs V, R or H.
+        let specular = material.specular.to_array() != [zero; 3];
+        let v = match model.viewer {
+            Viewer::Local(eye) if specular => {
+                let d = eye - p;
+                d * (R::one() / d.length())
+            }
+            Viewer::Infinite(v) => v,
+            Viewer::Local(_) => R::V3::ZERO,
+        };
+        let specular = specular.then(|| (model.specular_model, Exponent::of(material.shininess)));
+        // Sums over the lights of each light colour times its factor: ambient, diffuse,
+        // specular, each [r, g, b].
+        let mut sums = [[zero; 3]; 3];
+        if !self.fours.is_empty() {
+            sums = sum_over_fours(&self.fours, p, n, v, specular);
+        }
+        if !self.ones.is_empty() {
+            let ones = sum_over(&self.ones, p, n, v, specular);
+            sums = std::array::from_fn(|i| std::array::from_fn(|k| sums[i][k] + ones[i][k]));
+        }
+        // Absurd attenuations can exceed the float range: saturate before the material
+        // colour multiplies (0 * inf would be NaN).
+        let [ambient, diffuse, specular] = sums.map(|[r, g, b]| saturate::<R>(R::V3::new(r, g, b)));
+        Components {
+            emission: material.emission,
+            ambient: saturate::<R>(material.ambient * model.ambient + material.ambient * ambient),
+            diffuse: saturate::<R>(material.diffuse * diffuse),
+            specular: saturate::<R>(material.specular * specular),
+        }
     }
 }
 
-/// `x^n` for `x` in `[0, 1]` and `n >= 0`: by repeated multiplication when `n` is a whole
-/// number up to 128 (OpenGL's range of shininess and spot exponents; several times faster
-/// than `powf`), else `powf`. Repeated squaring errs by up to about `n` roundings relative
-/// (7.6e-6 at 128), as much as the rounding of `x` itself is amplified by the power, and
-/// within lighting.md's tolerance `1e-5 max(1, n / 32)`. `0^0 = 1` either way.
+/// [`sum_over`] four lanes wide; not inlined (inlined, the loop measured slower).
+#[inline(never)]
+fn sum_over_fours<R: Real>(
+    groups: &[Group<R, R::V4>],
+    p: R::V3,
+    n: R::V3,
+    v: R::V3,
+    specular: Option<(SpecularModel, Exponent<R>)>,
+) -> [[R; 3]; 3] {
+    sum_over(groups, p, n, v, specular)
+}
+
+/// Over `groups` at point `p`, normal `n`, viewer direction `v`: the sums of each light
+/// colour times its factor (ambient, diffuse, specular, each `[r, g, b]`).
+#[inline(always)]
+fn sum_over<R: Real, L: Lanes<R>>(
+    groups: &[Group<R, L>],
+    p: R::V3,
+    n: R::V3,
+    v: R::V3,
+    specular: Option<(SpecularModel, Exponent<R>)>,
+) -> [[R; 3]; 3] {
+    let x = Point::<R, L>::new(p, n, v, specular);
+    let mut sums = [[L::splat(R::zero()); 3]; 3];
+    for group in groups {
+        group.add(&x, &mut sums);
+    }
+    sums.map(|s| s.map(L::sum))
+}
+
+/// The shaded point, its normal and `V` in every lane, and the specular model and
+/// shininess when the material has specular.
+struct Point<R: Real, L: Lanes<R>> {
+    p: [L; 3],
+    n: [L; 3],
+    v: [L; 3],
+    specular: Option<(SpecularModel, Exponent<R>)>,
+}
+
+impl<R: Real, L: Lanes<R>> Point<R, L> {
+    #[inline(always)]
+    fn new(p: R::V3, n: R::V3, v: R::V3, specular: Option<(SpecularModel, Exponent<R>)>) -> Self {
+        let lanes = |v: R::V3| v.to_array().map(L::splat);
+        Point {
+            p: lanes(p),
+            n: lanes(n),
+            v: lanes(v),
+            specular,
+        }
+    }
+}
+
+impl<R: Real, L: Lanes<R>> Group<R, L> {
+    fn new(
+        kind: Kind,
+        lights: &[&Light<R>],
+        viewer_at_infinity: Option<R::V3>,
+        specialise: bool,
+    ) -> Self {
+        let zero = R::zero();
+        // Lane i: light i, or light 0 with black colours.
+        let light = |i: usize| match lights.get(i) {
+            Some(&&l) => l,
+            None => Light {
+                ambient: R::V3::ZERO,
+                diffuse: R::V3::ZERO,
+                specular: R::V3::ZERO,
+                ..*lights[0]
+            },
+        };
+        let scalar = |f: &dyn Fn(&Light<R>) -> R| L::from_fn(|i| f(&light(i)));
+        let vector = |f: &dyn Fn(&Light<R>) -> R::V3| [0, 1, 2].map(|k| scalar(&|l| f(l)[k]));
+        let spot = |l: &Light<R>| match l.emitter {
+            Emitter::Spot {
+                axis,
+                cos_cutoff,
+                exponent,
+                ..
+            } => (axis, cos_cutoff, exponent),
+            _ => (R::V3::ZERO, zero, zero),
+        };
+        let at = vector(&|l| match l.emitter {
+            Emitter::Directional { to_light } => to_light,
+            Emitter::Point { position } | Emitter::Spot { position, .. } => position,
+        });
+        let (half, half_length) = match viewer_at_infinity {
+            Some(v) if kind == Kind::DirectionalHalf => {
+                let v = v.to_array().map(L::splat);
+                let h = [0, 1, 2].map(|k| at[k] + v[k]);
+                (h, length(h))
+            }
+            _ => ([L::splat(zero); 3], L::splat(zero)),
+        };
+        let exponent = scalar(&|l| spot(l).2);
+        let shared = (0..L::N).all(|i| exponent.lane(i) == exponent.lane(0));
+        let distance_terms = !specialise
+            || lights
+                .iter()
+                .any(|l| l.attenuation[1] != zero || l.attenuation[2] != zero);
+        Group {
+            kind,
+            count: lights.len(),
+            at,
+            half,
+            half_length,
+            ambient: vector(&|l| l.ambient),
+            diffuse: vector(&|l| l.diffuse),
+            specular: vector(&|l| l.specular),
+            attenuation: [0, 1, 2].map(|k| scalar(&|l| l.attenuation[k])),
+            distance_terms,
+            ambient_at_light: scalar(&|l| {
+                let kc = l.attenuation[0];
+                if kind == Kind::Point && kc > zero {
+                    (R::one() / kc).min(R::max_value())
+                } else {
+                    zero
+                }
+            }),
+            axis: vector(&|l| spot(l).0),
+            cos_cutoff: scalar(&|l| spot(l).1),
+            exponent,
+            shared_exponent: shared.then(|| Exponent::of(exponent.lane(0))),
+        }
+    }
+
+    /// Adds the group's terms at `x` to `sums` (ambient, diffuse, specular; each light
+    /// colour times its factor, per lane).
+    #[inline(always)]
+    fn add(&self, x: &Point<R, L>, sums: &mut [[L; 3]; 3]) {
+        let zero = L::splat(R::zero());
+        let one = L::splat(R::one());
+        // L, the factor `att spot` of all three terms, and whether the light is at the
+        // point (L undefined: only a point light's ambient term remains).
+        let (l, scale, at_light) = match self.kind {
+            Kind::Directional | Kind::DirectionalHalf => (self.at, one, None),
+            Kind::Point | Kind::Spot => {
+                let to = [0, 1, 2].map(|k| self.at[k] - x.p[k]);
+                let (d, l) = distance_and_direction(to);
+                let [kc, kl, kq] = self.attenuation;
+                let finite = l[0].finite() & l[1].finite() & l[2].finite();
+                let at_light = !(d.gt(zero) & finite);
+                // kl = kq = 0 (e.g. OpenGL's [1, 0, 0]): no distance terms; same value.
+                let att = if self.distance_terms {
+                    one / (kc + kl * d + kq * d * d)
+                } else {
+                    one / kc
+                }
+                // A denominator that underflows would give inf, and 0 * inf = NaN.
+                .min(L::splat(R::max_value()));
+                let scale = if self.kind == Kind::Spot {
+                    let t = -dot(l, self.axis);
+                    let inside = t.ge(self.cos_cutoff);
+                    let t = t.min(one);
+                    let spot = match self.shared_exponent {
+                        Some(e) => power_lanes(t, e),
+                        None => L::from_fn(|i| power(t.lane(i), self.exponent.lane(i))),
+                    };
+                    att * L::select(inside, spot, zero)
+                } else {
+                    att
+                };
+                (l, L::select(at_light, zero, scale), Some(at_light))
+            }
+        };
+        let ambient_scale = match at_light {
+            Some(at) => L::select(at, self.ambient_at_light, scale),
+            None => scale,
+        };
+        let n_dot_l = dot(x.n, l);
+        accumulate(&mut sums[0], self.ambient, ambient_scale);
+        let lit = match at_light {
+            Some(at) => n_dot_l.gt(zero) & !at,
+            None => n_dot_l.gt(zero),
+        };
+        if !L::any(lit) {
+            // No diffuse or specular term: every one would add zero.
+            return;
+        }
+        let diffuse = L::select(lit, n_dot_l * scale, zero);
+        accumulate(&mut sums[1], self.diffuse, diffuse);
+        let Some((model, shininess)) = x.specular else {
+            return;
+        };
+        let base = match model {
+            SpecularModel::Phong => {
+                let twice = n_dot_l + n_dot_l;
+                let r = [0, 1, 2].map(|k| x.n[k] * twice - l[k]);
+                dot(x.v, r)
+            }
+            SpecularModel::Blinn => {
+                let (h, len) = if self.kind == Kind::DirectionalHalf {
+                    (self.half, self.half_length)
+                } else {
+                    let h = [0, 1, 2].map(|k| l[k] + x.v[k]);
+                    (h, length(h))
+                };
+                L::select(len.gt(zero), dot(x.n, h) / len, zero)
+            }
+        };
+        let spec = power_lanes(base.max(zero).min(one), shininess);
+        let spec = L::select(lit, spec * scale, zero);
+        accumulate(&mut sums[2], self.specular, spec);
+    }
+}
+
+/// `sum += color * factor`, per channel and lane.
+#[inline(always)]
+fn accumulate<R, L: Lanes<R>>(sum: &mut [L; 3], color: [L; 3], factor: L) {
+    for (s, c) in sum.iter_mut().zip(color) {
+        *s = *s + c * factor;
+    }
+}
+
+/// `a . b` per lane, summed x, y, z in that order.
+#[inline(always)]
+fn dot<R, L: Lanes<R>>(a: [L; 3], b: [L; 3]) -> L {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn length<R, L: Lanes<R>>(v: [L; 3]) -> L {
+    dot(v, v).sqrt()
+}
+
+/// An exponent `n >= 0` of [`power`]: how the power is taken.
+#[derive(Clone, Copy, Debug)]
+enum Exponent<R> {
+    /// A whole number up to 128 (OpenGL's range of shininess and spot exponents).
+    Whole(u32),
+    /// Any other.
+    Real(R),
+}
+
+impl<R: Real> Exponent<R> {
+    #[inline(always)]
+    fn of(n: R) -> Self {
+        match n.to_u32() {
+            Some(k) if k <= 128 && R::of(f64::from(k)) == n => Exponent::Whole(k),
+            _ => Exponent::Real(n),
+        }
+    }
+}
+
+/// `x^n` for `x` in `[0, 1]` and `n >= 0`: by repeated squaring when `n` is a whole number
+/// up to 128 (several times faster than `powf`), else `powf`. Repeated squaring errs by up
+/// to about `n` roundings relative (7.6e-6 at 128), as much as the rounding of `x` itself
+/// is amplified by the power, and within lighting.md's tolerance `1e-5 max(1, n / 32)`.
+/// `0^0 = 1` either way.
 #[inline(always)]
 fn power<R: Real>(x: R, n: R) -> R {
-    if n <= R::of(128.0) && n == n.floor() {
-        x.powi(n.to_i32().unwrap_or(0))
-    } else {
-        x.powf(n)
+    power_lanes(R::V1::splat(x), Exponent::of(n)).lane(0)
+}
+
+/// [`power`] in each lane, with the same exponent.
+#[inline(always)]
+fn power_lanes<R: Real, L: Lanes<R>>(x: L, n: Exponent<R>) -> L {
+    match n {
+        Exponent::Whole(mut k) => {
+            // Right to left binary powering.
+            let (mut result, mut square) = (L::splat(R::one()), x);
+            while k > 0 {
+                if k & 1 == 1 {
+                    result = result * square;
+                }
+                k >>= 1;
+                if k > 0 {
+                    square = square * square;
+                }
+            }
+            result
+        }
+        Exponent::Real(n) => L::from_fn(|i| x.lane(i).powf(n)),
     }
 }
 
@@ -316,33 +597,213 @@ fn saturate<R: Real>(v: R::V3) -> R::V3 {
     R::V3::new(x.min(m), y.min(m), z.min(m))
 }
 
-/// `|v|` and `v / |v|`, also where squaring the components would overflow or underflow
-/// (the common case costs one comparison more than the plain formula).
+/// Per lane `|v|` and `v / |v|`, also where squaring the components would overflow or
+/// underflow (then lane by lane; the common case costs two comparisons more than the plain
+/// formula).
 #[inline(always)]
-fn distance_and_direction<R: Real>(v: R::V3) -> (R, R::V3) {
-    let d = v.length();
-    if d.is_normal() && d < R::max_value() {
-        return (d, v * (R::one() / d));
+fn distance_and_direction<R: Real, L: Lanes<R>>(v: [L; 3]) -> (L, [L; 3]) {
+    let d = length(v);
+    let regular = d.ge(L::splat(R::min_positive_value())) & !d.ge(L::splat(R::max_value()));
+    if L::all(regular) {
+        let inverse = L::splat(R::one()) / d;
+        return (d, v.map(|c| c * inverse));
     }
-    let [x, y, z] = v.to_array();
-    let scale = x.abs().max(y.abs()).max(z.abs());
-    if scale == R::zero() || !scale.is_finite() {
-        return (scale, R::V3::ZERO);
-    }
-    let unit = v * (R::one() / scale);
-    let len = unit.length();
-    (scale * len, unit * (R::one() / len))
+    lane_by_lane(v, d)
 }
 
-#[inline(always)]
-fn is_finite<R: Real>(v: R::V3) -> bool {
-    let [x, y, z] = v.to_array();
-    x.is_finite() && y.is_finite() && z.is_finite()
+/// [`distance_and_direction`] where some lane's length is not a normal float below the
+/// largest.
+#[cold]
+#[inline(never)]
+fn lane_by_lane<R: Real, L: Lanes<R>>(v: [L; 3], d: L) -> (L, [L; 3]) {
+    let lanes: [(R, [R; 3]); 4] = std::array::from_fn(|i| {
+        let i = i.min(L::N - 1);
+        scaled_distance_and_direction(v.map(|c| c.lane(i)), d.lane(i))
+    });
+    (
+        L::from_fn(|i| lanes[i].0),
+        [0, 1, 2].map(|k| L::from_fn(|i| lanes[i].1[k])),
+    )
+}
+
+/// One lane of [`distance_and_direction`] given its plain length `d`: where `d` is not a
+/// normal float below the largest, scaled by the largest component first.
+fn scaled_distance_and_direction<R: Real>(v: [R; 3], d: R) -> (R, [R; 3]) {
+    if d.is_normal() && d < R::max_value() {
+        return (d, v.map(|c| c * (R::one() / d)));
+    }
+    let [x, y, z] = v;
+    let scale = x.abs().max(y.abs()).max(z.abs());
+    if scale == R::zero() || !scale.is_finite() {
+        return (scale, [R::zero(); 3]);
+    }
+    let unit = v.map(|c| c * (R::one() / scale));
+    let len = (unit[0] * unit[0] + unit[1] * unit[1] + unit[2] * unit[2]).sqrt();
+    (scale * len, unit.map(|c| c * (R::one() / len)))
 }
 
 #[cfg(test)]
 mod tests {
-    use super::power;
+    use glam::{DVec3, Vec3};
+
+    use super::*;
+
+    /// Lights of every kind, some at the shaded point itself, spots with their own
+    /// exponents (whole and not), with and without distance terms: `count` of them.
+    fn mixed_lights(count: usize, seed: u64, p: DVec3) -> Vec<Light<f64>> {
+        let mut state = seed;
+        let mut rnd = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..count)
+            .map(|i| {
+                let mut v = || DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() + 0.2) * 3.0;
+                let position = if i % 5 == 3 { p } else { v() };
+                let emitter = match i % 4 {
+                    0 => Emitter::Directional {
+                        to_light: v().normalize(),
+                    },
+                    1 => Emitter::Point { position },
+                    _ => Emitter::Spot {
+                        position,
+                        axis: (p - position + v() * 0.2).normalize_or(DVec3::Z),
+                        cos_cutoff: (0.2 + 0.7 * rnd()).acos().cos(),
+                        exponent: [0.0, 3.0, 2.5, 40.0][i % 4],
+                    },
+                };
+                let mut c = |k: f64| DVec3::new(0.3 + k, 0.6 - k, 0.4) * rnd();
+                Light {
+                    emitter,
+                    ambient: c(0.1),
+                    diffuse: c(0.2),
+                    specular: c(0.3),
+                    attenuation: if i % 3 == 0 {
+                        [1.0, 0.0, 0.0]
+                    } else {
+                        [0.5, 0.3 * rnd(), 0.2 * rnd()]
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// Lights evaluated four to a group (and the one left over alone) sum to what each
+    /// light gives alone: padding lanes add nothing, a light at the point or outside its
+    /// cone spoils no other lane. In f64 to 1e-12; in f32, four lanes (SIMD) against one
+    /// lane, to 1e-6 relative.
+    #[test]
+    fn lights_in_groups_shade_as_the_sum_of_each_alone() {
+        let material = Material {
+            emission: DVec3::new(0.01, 0.0, 0.02),
+            ambient: DVec3::new(0.2, 0.3, 0.1),
+            diffuse: DVec3::new(0.7, 0.5, 0.3),
+            alpha: 1.0,
+            specular: DVec3::splat(0.8),
+            shininess: 24.0,
+        };
+        let mut compared = 0;
+        for (case, count) in (1..=9).cycle().take(90).enumerate() {
+            let p = DVec3::new(0.1 * case as f64 - 4.0, 0.3, -2.0);
+            let n = DVec3::new(0.2, 0.9, 0.4).normalize();
+            let lights = mixed_lights(count, case as u64, p);
+            let specular_model = [SpecularModel::Blinn, SpecularModel::Phong][case % 2];
+            let viewer = [Viewer::Local(DVec3::ZERO), Viewer::Infinite(DVec3::Z)][case / 2 % 2];
+            let model = LightModel {
+                ambient: DVec3::splat(0.1),
+                viewer,
+                specular_model,
+            };
+            let together = Lights::new(&lights, &model).shade(p, n, &material, &model);
+            let alone = lights.iter().fold(Components::<f64>::ZERO, |sum, l| {
+                let c = Lights::new(&[*l], &model).shade(p, n, &material, &model);
+                Components {
+                    emission: material.emission,
+                    ambient: sum.ambient + c.ambient - material.ambient * model.ambient,
+                    diffuse: sum.diffuse + c.diffuse,
+                    specular: sum.specular + c.specular,
+                }
+            });
+            let alone = Components {
+                ambient: alone.ambient + material.ambient * model.ambient,
+                ..alone
+            };
+            let close = |a: DVec3, b: DVec3, tol: f64| (a - b).abs().max_element() <= tol;
+            for (a, b) in [
+                (together.ambient, alone.ambient),
+                (together.diffuse, alone.diffuse),
+                (together.specular, alone.specular),
+            ] {
+                assert!(close(a, b, 1e-12), "case {case}: {a} vs {b}");
+            }
+            // f32: the same lights four lanes wide and one at a time.
+            let f = |v: DVec3| v.as_vec3();
+            let lights32: Vec<Light<f32>> = lights
+                .iter()
+                .map(|l| Light {
+                    emitter: match l.emitter {
+                        Emitter::Directional { to_light } => Emitter::Directional {
+                            to_light: f(to_light),
+                        },
+                        Emitter::Point { position } => Emitter::Point {
+                            position: f(position),
+                        },
+                        Emitter::Spot {
+                            position,
+                            axis,
+                            cos_cutoff,
+                            exponent,
+                        } => Emitter::Spot {
+                            position: f(position),
+                            axis: f(axis),
+                            cos_cutoff: cos_cutoff as f32,
+                            exponent: exponent as f32,
+                        },
+                    },
+                    ambient: f(l.ambient),
+                    diffuse: f(l.diffuse),
+                    specular: f(l.specular),
+                    attenuation: l.attenuation.map(|x| x as f32),
+                })
+                .collect();
+            let model32 = LightModel {
+                ambient: Vec3::splat(0.1),
+                viewer: match viewer {
+                    Viewer::Local(e) => Viewer::Local(f(e)),
+                    Viewer::Infinite(v) => Viewer::Infinite(f(v)),
+                },
+                specular_model,
+            };
+            let material32 = Material {
+                emission: f(material.emission),
+                ambient: f(material.ambient),
+                diffuse: f(material.diffuse),
+                alpha: 1.0,
+                specular: f(material.specular),
+                shininess: 24.0,
+            };
+            let (p32, n32) = (f(p), f(n));
+            let wide = Lights::new(&lights32, &model32).shade(p32, n32, &material32, &model32);
+            let narrow = lights32.iter().fold(Vec3::ZERO, |sum, l| {
+                let c = Lights::new(&[*l], &model32).shade(p32, n32, &material32, &model32);
+                sum + c.total() - c.emission - material32.ambient * model32.ambient
+            }) + material32.emission
+                + material32.ambient * model32.ambient;
+            let (wide, narrow) = (wide.total().as_dvec3(), narrow.as_dvec3());
+            assert!(
+                close(wide, narrow, 1e-6 * narrow.abs().max_element().max(1.0)),
+                "case {case}: {wide} vs {narrow}"
+            );
+            assert!(
+                close(wide, together.total(), 1e-5),
+                "case {case}: f32 {wide} vs f64"
+            );
+            compared += usize::from(together.specular != DVec3::ZERO);
+        }
+        assert!(compared > 30, "only {compared} cases with a highlight");
+    }
 
     #[test]
     fn whole_powers_err_by_at_most_n_roundings() {

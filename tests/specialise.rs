@@ -145,12 +145,12 @@ fn a_crop_without_layers_is_the_window_of_the_full_film() {
     assert!(compared > 200);
 }
 
-/// With a viewer at infinity and Blinn's model, `prepare` computes a directional light's
-/// `H = L + V` once; `shade` then gives bit for bit what it gives without it.
+/// With a viewer at infinity and Blinn's model, `Lights::new` computes a directional
+/// light's `H = L + V` once; it then shades bit for bit as `Lights::general` does.
 #[test]
 fn a_precomputed_half_vector_shades_exactly_like_the_general_path() {
     use glam::Vec3;
-    use raylit::shade::{prepare, Emitter, Light, LightModel, Material, SpecularModel, Viewer};
+    use raylit::shade::{Emitter, Light, LightModel, Lights, Material, SpecularModel, Viewer};
     let light = |to: Vec3, c: f32| Light {
         emitter: Emitter::Directional {
             to_light: to.normalize(),
@@ -182,18 +182,20 @@ fn a_precomputed_half_vector_shades_exactly_like_the_general_path() {
         Viewer::Infinite(Vec3::new(0.1, 0.2, 1.0).normalize()),
         SpecularModel::Blinn,
     );
-    let prepared = prepare(&lights, &infinite);
-    assert!(prepared
-        .iter()
-        .all(|l| matches!(l.emitter, Emitter::DirectionalHalf { .. })));
+    let (general, special) = (
+        Lights::general(&lights, &infinite),
+        Lights::new(&lights, &infinite),
+    );
+    assert_eq!(general.precomputed_halves(), 0);
+    assert_eq!(special.precomputed_halves(), 3);
     let mut compared = 0;
     for i in 0..2000 {
         let a = i as f32 * 0.7;
         let n = Vec3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin() + 0.2).normalize();
         let p = Vec3::new(a.cos(), 0.5 * a.sin(), -3.0);
         let m = material([0.0, 1.0, 16.0, 128.0, 10_000.0][i % 5]);
-        let general = raylit::shade(p, n, &m, &lights, &infinite);
-        let special = raylit::shade(p, n, &m, &prepared, &infinite);
+        let general = general.shade(p, n, &m, &infinite);
+        let special = special.shade(p, n, &m, &infinite);
         assert_eq!(general, special, "point {i}");
         compared += usize::from(general.specular != Vec3::ZERO);
     }
@@ -203,9 +205,7 @@ fn a_precomputed_half_vector_shades_exactly_like_the_general_path() {
         model(Viewer::Local(Vec3::ZERO), SpecularModel::Blinn),
         model(Viewer::Infinite(Vec3::Z), SpecularModel::Phong),
     ] {
-        assert!(prepare(&lights, &other)
-            .iter()
-            .all(|l| matches!(l.emitter, Emitter::Directional { .. })));
+        assert_eq!(Lights::new(&lights, &other).precomputed_halves(), 0);
     }
 }
 
