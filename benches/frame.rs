@@ -22,6 +22,7 @@ use std::path::Path;
 
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
+use glam::Vec2;
 use raylit::camera::Camera;
 use raylit::render::contributes;
 use raylit::{Precision, Renderer, Scene};
@@ -195,13 +196,16 @@ fn traversal(renderer: &Renderer, scene: &Scene, (w, h): (u32, u32)) -> usize {
         .into_par_iter()
         .map(|by| {
             let (mut rays, mut hits, mut found) = (Vec::with_capacity(64), vec![None; 64], 0);
+            let mut centres = Vec::with_capacity(64);
             for bx in 0..w.div_ceil(8) {
-                rays.clear();
+                centres.clear();
                 for y in 8 * by..(8 * by + 8).min(h) {
                     for x in 8 * bx..(8 * bx + 8).min(w) {
-                        rays.push(camera.ray(f64::from(x) + 0.5, f64::from(y) + 0.5));
+                        centres.push(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
                     }
                 }
+                rays.clear();
+                camera.rays(&centres, |o, d| rays.push((o, d)));
                 let hits = &mut hits[..rays.len()];
                 black_box(accel).closest_hits(&rays, hits);
                 found += hits.iter().filter(|h| h.is_some()).count();

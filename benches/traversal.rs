@@ -9,7 +9,7 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use glam::Vec3A;
+use glam::{Vec2, Vec3A};
 use raylit::camera::Camera;
 use raylit::geometry::{Accel, BvhPreset};
 use raylit::Scene;
@@ -104,10 +104,12 @@ material = "m"
 fn rays(scene: &Scene) -> Vec<(Vec3A, Vec3A)> {
     let (w, h) = (scene.image.width, scene.image.height);
     let camera = Camera::new(&scene.camera, w, h);
-    (0..h)
-        .flat_map(|y| (0..w).map(move |x| (x, y)))
-        .map(|(x, y)| camera.ray(f64::from(x) + 0.5, f64::from(y) + 0.5))
-        .collect()
+    let centres: Vec<Vec2> = (0..h)
+        .flat_map(|y| (0..w).map(move |x| Vec2::new(x as f32 + 0.5, y as f32 + 0.5)))
+        .collect();
+    let mut rays = Vec::with_capacity(centres.len());
+    camera.rays(&centres, |o, d| rays.push((o, d)));
+    rays
 }
 
 /// The same rays reordered in blocks of 8 x 8 pixels, as the renderer traces them.

@@ -1,6 +1,6 @@
 //! The camera and the sample pattern: which ray each sample of each pixel shoots.
 
-use glam::{DVec2, DVec3, Vec2, Vec3A};
+use glam::{DVec2, DVec3, Vec2, Vec3A, Vec4};
 
 /// Perspective (pinhole) or orthographic projection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -149,6 +149,44 @@ impl Camera {
         let (o, d) = self.ray_f64(x, y);
         (o.as_vec3().into(), d.as_vec3().into())
     }
+
+    /// The rays through image positions `at` (pixels), in order, each given to `emit` as
+    /// (origin, direction): [`Camera::ray`], but a perspective direction is normalised in
+    /// f32, four at a time (SIMD), instead of in f64 one by one (several times faster):
+    /// each component within `3 * 2^-24` of [`Camera::ray_f64`]'s (relative, for origins).
+    pub fn rays(&self, at: &[Vec2], mut emit: impl FnMut(Vec3A, Vec3A)) {
+        for four in at.chunks(4) {
+            // The unnormalised direction (perspective) or the origin (orthographic), f64.
+            let ray = |i: usize| {
+                let p = four[i.min(four.len() - 1)];
+                let sx = (f64::from(p.x) * self.scale[0] - 1.0) * self.half[0];
+                let sy = (1.0 - f64::from(p.y) * self.scale[1]) * self.half[1];
+                let d = self.right * sx + self.up * sy;
+                match self.projection {
+                    Projection::Perspective => self.forward + d,
+                    Projection::Orthographic => d,
+                }
+                .as_vec3()
+            };
+            let v: [glam::Vec3; 4] = std::array::from_fn(ray);
+            match self.projection {
+                Projection::Perspective => {
+                    let [x, y, z] = [0, 1, 2].map(|k| Vec4::from_array(v.map(|v| v[k])));
+                    let inverse = Vec4::ONE / (x * x + y * y + z * z).sqrt();
+                    let [x, y, z] = [x * inverse, y * inverse, z * inverse];
+                    for i in 0..four.len() {
+                        emit(Vec3A::ZERO, Vec3A::new(x[i], y[i], z[i]));
+                    }
+                }
+                Projection::Orthographic => {
+                    let forward = self.forward.as_vec3a();
+                    for &o in &v[..four.len()] {
+                        emit(o.into(), forward);
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Sample `k` of `n` in pixel `(i, j)`: an offset in `[0, 1)^2` within the pixel. One sample
@@ -257,5 +295,38 @@ mod tests {
         let (_, d) = cam.ray_f64(3.5, 0.5);
         let expect = DVec3::new(1.5, 0.5, -1.0).normalize();
         assert!((d - expect).length() < 1e-12);
+    }
+
+    /// Rays made four at a time are the f64 rays to within 3 ulp per component (unit
+    /// directions: 3 * 2^-24 absolute), for both projections and any count of positions.
+    #[test]
+    fn rays_four_at_a_time_are_the_f64_rays() {
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let desc = CameraDesc {
+                projection,
+                position: [0.3, -2.0, 5.0],
+                look_at: [0.1, 0.4, -1.0],
+                up: [0.2, 1.0, 0.1],
+                fov: 70.0,
+                height: 3.0,
+            };
+            let cam = Camera::new(&desc, 1920, 1080);
+            let at: Vec<Vec2> = (0..4001u32)
+                .map(|k| Vec2::new((k * 37 % 1920) as f32 + 0.25, (k * 11 % 1080) as f32 + 0.75))
+                .collect();
+            let mut rays = Vec::new();
+            cam.rays(&at, |o, d| rays.push((o, d)));
+            assert_eq!(rays.len(), at.len());
+            for (&(o, d), p) in rays.iter().zip(&at) {
+                let (eo, ed) = cam.ray_f64(f64::from(p.x), f64::from(p.y));
+                let ulp = 3.0 * f64::from(f32::EPSILON) / 2.0;
+                assert!(
+                    (d.as_dvec3() - ed).abs().max_element() <= ulp,
+                    "{p}: {d} vs {ed}"
+                );
+                let scale = eo.abs().max_element().max(1.0);
+                assert!((o.as_dvec3() - eo).abs().max_element() <= ulp * scale);
+            }
+        }
     }
 }

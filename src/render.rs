@@ -107,7 +107,8 @@ pub fn contributes(l: &LightDesc) -> bool {
 
 /// Tracing in one precision: camera rays and closest hits.
 trait Trace: Real {
-    fn ray(view: &Camera, x: f64, y: f64) -> (Self::V3, Self::V3);
+    /// The rays through image positions `at` (pixels), appended to `out`.
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(Self::V3, Self::V3)>);
     fn hit(r: &Renderer, org: Self::V3, dir: Self::V3) -> Option<Hit<Self>>;
     /// Where the ray meets the surface at `hit`, as exactly as this precision allows.
     fn point(r: &Renderer, hit: &Hit<Self>, org: Self::V3, dir: Self::V3) -> Self::V3;
@@ -119,10 +120,8 @@ trait Trace: Real {
 }
 
 impl Trace for f32 {
-    #[inline]
-    fn ray(view: &Camera, x: f64, y: f64) -> (Vec3, Vec3) {
-        let (o, d) = view.ray(x, y);
-        (o.into(), d.into())
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(Vec3, Vec3)>) {
+        view.rays(at, |o, d| out.push((o.into(), d.into())));
     }
     #[inline]
     fn hit(r: &Renderer, org: Vec3, dir: Vec3) -> Option<Hit<f32>> {
@@ -149,8 +148,8 @@ impl Trace for f32 {
 }
 
 impl Trace for f64 {
-    fn ray(view: &Camera, x: f64, y: f64) -> (DVec3, DVec3) {
-        view.ray_f64(x, y)
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(DVec3, DVec3)>) {
+        out.extend(at.iter().map(|p| view.ray_f64(p.x as f64, p.y as f64)));
     }
     fn hit(r: &Renderer, org: DVec3, dir: DVec3) -> Option<Hit<f64>> {
         r.accel
@@ -413,7 +412,9 @@ impl<'a> Renderer<'a> {
     fn trace_at<R: Trace>(&self, x: u32, y: u32, offset: Vec2) -> Option<Traced<'_, R>> {
         let (view, quadrant, px, py) = self.view_of(x, y);
         let at = Vec2::new(px as f32, py as f32) + offset;
-        let (org, dir) = R::ray(view, at.x as f64, at.y as f64);
+        let mut ray = Vec::with_capacity(1);
+        R::rays(view, &[at], &mut ray);
+        let (org, dir) = ray[0];
         let hit = R::hit(self, org, dir)?;
         let sp = self
             .accel
@@ -457,7 +458,8 @@ impl<'a> Renderer<'a> {
         let mut layers = vec![LayerSum::default(); if self.layers { n } else { 0 }];
         let mut q = vec![f32::NAN; if mode == Mode::Depth { n * spp } else { 0 }];
         let cap = (BLOCK * BLOCK) as usize * spp;
-        let (mut rays, mut samples, mut hits) = (
+        let (mut rays, mut samples, mut hits, mut at) = (
+            Vec::with_capacity(cap),
             Vec::with_capacity(cap),
             Vec::with_capacity(cap),
             Vec::with_capacity(cap),
@@ -467,17 +469,29 @@ impl<'a> Renderer<'a> {
                 // Every sample of a block of pixels, traced together, then shaded.
                 rays.clear();
                 samples.clear();
+                at.clear();
                 for y in by..(by + BLOCK).min(y1) {
                     for x in bx..(bx + BLOCK).min(x1) {
                         let (view, quadrant, px, py) = self.view_of(x, y);
                         let i = (y - y0) as usize * w + (x - x0) as usize;
                         for k in 0..spp {
-                            let at = Vec2::new(px as f32, py as f32)
+                            let a = Vec2::new(px as f32, py as f32)
                                 + sample_offset(x, y, k as u32, spp as u32);
-                            rays.push(R::ray(view, at.x as f64, at.y as f64));
-                            samples.push((i * spp + k, at, quadrant, view));
+                            at.push(a);
+                            samples.push((i * spp + k, a, quadrant, view));
                         }
                     }
+                }
+                // The rays of each run of samples seen through one camera (components mode
+                // has four).
+                let mut start = 0;
+                while let Some(&(.., view)) = samples.get(start) {
+                    let run = samples[start..]
+                        .iter()
+                        .take_while(|s| std::ptr::eq(s.3, view))
+                        .count();
+                    R::rays(view, &at[start..start + run], &mut rays);
+                    start += run;
                 }
                 hits.resize(rays.len(), None);
                 R::hits(self, &rays, &mut hits);
