@@ -415,23 +415,15 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .iter()
         .filter(|l| l.kind == raylit::scene::LightType::Spot && l.cutoff == 180.0)
         .count();
-    let infinite_viewer = !scene.shading.local_viewer
-        || scene.camera.projection == raylit::camera::Projection::Orthographic;
-    let halves = if infinite_viewer && scene.shading.model == raylit::shade::SpecularModel::Blinn {
-        evaluated
-            .iter()
-            .filter(|l| l.kind == raylit::scene::LightType::Directional)
-            .count()
-    } else {
-        0
-    };
+    let halves = renderer.lights().precomputed_halves();
+    let (groups, alone) = renderer.lights().groups();
     let no_specular = scene
         .materials
         .iter()
         .filter(|m| m.front.specular == [0.0; 3] && m.back.specular == [0.0; 3])
         .count();
     println!(
-        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
+        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), {groups} groups of up to 4 lights of one kind evaluated side by side (SIMD) and {alone} alone; {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
         evaluated.len(),
         scene.lights.len(),
         scene.materials.len(),

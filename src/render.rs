@@ -263,6 +263,12 @@ impl<'a> Renderer<'a> {
         &self.accel
     }
 
+    /// The lights as the f32 renderer evaluates them.
+    #[must_use]
+    pub fn lights(&self) -> &Lights<f32> {
+        &self.shading32.lights
+    }
+
     /// Renders the whole image on the current rayon pool; `progress` is called with the
     /// number of pixels of each finished tile. The result does not depend on the thread
     /// count.
@@ -344,9 +350,21 @@ impl<'a> Renderer<'a> {
             .flat_map(|y0| (rx0..rx1).step_by(TILE as usize).map(move |x0| [x0, y0]))
             .map(|[x0, y0]| [x0, y0, (x0 + TILE).min(rx1), (y0 + TILE).min(ry1)])
             .collect();
+        match self.precision {
+            Precision::F32 => self.trace_tiles_in::<f32>(&tiles, progress),
+            Precision::F64 => self.trace_tiles_in::<f64>(&tiles, progress),
+        }
+    }
+
+    /// [`Renderer::trace_tiles`] in precision `R`; each task reuses its ray buffers.
+    fn trace_tiles_in<R: Trace>(
+        &self,
+        tiles: &[[u32; 4]],
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Vec<TileResult> {
         tiles
             .par_iter()
-            .map(|&rect| {
+            .map_init(Block::<R>::default, |block, &rect| {
                 if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
                     return TileResult {
                         rect,
@@ -357,10 +375,7 @@ impl<'a> Renderer<'a> {
                         span: NO_SPAN,
                     };
                 }
-                let r = match self.precision {
-                    Precision::F32 => self.render_tile::<f32>(rect),
-                    Precision::F64 => self.render_tile::<f64>(rect),
-                };
+                let r = self.render_tile::<R>(rect, block);
                 progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
                 r
             })
@@ -445,7 +460,7 @@ impl<'a> Renderer<'a> {
         }
     }
 
-    fn render_tile<R: Trace>(&self, rect: [u32; 4]) -> TileResult {
+    fn render_tile<'s, R: Trace>(&'s self, rect: [u32; 4], block: &mut Block<'s, R>) -> TileResult {
         let [x0, y0, x1, y1] = rect;
         let (w, spp) = ((x1 - x0) as usize, self.scene.image.samples as usize);
         let n = w * (y1 - y0) as usize;
@@ -457,13 +472,12 @@ impl<'a> Renderer<'a> {
         let mut nearest = vec![f32::INFINITY; if depth_only { n } else { 0 }];
         let mut layers = vec![LayerSum::default(); if self.layers { n } else { 0 }];
         let mut q = vec![f32::NAN; if mode == Mode::Depth { n * spp } else { 0 }];
-        let cap = (BLOCK * BLOCK) as usize * spp;
-        let (mut rays, mut samples, mut hits, mut at) = (
-            Vec::with_capacity(cap),
-            Vec::with_capacity(cap),
-            Vec::with_capacity(cap),
-            Vec::with_capacity(cap),
-        );
+        let Block {
+            rays,
+            samples,
+            hits,
+            at,
+        } = block;
         for by in (y0..y1).step_by(BLOCK as usize) {
             for bx in (x0..x1).step_by(BLOCK as usize) {
                 // Every sample of a block of pixels, traced together, then shaded.
@@ -490,12 +504,12 @@ impl<'a> Renderer<'a> {
                         .iter()
                         .take_while(|s| std::ptr::eq(s.3, view))
                         .count();
-                    R::rays(view, &at[start..start + run], &mut rays);
+                    R::rays(view, &at[start..start + run], rays);
                     start += run;
                 }
                 hits.resize(rays.len(), None);
-                R::hits(self, &rays, &mut hits);
-                let traced = rays.iter().zip(&hits).zip(&samples);
+                R::hits(self, rays, hits);
+                let traced = rays.iter().zip(hits.iter()).zip(samples.iter());
                 if depth_only {
                     self.depth_block::<R>(traced, spp, &mut q, &mut nearest);
                 } else {
@@ -820,12 +834,32 @@ struct Traced<'a, R: Real> {
     view: &'a Camera,
 }
 
-/// A tile's pixels and, in depth mode, each sample's `q` (NaN for a miss).
+/// A block's samples as they are traced: where each is taken, its ray and its hit. Kept
+/// from block to block (no allocation per block or tile).
+struct Block<'a, R: Real> {
+    rays: Vec<(R::V3, R::V3)>,
+    samples: Vec<SampleAt<'a>>,
+    hits: Vec<Option<Hit<R>>>,
+    at: Vec<Vec2>,
+}
+
+impl<R: Real> Default for Block<'_, R> {
+    fn default() -> Self {
+        Block {
+            rays: Vec::new(),
+            samples: Vec::new(),
+            hits: Vec::new(),
+            at: Vec::new(),
+        }
+    }
+}
+
 /// A traced sample: its ray and closest hit.
 type TracedRay<'a, R> = (&'a (<R as Real>::V3, <R as Real>::V3), &'a Option<Hit<R>>);
 /// Where a sample was taken: its index in the tile, image position, quadrant and camera.
 type SampleAt<'a> = (usize, Vec2, usize, &'a Camera);
 
+/// A tile's pixels and, in depth mode, each sample's `q` (NaN for a miss).
 struct TileResult {
     rect: [u32; 4],
     pixels: Vec<PixelSum>,

@@ -222,6 +222,13 @@ impl<R: Real> Lights<R> {
         Self::build(lights, model, false)
     }
 
+    /// How the lights are evaluated: groups of two to four side by side (SIMD lanes in
+    /// f32), and lights alone (the one of a kind left over).
+    #[must_use]
+    pub fn groups(&self) -> (usize, usize) {
+        (self.fours.len(), self.ones.len())
+    }
+
     /// How many lights have Blinn's half vector computed once.
     #[must_use]
     pub fn precomputed_halves(&self) -> usize {
