@@ -123,6 +123,30 @@ impl PixelSum {
     }
 }
 
+/// Whole rows of a [`Film`], each layer's part of them (empty for a film without layers).
+pub(crate) struct Band<'a> {
+    pub(crate) color: &'a mut [[f32; 4]],
+    pub(crate) depth: &'a mut [f32],
+    normal: &'a mut [Vec3],
+    components: [&'a mut [Vec3]; 4],
+}
+
+impl Band<'_> {
+    /// Stores the band's pixel index `i` from its accumulated samples (and layers, if the
+    /// film has them).
+    #[inline]
+    pub(crate) fn set(&mut self, i: usize, p: &PixelSum, l: Option<&LayerSum>) {
+        (self.color[i], self.depth[i]) = p.resolve();
+        if let (Some(normal), Some(l), true) = (self.normal.get_mut(i), l, p.hits > 0) {
+            *normal = l.normal.normalize_or_zero();
+            let n = p.samples.max(1) as f32;
+            for (layer, c) in self.components.iter_mut().zip(l.components) {
+                layer[i] = c / n;
+            }
+        }
+    }
+}
+
 /// The finished image: one value per pixel per layer, row 0 at the top.
 #[derive(Clone, Debug)]
 pub struct Film {
@@ -172,18 +196,23 @@ impl Film {
         self.components[k].get(i).copied().unwrap_or(Vec3::ZERO)
     }
 
-    /// Stores pixel `(x, y)` from its accumulated samples (and layers, if the film has
-    /// them).
-    pub fn set(&mut self, x: u32, y: u32, p: &PixelSum, l: Option<&LayerSum>) {
-        let i = y as usize * self.width as usize + x as usize;
-        (self.color[i], self.depth[i]) = p.resolve();
-        if let (Some(normal), Some(l), true) = (self.normal.get_mut(i), l, p.hits > 0) {
-            *normal = l.normal.normalize_or_zero();
-            let n = p.samples.max(1) as f32;
-            for (layer, c) in self.components.iter_mut().zip(l.components) {
-                layer[i] = c / n;
-            }
-        }
+    /// The film cut into bands of `rows` rows each (the last may have fewer), top to
+    /// bottom, for writing in parallel.
+    pub(crate) fn bands(&mut self, rows: usize) -> Vec<Band<'_>> {
+        let band = rows * self.width as usize;
+        let mut normal = self.normal.chunks_mut(band.max(1));
+        let [c0, c1, c2, c3] = &mut self.components;
+        let mut components = [c0, c1, c2, c3].map(|c| c.chunks_mut(band.max(1)));
+        self.color
+            .chunks_mut(band.max(1))
+            .zip(self.depth.chunks_mut(band.max(1)))
+            .map(|(color, depth)| Band {
+                color,
+                depth,
+                normal: normal.next().unwrap_or_default(),
+                components: components.each_mut().map(|c| c.next().unwrap_or_default()),
+            })
+            .collect()
     }
 
     /// Pixel index of `(x, y)`.

@@ -295,46 +295,30 @@ impl<'a> Renderer<'a> {
             }
         }
         let mut film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
-        if self.layers {
-            for tile in &done {
-                let [x0, y0, x1, _] = tile.rect;
-                for (k, p) in tile.pixels.iter().enumerate() {
-                    let l = tile.layers.get(k);
-                    let k = k as u32;
-                    film.set(x0 - rx0 + k % (x1 - x0), y0 - ry0 + k / (x1 - x0), p, l);
-                }
-            }
-            return film;
-        }
-        // Colour and depth only: bands of tile rows in parallel, each written by one task.
+        // Bands of tile rows in parallel, each written by one task.
         let w = (rx1 - rx0) as usize;
-        let band = TILE as usize * w;
         let per_band = (rx1 - rx0).div_ceil(TILE) as usize;
         let spp = self.scene.image.samples as usize;
-        film.color
-            .par_chunks_mut(band)
-            .zip(film.depth.par_chunks_mut(band))
+        film.bands(TILE as usize)
+            .into_par_iter()
             .zip(done.par_chunks(per_band))
-            .for_each(|((color, depth), tiles)| {
+            .for_each(|(mut band, tiles)| {
                 for tile in tiles {
                     let [x0, _, x1, _] = tile.rect;
                     let tw = (x1 - x0) as usize;
                     // Depth shading without layers resolves straight from the samples' `q`.
                     let lean = !tile.nearest.is_empty();
-                    let pixel = |k: usize| {
-                        if lean {
-                            let qs = &tile.q[k * spp..(k + 1) * spp];
-                            self.depth_pixel(qs, tile.nearest[k], range)
-                        } else {
-                            tile.pixels[k].resolve()
-                        }
-                    };
                     let rows = tile.pixels.len().max(tile.nearest.len()) / tw;
                     for row in 0..rows {
-                        let i = row * w + (x0 - rx0) as usize;
-                        let out = color[i..i + tw].iter_mut().zip(&mut depth[i..i + tw]);
-                        for (col, (c, d)) in out.enumerate() {
-                            (*c, *d) = pixel(row * tw + col);
+                        for col in 0..tw {
+                            let (k, i) = (row * tw + col, row * w + (x0 - rx0) as usize + col);
+                            if lean {
+                                let qs = &tile.q[k * spp..(k + 1) * spp];
+                                (band.color[i], band.depth[i]) =
+                                    self.depth_pixel(qs, tile.nearest[k], range);
+                            } else {
+                                band.set(i, &tile.pixels[k], tile.layers.get(k));
+                            }
                         }
                     }
                 }
