@@ -178,8 +178,10 @@ impl Film {
             height,
             color: vec![[0.0; 4]; n],
             depth: vec![f32::INFINITY; n],
-            normal: vec![Vec3::ZERO; m],
-            components: std::array::from_fn(|_| vec![Vec3::ZERO; m]),
+            // Zeroed allocations (pages the system zeroes as they are first written, by
+            // the tasks that write them) rather than 60 bytes per pixel stored here.
+            normal: bytemuck::zeroed_vec(m),
+            components: std::array::from_fn(|_| bytemuck::zeroed_vec(m)),
         }
     }
 
