@@ -168,7 +168,8 @@ pub struct Film {
 }
 
 impl Film {
-    /// An empty film; without `layers` it keeps only colour and depth.
+    /// A film of zeros everywhere, depth too (the renderer writes every pixel); without
+    /// `layers` it keeps only colour and depth.
     #[must_use]
     pub fn new(width: u32, height: u32, layers: bool) -> Film {
         let n = width as usize * height as usize;
@@ -176,10 +177,10 @@ impl Film {
         Film {
             width,
             height,
-            color: vec![[0.0; 4]; n],
-            depth: vec![f32::INFINITY; n],
             // Zeroed allocations (pages the system zeroes as they are first written, by
-            // the tasks that write them) rather than 60 bytes per pixel stored here.
+            // the tasks that write them) rather than up to 80 bytes per pixel stored here.
+            color: vec![[0.0; 4]; n],
+            depth: vec![0.0; n],
             normal: bytemuck::zeroed_vec(m),
             components: std::array::from_fn(|_| bytemuck::zeroed_vec(m)),
         }
