@@ -156,8 +156,9 @@ pub fn shade<R: Real>(
 }
 
 /// Lights made ready for [`Lights::shade`]: grouped by kind into fours, each group's
-/// values side by side, so that four lights are evaluated at once (SIMD lanes in f32). A
-/// kind's one light left over is evaluated alone, in the same equations on one lane.
+/// values side by side, so that four lights are evaluated at once (SIMD lanes in f32).
+/// What is left of each kind is grouped in fours of mixed kinds; a last light alone is
+/// evaluated in the same equations on one lane.
 #[derive(Clone, Debug)]
 pub struct Lights<R: Real> {
     fours: Vec<Group<R, R::V4>>,
@@ -173,6 +174,9 @@ enum Kind {
     DirectionalHalf,
     Point,
     Spot,
+    /// Lights of different kinds (the few of each left over from groups of four): every
+    /// lane as a spot light, a directional one with `w = 0`, no attenuation and no cone.
+    Mixed,
 }
 
 /// Lights of one kind, one per lane. Lanes beyond the lights repeat light 0 with black
@@ -184,6 +188,10 @@ struct Group<R: Real, L: Lanes<R>> {
     count: usize,
     /// Directional: the unit `L`; point and spot: the position. `[x, y, z]`.
     at: [L; 3],
+    /// `Mixed`: 1 for a point or spot light, 0 for a directional one.
+    w: L,
+    /// `Mixed`: whether some light is a spot light.
+    spots: bool,
     /// `DirectionalHalf`: `H = L + V` (not normalised) and `|H|`.
     half: [L; 3],
     half_length: L,
@@ -223,7 +231,7 @@ impl<R: Real> Lights<R> {
     }
 
     /// How the lights are evaluated: groups of two to four side by side (SIMD lanes in
-    /// f32), and lights alone (the one of a kind left over).
+    /// f32), and lights alone (at most one).
     #[must_use]
     pub fn groups(&self) -> (usize, usize) {
         (self.fours.len(), self.ones.len())
@@ -253,7 +261,7 @@ impl<R: Real> Lights<R> {
             Emitter::Point { .. } => Kind::Point,
             Emitter::Spot { .. } => Kind::Spot,
         };
-        let (mut fours, mut ones) = (Vec::new(), Vec::new());
+        let (mut fours, mut ones, mut left) = (Vec::new(), Vec::new(), Vec::new());
         for k in [
             Kind::DirectionalHalf,
             Kind::Directional,
@@ -261,12 +269,24 @@ impl<R: Real> Lights<R> {
             Kind::Spot,
         ] {
             let of_kind: Vec<&Light<R>> = lights.iter().filter(|l| kind(l) == k).collect();
-            for group in of_kind.chunks(4) {
-                if group.len() == 1 {
-                    ones.push(Group::new(k, group, viewer_at_infinity, specialise));
-                } else {
-                    fours.push(Group::new(k, group, viewer_at_infinity, specialise));
-                }
+            let whole = of_kind.len() / 4 * 4;
+            for group in of_kind[..whole].chunks(4) {
+                fours.push(Group::new(k, group, viewer_at_infinity, specialise));
+            }
+            left.extend_from_slice(&of_kind[whole..]);
+        }
+        // What is left of each kind, in fours of mixed kinds; one light alone on one lane.
+        for group in left.chunks(4) {
+            let k = kind(group[0]);
+            let k = if group.iter().all(|l| kind(l) == k) {
+                k
+            } else {
+                Kind::Mixed
+            };
+            if group.len() == 1 {
+                ones.push(Group::new(k, group, viewer_at_infinity, specialise));
+            } else {
+                fours.push(Group::new(k, group, viewer_at_infinity, specialise));
             }
         }
         Lights { fours, ones }
@@ -400,8 +420,10 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
                 exponent,
                 ..
             } => (axis, cos_cutoff, exponent),
-            _ => (R::V3::ZERO, zero, zero),
+            // No cone: every point inside, a factor of exactly 1.
+            _ => (R::V3::ZERO, R::neg_infinity(), zero),
         };
+        let directional = |l: &Light<R>| matches!(l.emitter, Emitter::Directional { .. });
         let at = vector(&|l| match l.emitter {
             Emitter::Directional { to_light } => to_light,
             Emitter::Point { position } | Emitter::Spot { position, .. } => position,
@@ -416,24 +438,37 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
         };
         let exponent = scalar(&|l| spot(l).2);
         let shared = (0..L::N).all(|i| exponent.lane(i) == exponent.lane(0));
+        // A directional light is not attenuated (its factors are ignored).
+        let attenuation = |l: &Light<R>| {
+            if directional(l) {
+                [R::one(), zero, zero]
+            } else {
+                l.attenuation
+            }
+        };
         let distance_terms = !specialise
-            || lights
-                .iter()
-                .any(|l| l.attenuation[1] != zero || l.attenuation[2] != zero);
+            || lights.iter().any(|l| {
+                let [_, kl, kq] = attenuation(l);
+                kl != zero || kq != zero
+            });
         Group {
             kind,
             count: lights.len(),
             at,
+            w: scalar(&|l| if directional(l) { zero } else { R::one() }),
+            spots: lights
+                .iter()
+                .any(|l| matches!(l.emitter, Emitter::Spot { .. })),
             half,
             half_length,
             ambient: vector(&|l| l.ambient),
             diffuse: vector(&|l| l.diffuse),
             specular: vector(&|l| l.specular),
-            attenuation: [0, 1, 2].map(|k| scalar(&|l| l.attenuation[k])),
+            attenuation: [0, 1, 2].map(|k| scalar(&|l| attenuation(l)[k])),
             distance_terms,
             ambient_at_light: scalar(&|l| {
                 let kc = l.attenuation[0];
-                if kind == Kind::Point && kc > zero {
+                if matches!(l.emitter, Emitter::Point { .. }) && kc > zero {
                     (R::one() / kc).min(R::max_value())
                 } else {
                     zero
@@ -456,12 +491,29 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
         // point (L undefined: only a point light's ambient term remains).
         let (l, scale, at_light) = match self.kind {
             Kind::Directional | Kind::DirectionalHalf => (self.at, one, None),
-            Kind::Point | Kind::Spot => {
-                let to = [0, 1, 2].map(|k| self.at[k] - x.p[k]);
+            Kind::Point | Kind::Spot | Kind::Mixed => {
+                let mixed = self.kind == Kind::Mixed;
+                let to = if mixed {
+                    [0, 1, 2].map(|k| self.at[k] - x.p[k] * self.w)
+                } else {
+                    [0, 1, 2].map(|k| self.at[k] - x.p[k])
+                };
                 let (d, l) = distance_and_direction(to);
+                let positional = self.w.gt(zero);
+                // A directional lane's L is the light's own, exactly.
+                let l = if mixed {
+                    [0, 1, 2].map(|k| L::select(positional, l[k], self.at[k]))
+                } else {
+                    l
+                };
                 let [kc, kl, kq] = self.attenuation;
                 let finite = l[0].finite() & l[1].finite() & l[2].finite();
                 let at_light = !(d.gt(zero) & finite);
+                let at_light = if mixed {
+                    at_light & positional
+                } else {
+                    at_light
+                };
                 // kl = kq = 0 (e.g. OpenGL's [1, 0, 0]): no distance terms; same value.
                 let att = if self.distance_terms {
                     one / (kc + kl * d + kq * d * d)
@@ -470,7 +522,7 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
                 }
                 // A denominator that underflows would give inf, and 0 * inf = NaN.
                 .min(L::splat(R::max_value()));
-                let scale = if self.kind == Kind::Spot {
+                let scale = if self.kind == Kind::Spot || (mixed && self.spots) {
                     let t = -dot(l, self.axis);
                     let inside = t.ge(self.cos_cutoff);
                     let t = t.min(one);
