@@ -142,18 +142,10 @@ impl Camera {
         )
     }
 
-    /// [`Camera::ray_f64`] rounded to f32.
-    #[inline]
-    #[must_use]
-    pub fn ray(&self, x: f64, y: f64) -> (Vec3A, Vec3A) {
-        let (o, d) = self.ray_f64(x, y);
-        (o.as_vec3().into(), d.as_vec3().into())
-    }
-
     /// The rays through image positions `at` (pixels), in order, each given to `emit` as
-    /// (origin, direction): [`Camera::ray`], but a perspective direction is normalised in
-    /// f32, four at a time (SIMD), instead of in f64 one by one (several times faster):
-    /// each component within `3 * 2^-24` of [`Camera::ray_f64`]'s (relative, for origins).
+    /// (origin, direction), in f32: [`Camera::ray_f64`], with a perspective direction
+    /// normalised in f32, four at a time (SIMD), instead of in f64 one by one (several times
+    /// faster): each component within `3 * 2^-24` of `ray_f64`'s (relative, for origins).
     pub fn rays(&self, at: &[Vec2], mut emit: impl FnMut(Vec3A, Vec3A)) {
         for four in at.chunks(4) {
             // The unnormalised direction (perspective) or the origin (orthographic), f64.
