@@ -42,6 +42,10 @@
 //! assert_eq!(c.diffuse, Vec3::new(0.8, 0.1, 0.1));
 //! assert_eq!(c.specular, Vec3::ONE);
 //! assert!((c.ambient - Vec3::splat(0.04)).length() < 1e-7);
+//!
+//! // Many points under the same lights: make them ready once (grouped four at a time).
+//! let lights = raylit::shade::Lights::new(&[light], &model);
+//! assert_eq!(lights.shade(Vec3::ZERO, Vec3::Z, &material, &model), c);
 //! ```
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
