@@ -49,7 +49,7 @@ pub enum Precision {
 }
 
 /// Lights, light model and materials in one precision, relative to the eye: what the
-/// renderer and the shading query evaluate [`shade`] with.
+/// renderer and the shading query evaluate [`Lights::shade`] with.
 pub(crate) struct Shading<R: Real> {
     pub(crate) lights: Lights<R>,
     pub(crate) model: LightModel<R>,

@@ -202,7 +202,8 @@ impl Bvh4 {
     }
 }
 
-/// Rays traced together by [`Bvh4::traverse_packet`]: at most 64, one bit each in a mask.
+/// Rays traced together by the packet traversal (`Bvh4::traverse_packet`): at most 64, one
+/// bit each in a mask.
 pub const PACKET: usize = 64;
 /// Groups of four rays in a packet: one SIMD lane per ray.
 const GROUPS: usize = PACKET / 4;
