@@ -1,5 +1,7 @@
 //! PNG: exposure, tone map, sRGB transfer function, 8 bits per channel, straight alpha.
 
+use std::sync::OnceLock;
+
 use super::Tonemap;
 use crate::film::Film;
 
@@ -15,15 +17,35 @@ pub fn tonemap(x: f32, map: Tonemap) -> f32 {
     }
 }
 
-/// The sRGB OETF (IEC 61966-2-1) of `v` in `[0, 1]`, quantised to 8 bits (round to nearest).
+/// The sRGB OETF (IEC 61966-2-1) of `v` in `[0, 1]`, quantised to 8 bits (round to
+/// nearest, halves up): the number of code thresholds at or below `v`, found by binary
+/// search (exact, and several times faster than a `powf` per channel). 0 for NaN.
 #[must_use]
 pub fn encode_srgb(v: f32) -> u8 {
-    let e = if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    };
-    (e.clamp(0.0, 1.0) * 255.0).round() as u8
+    thresholds().partition_point(|&t| t <= v) as u8
+}
+
+/// `t[k]`: the least f32 whose sRGB code is above `k`, i.e. at or above the linear value
+/// whose OETF is `(k + 0.5) / 255` (computed once, in f64).
+fn thresholds() -> &'static [f32; 255] {
+    static T: OnceLock<[f32; 255]> = OnceLock::new();
+    T.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let e = (k as f64 + 0.5) / 255.0;
+            let t = if e <= 12.92 * 0.003_130_8 {
+                e / 12.92
+            } else {
+                ((e + 0.055) / 1.055).powf(2.4)
+            };
+            let f = t as f32;
+            if f64::from(f) < t {
+                // The next float up (`t` is positive).
+                f32::from_bits(f.to_bits() + 1)
+            } else {
+                f
+            }
+        })
+    })
 }
 
 pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>, String> {
@@ -46,4 +68,46 @@ pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>
     )
     .map_err(|e| format!("PNG encoding failed: {e}"))?;
     Ok(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::encode_srgb;
+
+    /// The 8-bit code of `v` from the OETF in f64.
+    fn reference(v: f32) -> u8 {
+        let v = f64::from(v);
+        let e = if v <= 0.003_130_8 {
+            12.92 * v
+        } else {
+            1.055 * v.powf(1.0 / 2.4) - 0.055
+        };
+        (e.clamp(0.0, 1.0) * 255.0 + 0.5).floor() as u8
+    }
+
+    /// Every code's threshold and the floats next to it, and a dense sweep of `[0, 1]`,
+    /// give the f64 OETF's code; out-of-range and NaN inputs clamp.
+    #[test]
+    fn srgb_codes_are_those_of_the_f64_transfer_function() {
+        let mut checked = 0;
+        for k in 0..=4_000_000u32 {
+            let v = k as f32 / 4_000_000.0;
+            assert_eq!(encode_srgb(v), reference(v), "{v}");
+            checked += 1;
+        }
+        for &t in super::thresholds() {
+            // The 4 floats below `t` (all positive), `t` and the 4 above.
+            for bits in t.to_bits() - 4..=t.to_bits() + 4 {
+                let v = f32::from_bits(bits);
+                assert_eq!(encode_srgb(v), reference(v), "{v} near {t}");
+                checked += 1;
+            }
+        }
+        assert!(checked > 4_000_000);
+        assert_eq!(encode_srgb(-1.0), 0);
+        assert_eq!(encode_srgb(0.0), 0);
+        assert_eq!(encode_srgb(1.0), 255);
+        assert_eq!(encode_srgb(7.5), 255);
+        assert_eq!(encode_srgb(f32::NAN), 0);
+    }
 }
