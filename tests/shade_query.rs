@@ -471,6 +471,54 @@ fn light_at_the_shaded_point_contributes_only_its_ambient_term() {
     }
 }
 
+/// Lights at the shaded point among ordinary ones, so that they share SIMD groups with
+/// them (a group of four point lights, a group of mixed kinds, a lone light): each light's
+/// own hard case, and the other lights' full terms, as the independent f64 model has them.
+#[test]
+fn a_light_at_the_point_spoils_no_other_light_of_its_group() {
+    let q = v3(0.4, 0.9, 0.5);
+    let mut scene = lit_scene();
+    scene.lights.extend([
+        Light {
+            ambient: v3(0.2, 0.3, 0.4),
+            attenuation: [0.5, 1.0, 0.0],
+            ..Light::point(q)
+        },
+        Light {
+            ambient: v3(0.3, 0.1, 0.2),
+            attenuation: [0.0, 1.0, 0.0],
+            ..Light::point(q)
+        },
+        Light {
+            ambient: v3(0.1, 0.1, 0.1),
+            diffuse: v3(0.5, 0.4, 0.2),
+            specular: grey(0.5),
+            attenuation: [1.0, 0.0, 0.3],
+            ..Light::point(v3(-2.0, 2.0, 3.0))
+        },
+        Light {
+            diffuse: v3(0.2, 0.5, 0.4),
+            ..Light::point(v3(3.0, 1.0, 1.0))
+        },
+        Light {
+            ambient: v3(0.4, 0.4, 0.1),
+            ..Light::spot(q, v3(0.0, -1.0, 0.0), 40.0, 2.0)
+        },
+    ]);
+    let queries: Vec<Query> = [
+        v3(0.0, 1.0, 0.0),
+        v3(0.3, 1.0, 0.6),
+        v3(-0.5, 0.8, 0.2),
+        v3(0.1, 0.2, 1.0),
+    ]
+    .iter()
+    .flat_map(|&n| MATERIALS.map(|m| Query::new(q, n, m)))
+    .collect();
+    let shaded = check_queries(&scene, &queries);
+    assert!(count_where(&shaded, |s| s.components.diffuse.y > 0.05) > 5);
+    assert!(count_where(&shaded, |s| s.components.specular.x > 0.01) > 3);
+}
+
 #[test]
 fn depth_cued_colour_for_each_fog_mode_and_distance() {
     let modes = [
