@@ -202,13 +202,13 @@ impl Film {
     /// The film cut into bands of `rows` rows each (the last may have fewer), top to
     /// bottom, for writing in parallel.
     pub(crate) fn bands(&mut self, rows: usize) -> Vec<Band<'_>> {
-        let band = rows * self.width as usize;
-        let mut normal = self.normal.chunks_mut(band.max(1));
+        let band = (rows * self.width as usize).max(1);
+        let mut normal = self.normal.chunks_mut(band);
         let [c0, c1, c2, c3] = &mut self.components;
-        let mut components = [c0, c1, c2, c3].map(|c| c.chunks_mut(band.max(1)));
+        let mut components = [c0, c1, c2, c3].map(|c| c.chunks_mut(band));
         self.color
-            .chunks_mut(band.max(1))
-            .zip(self.depth.chunks_mut(band.max(1)))
+            .chunks_mut(band)
+            .zip(self.depth.chunks_mut(band))
             .map(|(color, depth)| Band {
                 color,
                 depth,

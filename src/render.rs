@@ -476,7 +476,7 @@ impl<'a> Renderer<'a> {
                             let a = Vec2::new(px as f32, py as f32)
                                 + sample_offset(x, y, k as u32, spp as u32);
                             at.push(a);
-                            samples.push((i * spp + k, a, quadrant, view));
+                            samples.push((i * spp + k, quadrant, view));
                         }
                     }
                 }
@@ -486,14 +486,17 @@ impl<'a> Renderer<'a> {
                 while let Some(&(.., view)) = samples.get(start) {
                     let run = samples[start..]
                         .iter()
-                        .take_while(|s| std::ptr::eq(s.3, view))
+                        .take_while(|s| std::ptr::eq(s.2, view))
                         .count();
                     R::rays(view, &at[start..start + run], rays);
                     start += run;
                 }
                 hits.resize(rays.len(), None);
                 R::hits(self, rays, hits);
-                let traced = rays.iter().zip(hits.iter()).zip(samples.iter());
+                let traced = rays
+                    .iter()
+                    .zip(hits.iter())
+                    .zip(samples.iter().zip(at.iter()));
                 if depth_only {
                     self.depth_block::<R>(traced, spp, &mut q, &mut nearest);
                 } else {
@@ -516,12 +519,12 @@ impl<'a> Renderer<'a> {
     #[inline(never)]
     fn depth_block<'t, R: Trace>(
         &self,
-        traced: impl Iterator<Item = (TracedRay<'t, R>, &'t SampleAt<'t>)>,
+        traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
         spp: usize,
         q: &mut [f32],
         nearest: &mut [f32],
     ) {
-        for ((&(org, dir), hit), &(j, ..)) in traced {
+        for ((&(org, dir), hit), (&(j, ..), _)) in traced {
             if let Some(hit) = hit {
                 let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, org, dir));
                 q[j] = qh;
@@ -534,12 +537,12 @@ impl<'a> Renderer<'a> {
     #[inline(never)]
     fn shade_block<'t, R: Trace>(
         &self,
-        traced: impl Iterator<Item = (TracedRay<'t, R>, &'t SampleAt<'t>)>,
+        traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
         spp: usize,
         (pixels, layers, q): (&mut [PixelSum], &mut [LayerSum], &mut [f32]),
     ) {
         let mode = self.scene.shading.mode;
-        for ((&(org, dir), hit), &(j, at, quadrant, view)) in traced {
+        for ((&(org, dir), hit), (&(j, quadrant, view), &at)) in traced {
             let i = j / spp;
             let s = match hit {
                 None => Sample {
@@ -824,6 +827,7 @@ struct Block<'a, R: Real> {
     rays: Vec<(R::V3, R::V3)>,
     samples: Vec<SampleAt<'a>>,
     hits: Vec<Option<Hit<R>>>,
+    /// Image positions, pixels: the camera makes the rays of a run of them at once.
     at: Vec<Vec2>,
 }
 
@@ -840,8 +844,9 @@ impl<R: Real> Default for Block<'_, R> {
 
 /// A traced sample: its ray and closest hit.
 type TracedRay<'a, R> = (&'a (<R as Real>::V3, <R as Real>::V3), &'a Option<Hit<R>>);
-/// Where a sample was taken: its index in the tile, image position, quadrant and camera.
-type SampleAt<'a> = (usize, Vec2, usize, &'a Camera);
+/// Where a sample was taken: its index in the tile, quadrant and camera (its image
+/// position is kept beside, in [`Block`]'s `at`).
+type SampleAt<'a> = (usize, usize, &'a Camera);
 
 /// A tile's pixels and, in depth mode, each sample's `q` (NaN for a miss).
 struct TileResult {
