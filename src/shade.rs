@@ -749,7 +749,7 @@ mod tests {
             .collect()
     }
 
-    /// Lights evaluated four to a group (and the one left over alone) sum to what each
+    /// Lights evaluated four to a group (of one kind or mixed; a last one alone) sum to what each
     /// light gives alone: padding lanes add nothing, a light at the point or outside its
     /// cone spoils no other lane. In f64 to 1e-12; in f32, four lanes (SIMD) against one
     /// lane, to 1e-6 relative.
