@@ -13,6 +13,10 @@
 //! - `frame/terrain`: the terrain scene's depth frame, when its mesh has been generated
 //!   (`cargo run --release --example terrain -- scenes/models/generated/terrain.obj`).
 //!
+//! Frames render into one film reused from frame to frame (`Renderer::render_into`), as a
+//! viewer reuses its frame buffer; `new film` rows allocate a film per frame
+//! (`Renderer::render`), whose pages the system then zeroes as they are first written.
+//!
 //! `RAYLIT_BENCH_QUICK=1` renders 480x270 and shortens the measurement.
 
 use std::f64::consts::{PI, TAU};
@@ -215,6 +219,12 @@ fn traversal(renderer: &Renderer, scene: &Scene, (w, h): (u32, u32)) -> usize {
         .sum()
 }
 
+/// Frames of `renderer` into one reused film.
+fn frames(b: &mut criterion::Bencher, renderer: &Renderer) {
+    let mut film = renderer.render(&|_| {});
+    b.iter(|| renderer.render_into(&mut film, &|_| {}));
+}
+
 /// `lit (N lights)` with N the lights that contribute, else the mode.
 fn name(mode: &str, scene: &Scene) -> String {
     if mode == "lit" {
@@ -231,10 +241,11 @@ fn bunny_frames(c: &mut Criterion) {
     for (mode, extra) in [("lit", 0), ("lit", 28), ("depth", 0), ("unlit", 0)] {
         let scene = bunny(mode, size, extra);
         let renderer = Renderer::new(&scene, None, Precision::F32).with_layers(false);
-        group.bench_function(name(mode, &scene), |b| b.iter(|| renderer.render(&|_| {})));
+        group.bench_function(name(mode, &scene), |b| frames(b, &renderer));
         if mode == "depth" {
             let layered = Renderer::new(&scene, None, Precision::F32);
-            group.bench_function("depth + EXR layers", |b| b.iter(|| layered.render(&|_| {})));
+            group.bench_function("depth + EXR layers", |b| frames(b, &layered));
+            group.bench_function("depth, new film", |b| b.iter(|| renderer.render(&|_| {})));
             group.bench_function("traversal only", |b| {
                 b.iter(|| traversal(&renderer, &scene, size))
             });
@@ -263,10 +274,10 @@ fn sphere_frames(c: &mut Criterion) {
     let lit = name("lit", &scene);
     let mut group = group(c, "sphere80k", size);
     group.bench_function(format!("{lit}, 2 threads"), |b| {
-        b.iter(|| two.install(|| renderer.render(&|_| {})))
+        two.install(|| frames(b, &renderer))
     });
     group.bench_function(format!("{lit}, 1 thread"), |b| {
-        b.iter(|| one.install(|| renderer.render(&|_| {})))
+        one.install(|| frames(b, &renderer))
     });
     group.bench_function("traversal only, 2 threads", |b| {
         b.iter(|| two.install(|| traversal(&renderer, &scene, size)))
@@ -289,7 +300,8 @@ fn terrain_frames(c: &mut Criterion) {
         Scene::load_with(terrain, &overrides(size, &[])).expect("scenes/terrain.toml loads");
     let renderer = Renderer::new(&scene, None, Precision::F32).with_layers(false);
     let mut group = group(c, "terrain", size);
-    group.bench_function("depth", |b| b.iter(|| renderer.render(&|_| {})));
+    group.bench_function("depth", |b| frames(b, &renderer));
+    group.bench_function("depth, new film", |b| b.iter(|| renderer.render(&|_| {})));
     group.bench_function("traversal only", |b| {
         b.iter(|| traversal(&renderer, &scene, size))
     });

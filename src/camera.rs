@@ -185,11 +185,18 @@ impl Camera {
 /// is the centre; more follow correlated multi-jittered sampling (Kensler, "Correlated
 /// Multi-Jittered Sampling", Pixar 2013), stratified in 2-D and in each axis, seeded by the
 /// pixel, so every run and every thread count gives the same pattern.
+#[inline]
 #[must_use]
 pub fn sample_offset(i: u32, j: u32, k: u32, n: u32) -> Vec2 {
     if n == 1 {
-        return Vec2::splat(0.5);
+        Vec2::splat(0.5)
+    } else {
+        jittered(i, j, k, n)
     }
+}
+
+/// [`sample_offset`] for `n > 1`.
+fn jittered(i: u32, j: u32, k: u32, n: u32) -> Vec2 {
     let seed = i.wrapping_mul(0x9e37_79b9) ^ j.wrapping_mul(0x85eb_ca6b) ^ 0x27d4_eb2d;
     let m = ((n as f32).sqrt() as u32).max(1); // columns
     let rows = n.div_ceil(m);

@@ -137,8 +137,14 @@ impl Band<'_> {
     #[inline]
     pub(crate) fn set(&mut self, i: usize, p: &PixelSum, l: Option<&LayerSum>) {
         (self.color[i], self.depth[i]) = p.resolve();
-        if let (Some(normal), Some(l), true) = (self.normal.get_mut(i), l, p.hits > 0) {
-            *normal = l.normal.normalize_or_zero();
+        if let (Some(normal), Some(l)) = (self.normal.get_mut(i), l) {
+            // Zero without a hit: a reused film keeps nothing of its last image.
+            *normal = if p.hits > 0 {
+                l.normal.normalize_or_zero()
+            } else {
+                Vec3::ZERO
+            };
+            // Misses add nothing to the components: zero without a hit.
             let n = p.samples.max(1) as f32;
             for (layer, c) in self.components.iter_mut().zip(l.components) {
                 layer[i] = c / n;
@@ -184,6 +190,17 @@ impl Film {
             normal: bytemuck::zeroed_vec(m),
             components: std::array::from_fn(|_| bytemuck::zeroed_vec(m)),
         }
+    }
+
+    /// Whether this film has `width` x `height` pixels and, with `layers`, its layers.
+    #[must_use]
+    pub fn fits(&self, width: u32, height: u32, layers: bool) -> bool {
+        let n = width as usize * height as usize;
+        (self.width, self.height) == (width, height)
+            && self.color.len() == n
+            && self.depth.len() == n
+            && (self.normal.len() == n) == layers
+            && self.components.iter().all(|c| (c.len() == n) == layers)
     }
 
     /// The normal of pixel index `i` (zero in a film without layers).

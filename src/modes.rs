@@ -87,17 +87,27 @@ impl Colormap {
     /// The colour at `u` (clamped to `[0, 1]`), linear RGB.
     #[must_use]
     pub fn color(self, u: f32) -> Vec3 {
+        self.color_in(self.stops(), u)
+    }
+
+    /// [`Colormap::color`] with the map's [`Colormap::stops`] at hand.
+    #[inline]
+    fn color_in(self, stops: &[Stop], u: f32) -> Vec3 {
         let u = u.clamp(0.0, 1.0);
         match self {
             Colormap::Gray => Vec3::splat(u),
-            Colormap::Terrain => {
-                static CACHE: OnceLock<Vec<(f32, Vec3)>> = OnceLock::new();
-                piecewise(linear_stops(&TERRAIN, &CACHE), u)
-            }
-            Colormap::Viridis => {
-                static CACHE: OnceLock<Vec<(f32, Vec3)>> = OnceLock::new();
-                piecewise(linear_stops(&VIRIDIS, &CACHE), u)
-            }
+            _ => piecewise(stops, u),
+        }
+    }
+
+    /// The map's stops in linear light (empty for gray), decoded once per map.
+    fn stops(self) -> &'static [Stop] {
+        static TERRAIN_STOPS: OnceLock<Vec<Stop>> = OnceLock::new();
+        static VIRIDIS_STOPS: OnceLock<Vec<Stop>> = OnceLock::new();
+        match self {
+            Colormap::Gray => &[],
+            Colormap::Terrain => linear_stops(&TERRAIN, &TERRAIN_STOPS),
+            Colormap::Viridis => linear_stops(&VIRIDIS, &VIRIDIS_STOPS),
         }
     }
 }
@@ -129,29 +139,42 @@ const VIRIDIS: [(f32, [u8; 3]); 9] = [
     (1.0, [253, 231, 37]),
 ];
 
+/// A stop in linear light: at `u` the map is `color`, and up to the next stop it changes
+/// by `slope` per unit of `u` (zero after the last).
+#[derive(Clone, Copy, Debug)]
+struct Stop {
+    u: f32,
+    color: Vec3,
+    slope: Vec3,
+}
+
 /// The stops decoded to linear light, once per map.
-fn linear_stops(
-    stops: &'static Stops,
-    cache: &'static OnceLock<Vec<(f32, Vec3)>>,
-) -> &'static [(f32, Vec3)] {
+fn linear_stops(stops: &'static Stops, cache: &'static OnceLock<Vec<Stop>>) -> &'static [Stop] {
     cache.get_or_init(|| {
+        let color = |c: [u8; 3]| Vec3::from(c.map(|x| srgb_to_linear(x as f32 / 255.0)));
         stops
             .iter()
-            .map(|&(u, c)| (u, Vec3::from(c.map(|x| srgb_to_linear(x as f32 / 255.0)))))
+            .enumerate()
+            .map(|(k, &(u, c))| Stop {
+                u,
+                color: color(c),
+                slope: stops
+                    .get(k + 1)
+                    .map_or(Vec3::ZERO, |&(v, d)| (color(d) - color(c)) / (v - u)),
+            })
             .collect()
     })
 }
 
-fn piecewise(stops: &[(f32, Vec3)], u: f32) -> Vec3 {
-    let k = stops
-        .iter()
-        .position(|s| s.0 >= u)
-        .unwrap_or(stops.len() - 1);
-    if k == 0 {
-        return stops[0].1;
-    }
-    let (a, b) = (stops[k - 1], stops[k]);
-    a.1.lerp(b.1, (u - a.0) / (b.0 - a.0))
+/// The piecewise linear map through `stops` (increasing `u`) at `u` in `[0, 1]`.
+#[inline]
+fn piecewise(stops: &[Stop], u: f32) -> Vec3 {
+    // The first stop at or beyond `u`, by counting those before it: no branch per stop.
+    let k = stops.iter().filter(|s| s.u < u).count();
+    let Some(a) = k.checked_sub(1).map(|j| stops[j]) else {
+        return stops[0].color;
+    };
+    a.color + a.slope * (u - a.u)
 }
 
 /// `[depth_shading]`, validated.
@@ -170,15 +193,57 @@ pub struct DepthShading {
 impl DepthShading {
     /// `u` in `[0, 1]` for quantity `q` over `[lo, hi]`: near/high is 1.
     #[must_use]
-    pub fn u(&self, q: f64, [lo, hi]: [f64; 2]) -> f64 {
+    pub fn u(&self, q: f64, range: [f64; 2]) -> f64 {
+        self.ramp(range).u(q)
+    }
+
+    /// Depth shading over `range`, prepared to colour many quantities.
+    #[must_use]
+    pub fn ramp(&self, [lo, hi]: [f64; 2]) -> Ramp {
+        Ramp {
+            quantity: self.quantity,
+            lo,
+            hi,
+            scale: 1.0 / (hi - lo),
+            colormap: self.colormap,
+            stops: self.colormap.stops(),
+        }
+    }
+}
+
+/// [`DepthShading`] over one range `[lo, hi]`, with what is constant per frame (`1 / (hi -
+/// lo)`, the map's stops) computed once.
+#[derive(Clone, Copy, Debug)]
+pub struct Ramp {
+    quantity: DepthQuantity,
+    lo: f64,
+    hi: f64,
+    scale: f64,
+    colormap: Colormap,
+    stops: &'static [Stop],
+}
+
+impl Ramp {
+    /// `u` in `[0, 1]` for quantity `q`: near/high is 1; 1 when the range is empty.
+    #[inline]
+    #[must_use]
+    pub fn u(&self, q: f64) -> f64 {
         let u = match self.quantity {
-            DepthQuantity::Depth => (hi - q) / (hi - lo),
-            DepthQuantity::Elevation => (q - lo) / (hi - lo),
+            DepthQuantity::Depth => (self.hi - q) * self.scale,
+            DepthQuantity::Elevation => (q - self.lo) * self.scale,
         };
         if u.is_finite() {
             u.clamp(0.0, 1.0)
         } else {
             1.0
         }
+    }
+
+    /// The colour (linear RGB) of quantity `q`: [`Colormap::color`] of [`Ramp::u`].
+    #[inline]
+    #[must_use]
+    pub fn color(&self, q: f32) -> Vec3 {
+        self.colormap
+            .color_in(self.stops, self.u(f64::from(q)) as f32)
     }
 }

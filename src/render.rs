@@ -10,8 +10,8 @@ use serde::Deserialize;
 
 use crate::camera::{sample_offset, Camera, Projection};
 use crate::film::{Film, LayerSum, PixelSum, Sample, SampleHit};
-use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint, PACKET};
-use crate::modes::{DepthQuantity, FogDistance};
+use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint};
+use crate::modes::{DepthQuantity, FogDistance, Ramp};
 use crate::real::{Real, Vector};
 use crate::scene::{LightDesc, Scene};
 use crate::shade::{Light, LightModel, Lights, Material, Viewer};
@@ -107,39 +107,48 @@ pub fn contributes(l: &LightDesc) -> bool {
 
 /// Tracing in one precision: camera rays and closest hits.
 trait Trace: Real {
+    /// A ray as the traversal takes it: origin and unit direction.
+    type Ray: Copy + Send;
+    /// The origin and direction of `ray`.
+    fn ends(ray: &Self::Ray) -> (Self::V3, Self::V3);
     /// The rays through image positions `at` (pixels), appended to `out`.
-    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(Self::V3, Self::V3)>);
-    fn hit(r: &Renderer, org: Self::V3, dir: Self::V3) -> Option<Hit<Self>>;
-    /// Where the ray meets the surface at `hit`, as exactly as this precision allows.
-    fn point(r: &Renderer, hit: &Hit<Self>, org: Self::V3, dir: Self::V3) -> Self::V3;
-    /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
-    fn hits(r: &Renderer, rays: &[(Self::V3, Self::V3)], hits: &mut [Option<Hit<Self>>]) {
-        one_by_one(r, rays, hits);
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<Self::Ray>);
+    fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
+    /// Where `ray` meets the surface at `hit`, as exactly as this precision allows.
+    fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> Self::V3;
+    /// [`Trace::hit`] of each ray, written to `hits`.
+    fn hits(r: &Renderer, rays: &[Self::Ray], hits: &mut [Option<Hit<Self>>]) {
+        for (ray, hit) in rays.iter().zip(hits) {
+            *hit = Self::hit(r, ray);
+        }
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<Self>;
 }
 
 impl Trace for f32 {
-    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(Vec3, Vec3)>) {
-        view.rays(at, |o, d| out.push((o.into(), d.into())));
+    type Ray = (Vec3A, Vec3A);
+    #[inline]
+    fn ends(&(o, d): &(Vec3A, Vec3A)) -> (Vec3, Vec3) {
+        (o.into(), d.into())
+    }
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(Vec3A, Vec3A)>) {
+        view.rays(at, |o, d| out.push((o, d)));
     }
     #[inline]
-    fn hit(r: &Renderer, org: Vec3, dir: Vec3) -> Option<Hit<f32>> {
-        r.accel.closest_hit(org.into(), dir.into())
+    fn hit(r: &Renderer, &(o, d): &(Vec3A, Vec3A)) -> Option<Hit<f32>> {
+        r.accel.closest_hit(o, d)
     }
-    fn point(r: &Renderer, hit: &Hit<f32>, org: Vec3, dir: Vec3) -> Vec3 {
-        r.accel.point(hit, org.into(), dir.into()).into()
+    #[inline]
+    fn point(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> Vec3 {
+        r.accel.point(hit, o, d).into()
     }
-    fn hits(r: &Renderer, rays: &[(Vec3, Vec3)], hits: &mut [Option<Hit<f32>>]) {
-        if !r.packets {
-            return one_by_one(r, rays, hits);
-        }
-        let mut wide = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
-        for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
-            for (w, &(o, d)) in wide.iter_mut().zip(rays) {
-                *w = (o.into(), d.into());
+    fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
+        if r.packets {
+            r.accel.closest_hits(rays, hits);
+        } else {
+            for (&(o, d), hit) in rays.iter().zip(hits) {
+                *hit = r.accel.closest_hit(o, d);
             }
-            r.accel.closest_hits(&wide[..rays.len()], hits);
         }
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f32> {
@@ -148,25 +157,23 @@ impl Trace for f32 {
 }
 
 impl Trace for f64 {
+    type Ray = (DVec3, DVec3);
+    #[inline]
+    fn ends(&ray: &(DVec3, DVec3)) -> (DVec3, DVec3) {
+        ray
+    }
     fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(DVec3, DVec3)>) {
         out.extend(at.iter().map(|p| view.ray_f64(p.x as f64, p.y as f64)));
     }
-    fn hit(r: &Renderer, org: DVec3, dir: DVec3) -> Option<Hit<f64>> {
+    fn hit(r: &Renderer, &(o, d): &(DVec3, DVec3)) -> Option<Hit<f64>> {
         r.accel
-            .closest_hit_f64(org, dir, &r.scene.triangles, &r.scene.spheres)
+            .closest_hit_f64(o, d, &r.scene.triangles, &r.scene.spheres)
     }
-    fn point(_: &Renderer, hit: &Hit<f64>, org: DVec3, dir: DVec3) -> DVec3 {
-        org + dir * hit.t
+    fn point(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
+        o + d * hit.t
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
         &r.shading64
-    }
-}
-
-/// [`Trace::hit`] of each ray in turn.
-fn one_by_one<R: Trace>(r: &Renderer, rays: &[(R::V3, R::V3)], hits: &mut [Option<Hit<R>>]) {
-    for (&(o, d), hit) in rays.iter().zip(hits) {
-        *hit = R::hit(r, o, d);
     }
 }
 
@@ -281,6 +288,30 @@ impl<'a> Renderer<'a> {
     /// within the image) into a film of that size, exactly as they are in the whole image.
     pub fn render_region(&self, region: [u32; 4], progress: &(dyn Fn(u64) + Sync)) -> Film {
         let [rx0, ry0, rx1, ry1] = region;
+        let mut film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
+        self.render_region_into(region, &mut film, progress);
+        film
+    }
+
+    /// [`Renderer::render`] into `film`, which is reused when it has the image's size and
+    /// this renderer's layers (as a viewer reuses its frame buffer: no allocation, no
+    /// page of memory touched for the first time), else replaced.
+    pub fn render_into(&self, film: &mut Film, progress: &(dyn Fn(u64) + Sync)) {
+        let image = &self.scene.image;
+        self.render_region_into([0, 0, image.width, image.height], film, progress);
+    }
+
+    /// [`Renderer::render_region`] into `film`, reused as in [`Renderer::render_into`].
+    pub fn render_region_into(
+        &self,
+        region: [u32; 4],
+        film: &mut Film,
+        progress: &(dyn Fn(u64) + Sync),
+    ) {
+        let [rx0, ry0, rx1, ry1] = region;
+        if !film.fits(rx1 - rx0, ry1 - ry0, self.layers) {
+            *film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
+        }
         let mut done = self.trace_tiles(region, progress);
         let mut range = [0.0; 2];
         if self.scene.shading.mode == Mode::Depth {
@@ -290,15 +321,16 @@ impl<'a> Renderer<'a> {
             } else {
                 self.depth_range_of_image()
             };
-            if self.layers {
-                self.color_by_depth(&mut done, range);
-            }
         }
-        let mut film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
+        let ramp = self.scene.depth_shading.ramp(range);
+        if self.scene.shading.mode == Mode::Depth && self.layers {
+            self.color_by_depth(&mut done, &ramp);
+        }
         // Bands of tile rows in parallel, each written by one task.
         let w = (rx1 - rx0) as usize;
         let per_band = (rx1 - rx0).div_ceil(TILE) as usize;
         let spp = self.scene.image.samples as usize;
+        let miss = self.depth_pixel(&[f32::NAN], f32::INFINITY, &ramp);
         film.bands(TILE as usize)
             .into_par_iter()
             .zip(done.par_chunks(per_band))
@@ -312,10 +344,18 @@ impl<'a> Renderer<'a> {
                     for row in 0..rows {
                         for col in 0..tw {
                             let (k, i) = (row * tw + col, row * w + (x0 - rx0) as usize + col);
-                            if lean {
+                            if lean && spp == 1 {
+                                // What `depth_pixel` gives one sample, in fewer steps.
+                                let q = tile.q[k];
+                                (band.color[i], band.depth[i]) = if q.is_nan() {
+                                    miss
+                                } else {
+                                    (ramp.color(q).extend(1.0).to_array(), tile.nearest[k])
+                                };
+                            } else if lean {
                                 let qs = &tile.q[k * spp..(k + 1) * spp];
                                 (band.color[i], band.depth[i]) =
-                                    self.depth_pixel(qs, tile.nearest[k], range);
+                                    self.depth_pixel(qs, tile.nearest[k], &ramp);
                             } else {
                                 band.set(i, &tile.pixels[k], tile.layers.get(k));
                             }
@@ -323,7 +363,6 @@ impl<'a> Renderer<'a> {
                     }
                 }
             });
-        film
     }
 
     /// Traces and shades `region` in tiles, in parallel.
@@ -396,9 +435,7 @@ impl<'a> Renderer<'a> {
         let mut sample = self.sample(&t.sp, t.org, t.dir, t.at, t.quadrant, t.view);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
-            let q = self
-                .depth_quantity::<R>(R::point(self, &t.hit, t.org, t.dir))
-                .0 as f64;
+            let q = self.depth_quantity::<R>(R::point(self, &t.hit, &t.ray)).0 as f64;
             let c = ds
                 .colormap
                 .color(ds.u(q, self.depth_range_of_image()) as f32);
@@ -411,16 +448,18 @@ impl<'a> Renderer<'a> {
     fn trace_at<R: Trace>(&self, x: u32, y: u32, offset: Vec2) -> Option<Traced<'_, R>> {
         let (view, quadrant, px, py) = self.view_of(x, y);
         let at = Vec2::new(px as f32, py as f32) + offset;
-        let mut ray = Vec::with_capacity(1);
-        R::rays(view, &[at], &mut ray);
-        let (org, dir) = ray[0];
-        let hit = R::hit(self, org, dir)?;
+        let mut rays = Vec::with_capacity(1);
+        R::rays(view, &[at], &mut rays);
+        let ray = rays[0];
+        let hit = R::hit(self, &ray)?;
+        let (org, dir) = R::ends(&ray);
         let sp = self
             .accel
             .surface(&hit, org, dir, &self.scene.triangles, &self.scene.spheres);
         Some(Traced {
             hit,
             sp,
+            ray,
             org,
             dir,
             at,
@@ -472,24 +511,32 @@ impl<'a> Renderer<'a> {
                     for x in bx..(bx + BLOCK).min(x1) {
                         let (view, quadrant, px, py) = self.view_of(x, y);
                         let i = (y - y0) as usize * w + (x - x0) as usize;
+                        let corner = Vec2::new(px as f32, py as f32);
+                        if spp == 1 {
+                            at.push(corner + sample_offset(x, y, 0, 1));
+                            samples.push((i, quadrant, view));
+                            continue;
+                        }
                         for k in 0..spp {
-                            let a = Vec2::new(px as f32, py as f32)
-                                + sample_offset(x, y, k as u32, spp as u32);
-                            at.push(a);
+                            at.push(corner + sample_offset(x, y, k as u32, spp as u32));
                             samples.push((i * spp + k, quadrant, view));
                         }
                     }
                 }
-                // The rays of each run of samples seen through one camera (components mode
-                // has four).
-                let mut start = 0;
-                while let Some(&(.., view)) = samples.get(start) {
-                    let run = samples[start..]
-                        .iter()
-                        .take_while(|s| std::ptr::eq(s.2, view))
-                        .count();
-                    R::rays(view, &at[start..start + run], rays);
-                    start += run;
+                if mode == Mode::Components {
+                    // The rays of each run of samples seen through one camera (one for each
+                    // quadrant).
+                    let mut start = 0;
+                    while let Some(&(.., view)) = samples.get(start) {
+                        let run = samples[start..]
+                            .iter()
+                            .take_while(|s| std::ptr::eq(s.2, view))
+                            .count();
+                        R::rays(view, &at[start..start + run], rays);
+                        start += run;
+                    }
+                } else {
+                    R::rays(&self.camera, at, rays);
                 }
                 hits.resize(rays.len(), None);
                 R::hits(self, rays, hits);
@@ -524,9 +571,9 @@ impl<'a> Renderer<'a> {
         q: &mut [f32],
         nearest: &mut [f32],
     ) {
-        for ((&(org, dir), hit), (&(j, ..), _)) in traced {
+        for ((ray, hit), (&(j, ..), _)) in traced {
             if let Some(hit) = hit {
-                let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, org, dir));
+                let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, ray));
                 q[j] = qh;
                 nearest[j / spp] = nearest[j / spp].min(depth);
             }
@@ -542,8 +589,9 @@ impl<'a> Renderer<'a> {
         (pixels, layers, q): (&mut [PixelSum], &mut [LayerSum], &mut [f32]),
     ) {
         let mode = self.scene.shading.mode;
-        for ((&(org, dir), hit), (&(j, quadrant, view), &at)) in traced {
+        for ((ray, hit), (&(j, quadrant, view), &at)) in traced {
             let i = j / spp;
+            let (org, dir) = R::ends(ray);
             let s = match hit {
                 None => Sample {
                     color: self.scene.image.background,
@@ -560,7 +608,7 @@ impl<'a> Renderer<'a> {
                     let mut s = self.sample(&sp, org, dir, at, quadrant, view);
                     if mode == Mode::Depth {
                         // The same quantity and depth as without layers.
-                        let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, org, dir));
+                        let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, ray));
                         q[j] = qh;
                         if let Some(h) = &mut s.hit {
                             h.depth = depth;
@@ -728,13 +776,13 @@ impl<'a> Renderer<'a> {
     }
 
     /// Depth mode: colours every sample from its `q` once the range is known.
-    fn color_by_depth(&self, tiles: &mut [TileResult], range: [f64; 2]) {
+    fn color_by_depth(&self, tiles: &mut [TileResult], ramp: &Ramp) {
         let spp = self.scene.image.samples as usize;
         tiles.par_iter_mut().for_each(|tile| {
             for (p, qs) in tile.pixels.iter_mut().zip(tile.q.chunks_exact(spp)) {
                 p.clear_color();
                 for &q in qs {
-                    p.add_color(self.depth_color(q, range));
+                    p.add_color(self.depth_color(q, ramp));
                 }
             }
         });
@@ -742,10 +790,10 @@ impl<'a> Renderer<'a> {
 
     /// Depth mode without layers: a pixel's colour and depth from its samples' `q` (NaN
     /// for a miss) and its nearest hit's depth, as [`PixelSum`] would resolve them.
-    fn depth_pixel(&self, qs: &[f32], nearest: f32, range: [f64; 2]) -> ([f32; 4], f32) {
+    fn depth_pixel(&self, qs: &[f32], nearest: f32, ramp: &Ramp) -> ([f32; 4], f32) {
         let mut p = PixelSum::default();
         for &q in qs {
-            p.add_color(self.depth_color(q, range));
+            p.add_color(self.depth_color(q, ramp));
             if q.is_nan() {
                 p.add_miss();
             } else {
@@ -756,13 +804,11 @@ impl<'a> Renderer<'a> {
     }
 
     /// The colour of a sample of quantity `q` (NaN for a miss: the background).
-    fn depth_color(&self, q: f32, range: [f64; 2]) -> [f32; 4] {
+    fn depth_color(&self, q: f32, ramp: &Ramp) -> [f32; 4] {
         if q.is_nan() {
             return self.scene.image.background;
         }
-        let ds = &self.scene.depth_shading;
-        let c = ds.colormap.color(ds.u(q as f64, range) as f32);
-        [c.x, c.y, c.z, 1.0]
+        ramp.color(q).extend(1.0).to_array()
     }
 
     /// Wireframe: how much of the edge colour the sample at image position `at` (pixels)
@@ -810,9 +856,10 @@ fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
 }
 
 /// A traced ray: its hit and surface point, and where it came from.
-struct Traced<'a, R: Real> {
+struct Traced<'a, R: Trace> {
     hit: Hit<R>,
     sp: SurfacePoint<R>,
+    ray: R::Ray,
     org: R::V3,
     dir: R::V3,
     /// Image position in `view`'s image, pixels.
@@ -823,15 +870,15 @@ struct Traced<'a, R: Real> {
 
 /// A block's samples as they are traced: where each is taken, its ray and its hit. Kept
 /// from block to block (no allocation per block or tile).
-struct Block<'a, R: Real> {
-    rays: Vec<(R::V3, R::V3)>,
+struct Block<'a, R: Trace> {
+    rays: Vec<R::Ray>,
     samples: Vec<SampleAt<'a>>,
     hits: Vec<Option<Hit<R>>>,
     /// Image positions, pixels: the camera makes the rays of a run of them at once.
     at: Vec<Vec2>,
 }
 
-impl<R: Real> Default for Block<'_, R> {
+impl<R: Trace> Default for Block<'_, R> {
     fn default() -> Self {
         Block {
             rays: Vec::new(),
@@ -843,7 +890,7 @@ impl<R: Real> Default for Block<'_, R> {
 }
 
 /// A traced sample: its ray and closest hit.
-type TracedRay<'a, R> = (&'a (<R as Real>::V3, <R as Real>::V3), &'a Option<Hit<R>>);
+type TracedRay<'a, R> = (&'a <R as Trace>::Ray, &'a Option<Hit<R>>);
 /// Where a sample was taken: its index in the tile, quadrant and camera (its image
 /// position is kept beside, in [`Block`]'s `at`).
 type SampleAt<'a> = (usize, usize, &'a Camera);
