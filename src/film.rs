@@ -125,6 +125,8 @@ impl PixelSum {
 
 /// Whole rows of a [`Film`], each layer's part of them (empty for a film without layers).
 pub(crate) struct Band<'a> {
+    /// Pixels per row.
+    pub(crate) width: usize,
     pub(crate) color: &'a mut [[f32; 4]],
     pub(crate) depth: &'a mut [f32],
     normal: &'a mut [Vec3],
@@ -227,6 +229,7 @@ impl Film {
             .chunks_mut(band)
             .zip(self.depth.chunks_mut(band))
             .map(|(color, depth)| Band {
+                width: self.width as usize,
                 color,
                 depth,
                 normal: normal.next().unwrap_or_default(),

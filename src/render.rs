@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::camera::{sample_offset, Camera, Projection};
-use crate::film::{Film, LayerSum, PixelSum, Sample, SampleHit};
+use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint};
 use crate::modes::{DepthQuantity, FogDistance, Ramp};
 use crate::real::{Real, Vector};
@@ -312,60 +312,109 @@ impl<'a> Renderer<'a> {
         if !film.fits(rx1 - rx0, ry1 - ry0, self.layers) {
             *film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
         }
-        let mut done = self.trace_tiles(region, progress);
-        let mut range = [0.0; 2];
-        if self.scene.shading.mode == Mode::Depth {
-            let image = &self.scene.image;
-            range = if region == [0, 0, image.width, image.height] {
-                self.depth_range(&done)
-            } else {
-                self.depth_range_of_image()
-            };
-        }
-        let ramp = self.scene.depth_shading.ramp(range);
-        if self.scene.shading.mode == Mode::Depth && self.layers {
-            self.color_by_depth(&mut done, &ramp);
-        }
-        // Bands of tile rows in parallel, each written by one task.
-        let w = (rx1 - rx0) as usize;
-        let per_band = (rx1 - rx0).div_ceil(TILE) as usize;
-        let spp = self.scene.image.samples as usize;
-        let miss = self.depth_pixel(&[f32::NAN], f32::INFINITY, &ramp);
-        film.bands(TILE as usize)
-            .into_par_iter()
-            .zip(done.par_chunks(per_band))
-            .for_each(|(mut band, tiles)| {
-                for tile in tiles {
-                    let [x0, _, x1, _] = tile.rect;
-                    let tw = (x1 - x0) as usize;
-                    // Depth shading without layers resolves straight from the samples' `q`.
-                    let lean = !tile.nearest.is_empty();
-                    let rows = tile.pixels.len().max(tile.nearest.len()) / tw;
-                    for row in 0..rows {
-                        for col in 0..tw {
-                            let (k, i) = (row * tw + col, row * w + (x0 - rx0) as usize + col);
-                            if lean && spp == 1 {
-                                // What `depth_pixel` gives one sample, in fewer steps.
-                                let q = tile.q[k];
-                                (band.color[i], band.depth[i]) = if q.is_nan() {
-                                    miss
-                                } else {
-                                    (ramp.color(q).extend(1.0).to_array(), tile.nearest[k])
-                                };
-                            } else if lean {
-                                let qs = &tile.q[k * spp..(k + 1) * spp];
-                                (band.color[i], band.depth[i]) =
-                                    self.depth_pixel(qs, tile.nearest[k], &ramp);
-                            } else {
-                                band.set(i, &tile.pixels[k], tile.layers.get(k));
-                            }
-                        }
+        let image = &self.scene.image;
+        let depth = self.scene.shading.mode == Mode::Depth;
+        if depth
+            && self.scene.depth_shading.range.is_none()
+            && region == [0, 0, image.width, image.height]
+        {
+            // The range spans the image's hits: every tile is traced before any is coloured.
+            let mut done = self.trace_tiles(region, progress);
+            let ramp = self.scene.depth_shading.ramp(self.depth_range(&done));
+            let per_band = (rx1 - rx0).div_ceil(TILE) as usize;
+            film.bands(TILE as usize)
+                .into_par_iter()
+                .zip(done.par_chunks_mut(per_band))
+                .for_each(|(mut band, tiles)| {
+                    for tile in tiles {
+                        self.resolve_tile(tile, &mut band, rx0, &ramp);
                     }
-                }
-            });
+                });
+            return;
+        }
+        // Each band of tiles traced and written by one task, as soon as it is traced.
+        let range = if depth {
+            self.depth_range_of_image()
+        } else {
+            [0.0; 2]
+        };
+        let ramp = self.scene.depth_shading.ramp(range);
+        match self.precision {
+            Precision::F32 => self.render_bands::<f32>(region, film, &ramp, progress),
+            Precision::F64 => self.render_bands::<f64>(region, film, &ramp, progress),
+        }
     }
 
-    /// Traces and shades `region` in tiles, in parallel.
+    /// Traces `region` band by band of tiles in precision `R` and writes each tile to
+    /// `film` as it is done; each task reuses its buffers.
+    fn render_bands<R: Trace>(
+        &self,
+        region: [u32; 4],
+        film: &mut Film,
+        ramp: &Ramp,
+        progress: &(dyn Fn(u64) + Sync),
+    ) {
+        let [rx0, ry0, rx1, ry1] = region;
+        film.bands(TILE as usize)
+            .into_par_iter()
+            .enumerate()
+            .for_each_init(
+                || (Block::<R>::default(), TileResult::default()),
+                |(block, tile), (b, mut band)| {
+                    let y0 = ry0 + b as u32 * TILE;
+                    for x0 in (rx0..rx1).step_by(TILE as usize) {
+                        if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                            return;
+                        }
+                        let rect = [x0, y0, (x0 + TILE).min(rx1), (y0 + TILE).min(ry1)];
+                        self.render_tile::<R>(rect, block, tile);
+                        self.resolve_tile(tile, &mut band, rx0, ramp);
+                        progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
+                    }
+                },
+            );
+    }
+
+    /// Writes `tile` (of a region starting at column `rx0`) to its rows of `band`; in
+    /// depth mode its samples are coloured by `ramp` first.
+    fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: &Ramp) {
+        let spp = self.scene.image.samples as usize;
+        if self.scene.shading.mode == Mode::Depth && self.layers {
+            for (p, qs) in tile.pixels.iter_mut().zip(tile.q.chunks_exact(spp)) {
+                p.clear_color();
+                for &q in qs {
+                    p.add_color(self.depth_color(q, ramp));
+                }
+            }
+        }
+        let [x0, _, x1, _] = tile.rect;
+        let tw = (x1 - x0) as usize;
+        // Depth shading without layers resolves straight from the samples' `q`.
+        let lean = !tile.nearest.is_empty();
+        let miss = self.depth_pixel(&[f32::NAN], f32::INFINITY, ramp);
+        let rows = tile.pixels.len().max(tile.nearest.len()) / tw;
+        for row in 0..rows {
+            for col in 0..tw {
+                let (k, i) = (row * tw + col, row * band.width + (x0 - rx0) as usize + col);
+                if lean && spp == 1 {
+                    // What `depth_pixel` gives one sample, in fewer steps.
+                    let q = tile.q[k];
+                    (band.color[i], band.depth[i]) = if q.is_nan() {
+                        miss
+                    } else {
+                        (ramp.color(q).extend(1.0).to_array(), tile.nearest[k])
+                    };
+                } else if lean {
+                    let qs = &tile.q[k * spp..(k + 1) * spp];
+                    (band.color[i], band.depth[i]) = self.depth_pixel(qs, tile.nearest[k], ramp);
+                } else {
+                    band.set(i, &tile.pixels[k], tile.layers.get(k));
+                }
+            }
+        }
+    }
+
+    /// Traces and shades `region` in tiles, in parallel, keeping every tile.
     fn trace_tiles(&self, region: [u32; 4], progress: &(dyn Fn(u64) + Sync)) -> Vec<TileResult> {
         let [rx0, ry0, rx1, ry1] = region;
         let tiles: Vec<[u32; 4]> = (ry0..ry1)
@@ -388,19 +437,15 @@ impl<'a> Renderer<'a> {
         tiles
             .par_iter()
             .map_init(Block::<R>::default, |block, &rect| {
-                if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                    return TileResult {
-                        rect,
-                        pixels: Vec::new(),
-                        layers: Vec::new(),
-                        q: Vec::new(),
-                        nearest: Vec::new(),
-                        span: NO_SPAN,
-                    };
+                let mut tile = TileResult {
+                    rect,
+                    ..TileResult::default()
+                };
+                if !self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                    self.render_tile::<R>(rect, block, &mut tile);
+                    progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
                 }
-                let r = self.render_tile::<R>(rect, block);
-                progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
-                r
+                tile
             })
             .collect()
     }
@@ -483,7 +528,13 @@ impl<'a> Renderer<'a> {
         }
     }
 
-    fn render_tile<'s, R: Trace>(&'s self, rect: [u32; 4], block: &mut Block<'s, R>) -> TileResult {
+    /// Traces and shades the tile `rect` into `out`, whose buffers are reused.
+    fn render_tile<'s, R: Trace>(
+        &'s self,
+        rect: [u32; 4],
+        block: &mut Block<'s, R>,
+        out: &mut TileResult,
+    ) {
         let [x0, y0, x1, y1] = rect;
         let (w, spp) = ((x1 - x0) as usize, self.scene.image.samples as usize);
         let n = w * (y1 - y0) as usize;
@@ -491,10 +542,31 @@ impl<'a> Renderer<'a> {
         // Depth shading without an EXR: only the hit point matters; its colour comes
         // from `q` once the range is known.
         let depth_only = mode == Mode::Depth && !self.layers;
-        let mut pixels = vec![PixelSum::default(); if depth_only { 0 } else { n }];
-        let mut nearest = vec![f32::INFINITY; if depth_only { n } else { 0 }];
-        let mut layers = vec![LayerSum::default(); if self.layers { n } else { 0 }];
-        let mut q = vec![f32::NAN; if mode == Mode::Depth { n * spp } else { 0 }];
+        out.rect = rect;
+        refill(
+            &mut out.pixels,
+            if depth_only { 0 } else { n },
+            PixelSum::default(),
+        );
+        refill(
+            &mut out.nearest,
+            if depth_only { n } else { 0 },
+            f32::INFINITY,
+        );
+        refill(
+            &mut out.layers,
+            if self.layers { n } else { 0 },
+            LayerSum::default(),
+        );
+        let spans = if mode == Mode::Depth { n * spp } else { 0 };
+        refill(&mut out.q, spans, f32::NAN);
+        let TileResult {
+            pixels,
+            layers,
+            q,
+            nearest,
+            ..
+        } = out;
         let Block {
             rays,
             samples,
@@ -514,12 +586,12 @@ impl<'a> Renderer<'a> {
                         let corner = Vec2::new(px as f32, py as f32);
                         if spp == 1 {
                             at.push(corner + sample_offset(x, y, 0, 1));
-                            samples.push((i, quadrant, view));
+                            samples.push(([i as u32; 2], quadrant, view));
                             continue;
                         }
                         for k in 0..spp {
                             at.push(corner + sample_offset(x, y, k as u32, spp as u32));
-                            samples.push((i * spp + k, quadrant, view));
+                            samples.push(([i, i * spp + k].map(|n| n as u32), quadrant, view));
                         }
                     }
                 }
@@ -545,21 +617,14 @@ impl<'a> Renderer<'a> {
                     .zip(hits.iter())
                     .zip(samples.iter().zip(at.iter()));
                 if depth_only {
-                    self.depth_block::<R>(traced, spp, &mut q, &mut nearest);
+                    self.depth_block::<R>(traced, q, nearest);
                 } else {
                     let sums = (&mut pixels[..], &mut layers[..], &mut q[..]);
-                    self.shade_block::<R>(traced, spp, sums);
+                    self.shade_block::<R>(traced, sums);
                 }
             }
         }
-        TileResult {
-            rect,
-            pixels,
-            layers,
-            span: span(&q),
-            q,
-            nearest,
-        }
+        out.span = span(&out.q);
     }
 
     /// Depth shading without layers: each hit's quantity and depth, nothing else.
@@ -567,15 +632,14 @@ impl<'a> Renderer<'a> {
     fn depth_block<'t, R: Trace>(
         &self,
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
-        spp: usize,
         q: &mut [f32],
         nearest: &mut [f32],
     ) {
-        for ((ray, hit), (&(j, ..), _)) in traced {
+        for ((ray, hit), (&([i, j], ..), _)) in traced {
             if let Some(hit) = hit {
                 let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, ray));
-                q[j] = qh;
-                nearest[j / spp] = nearest[j / spp].min(depth);
+                q[j as usize] = qh;
+                nearest[i as usize] = nearest[i as usize].min(depth);
             }
         }
     }
@@ -585,12 +649,11 @@ impl<'a> Renderer<'a> {
     fn shade_block<'t, R: Trace>(
         &self,
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
-        spp: usize,
         (pixels, layers, q): (&mut [PixelSum], &mut [LayerSum], &mut [f32]),
     ) {
         let mode = self.scene.shading.mode;
-        for ((ray, hit), (&(j, quadrant, view), &at)) in traced {
-            let i = j / spp;
+        for ((ray, hit), (&([i, j], quadrant, view), &at)) in traced {
+            let (i, j) = (i as usize, j as usize);
             let (org, dir) = R::ends(ray);
             let s = match hit {
                 None => Sample {
@@ -775,19 +838,6 @@ impl<'a> Renderer<'a> {
         self.depth_range(&tiles)
     }
 
-    /// Depth mode: colours every sample from its `q` once the range is known.
-    fn color_by_depth(&self, tiles: &mut [TileResult], ramp: &Ramp) {
-        let spp = self.scene.image.samples as usize;
-        tiles.par_iter_mut().for_each(|tile| {
-            for (p, qs) in tile.pixels.iter_mut().zip(tile.q.chunks_exact(spp)) {
-                p.clear_color();
-                for &q in qs {
-                    p.add_color(self.depth_color(q, ramp));
-                }
-            }
-        });
-    }
-
     /// Depth mode without layers: a pixel's colour and depth from its samples' `q` (NaN
     /// for a miss) and its nearest hit's depth, as [`PixelSum`] would resolve them.
     fn depth_pixel(&self, qs: &[f32], nearest: f32, ramp: &Ramp) -> ([f32; 4], f32) {
@@ -891,11 +941,12 @@ impl<R: Trace> Default for Block<'_, R> {
 
 /// A traced sample: its ray and closest hit.
 type TracedRay<'a, R> = (&'a <R as Trace>::Ray, &'a Option<Hit<R>>);
-/// Where a sample was taken: its index in the tile, quadrant and camera (its image
-/// position is kept beside, in [`Block`]'s `at`).
-type SampleAt<'a> = (usize, usize, &'a Camera);
+/// Where a sample was taken: its pixel's and its own index in the tile, quadrant and
+/// camera (its image position is kept beside, in [`Block`]'s `at`).
+type SampleAt<'a> = ([u32; 2], usize, &'a Camera);
 
 /// A tile's pixels and, in depth mode, each sample's `q` (NaN for a miss).
+#[derive(Default)]
 struct TileResult {
     rect: [u32; 4],
     pixels: Vec<PixelSum>,
@@ -909,6 +960,12 @@ struct TileResult {
     /// Depth mode: the least and greatest `q` of the tile's hits (`(+inf, -inf)` without
     /// one), folded into a fitted range without another pass over `q`.
     span: (f32, f32),
+}
+
+/// Makes `v` hold `n` copies of `value`, keeping its allocation.
+fn refill<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
+    v.clear();
+    v.resize(n, value);
 }
 
 /// The span of no value: `union`'s identity.
