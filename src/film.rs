@@ -74,17 +74,22 @@ impl PixelSum {
     #[inline]
     #[must_use]
     pub fn resolve(&self) -> ([f32; 4], f32) {
+        let depth = if self.hits > 0 {
+            self.depth
+        } else {
+            f32::INFINITY
+        };
+        if self.samples == 1 && self.color[3] == 1.0 {
+            // One opaque sample: itself, as the division below would give it (`rgb * 1 /
+            // 1`), without dividing.
+            return (self.color, depth);
+        }
         let n = self.samples.max(1) as f32;
         let alpha = self.color[3] / n;
         let rgb = if self.color[3] > 0.0 {
             self.alpha_weighted / self.color[3]
         } else {
             Vec3::new(self.color[0], self.color[1], self.color[2]) / n
-        };
-        let depth = if self.hits > 0 {
-            self.depth
-        } else {
-            f32::INFINITY
         };
         ([rgb.x, rgb.y, rgb.z, alpha], depth)
     }
