@@ -216,6 +216,9 @@ struct Packet {
     /// Best distance so far; `-inf` in lanes without a ray, so they never enter a box.
     tmax: [Vec4; GROUPS],
     groups: usize,
+    /// The least and greatest inverse direction of the rays, per axis.
+    inv_lo: [Vec4; 3],
+    inv_hi: [Vec4; 3],
 }
 
 impl Bvh4 {
@@ -243,6 +246,8 @@ impl Bvh4 {
             inv: [[Vec4::ZERO; GROUPS]; 3],
             tmax: [Vec4::NEG_INFINITY; GROUPS],
             groups: n.div_ceil(4),
+            inv_lo: [Vec4::INFINITY; 3],
+            inv_hi: [Vec4::NEG_INFINITY; 3],
         };
         for (g, four) in rays.chunks(4).enumerate() {
             // Lanes without a ray repeat the last one; their `tmax` keeps them out.
@@ -251,6 +256,9 @@ impl Bvh4 {
                 p.o[axis][g] = Vec4::from_array(std::array::from_fn(|l| ray(l).0[axis]));
                 let d = Vec4::from_array(std::array::from_fn(|l| ray(l).1[axis]));
                 p.inv[axis][g] = safe_inverse4(d);
+                let (lo, hi) = (p.inv[axis][g].min_element(), p.inv[axis][g].max_element());
+                p.inv_lo[axis] = p.inv_lo[axis].min(Vec4::splat(lo));
+                p.inv_hi[axis] = p.inv_hi[axis].max(Vec4::splat(hi));
             }
             for lane in 0..four.len() {
                 p.tmax[g][lane] = f32::INFINITY;
@@ -308,9 +316,9 @@ impl Bvh4 {
                 }
                 let node = &self.nodes[r as usize];
                 let (kids, entries) = if shared {
-                    node_test::<true>(node, &p, mask, near, far, grow)
+                    node_test::<true>(node, &p, mask, near, far, grow, reach)
                 } else {
-                    node_test::<false>(node, &p, mask, near, far, grow)
+                    node_test::<false>(node, &p, mask, near, far, grow, reach)
                 };
                 let children = std::array::from_fn(|lane| {
                     ((node.child[lane], kids[lane], entries[lane]), entries[lane])
@@ -329,7 +337,9 @@ impl Bvh4 {
 
 /// Slab tests of a node's four boxes against the `mask` rays of packet `p`: the rays that
 /// enter each child (bit per ray) and each child's nearest entry. With `SHARED`, every ray
-/// starts at the first lane's origin, so the planes are moved there once per node.
+/// starts at the first lane's origin, so the planes are moved there once per node, and a
+/// child that no ray of the packet can enter (interval arithmetic over the rays' inverse
+/// directions, against `reach`, the largest best distance) is not tested ray by ray.
 #[inline(always)]
 fn node_test<const SHARED: bool>(
     node: &Node4,
@@ -338,9 +348,32 @@ fn node_test<const SHARED: bool>(
     near: [usize; 3],
     far: [usize; 3],
     grow: Vec4,
+    reach: f32,
 ) -> ([u64; 4], [f32; 4]) {
     let b = node.bounds.map(|v| v.to_array());
     let origin = [p.o[0][0].x, p.o[1][0].x, p.o[2][0].x];
+    let mut live: [bool; 4] = std::array::from_fn(|c| node.child[c] != EMPTY);
+    if SHARED {
+        // Per axis, `(plane - origin) * inv` is monotonic in `inv` (rounding included), so
+        // its values at the extreme inverses bound every ray's: a child whose least entry
+        // exceeds its greatest exit (or `reach`) is entered by none.
+        let q = |k: usize, axis: usize| {
+            let plane = node.bounds[k] - Vec4::splat(origin[axis]);
+            let (a, c) = (plane * p.inv_lo[axis], plane * p.inv_hi[axis]);
+            (a.min(c), a.max(c))
+        };
+        let (n0, n1, n2) = (q(near[0], 0).0, q(near[1], 1).0, q(near[2], 2).0);
+        let (f0, f1, f2) = (q(far[0], 0).1, q(far[1], 1).1, q(far[2], 2).1);
+        let entry = n0.max(n1).max(n2).max(Vec4::ZERO);
+        let exit = (f0.min(f1).min(f2) * grow).min(Vec4::splat(reach));
+        let can = entry.cmple(exit).bitmask();
+        for (c, l) in live.iter_mut().enumerate() {
+            *l &= can & (1 << c) != 0;
+        }
+        if !live.contains(&true) {
+            return ([0; 4], [f32::INFINITY; 4]);
+        }
+    }
     // Per child: its near and far planes, splatted (minus the shared origin).
     let planes: [[Vec4; 6]; 4] = std::array::from_fn(|c| {
         std::array::from_fn(|k| {
@@ -356,7 +389,6 @@ fn node_test<const SHARED: bool>(
             }
         })
     });
-    let live: [bool; 4] = std::array::from_fn(|c| node.child[c] != EMPTY);
     let mut kids = [0u64; 4];
     let mut entries = [Vec4::INFINITY; 4];
     for g in 0..p.groups {
