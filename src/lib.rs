@@ -10,6 +10,12 @@
 //! let scene = raylit::Scene::load("scenes/components.toml").unwrap();
 //! let film = raylit::render(&scene);
 //! assert_eq!(film.color.len(), (scene.image.width * scene.image.height) as usize);
+//!
+//! // Frame after frame: the BVH built once, one film reused.
+//! let renderer = raylit::Renderer::new(&scene, None, raylit::Precision::F32);
+//! let mut frame = renderer.render(&|_| {});
+//! renderer.render_into(&mut frame, &|_| {});
+//! assert_eq!(frame.color, film.color);
 //! ```
 //!
 //! The shading function needs no scene, BVH or camera:
