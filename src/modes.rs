@@ -247,3 +247,81 @@ impl Ramp {
             .color_in(self.stops, self.u(f64::from(q)) as f32)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The maps against their definition evaluated in f64: sRGB stops decoded to linear
+    /// light, linear in `u` between neighbouring stops; on a dense sweep of `u`, at every
+    /// stop and at the floats on either side of it, within 1e-6.
+    #[test]
+    fn colormaps_interpolate_their_stops_in_linear_light() {
+        let decode = |x: u8| {
+            let v = f64::from(x) / 255.0;
+            if v <= 0.04045 {
+                v / 12.92
+            } else {
+                ((v + 0.055) / 1.055).powf(2.4)
+            }
+        };
+        for (map, stops) in [
+            (Colormap::Terrain, &TERRAIN[..]),
+            (Colormap::Viridis, &VIRIDIS[..]),
+        ] {
+            let reference = |u: f32| -> [f64; 3] {
+                let u = f64::from(u.clamp(0.0, 1.0));
+                let k = stops.iter().position(|s| f64::from(s.0) >= u).unwrap();
+                if k == 0 {
+                    return stops[0].1.map(decode);
+                }
+                let ((u0, a), (u1, b)) = (stops[k - 1], stops[k]);
+                let t = (u - f64::from(u0)) / (f64::from(u1) - f64::from(u0));
+                std::array::from_fn(|c| decode(a[c]) + (decode(b[c]) - decode(a[c])) * t)
+            };
+            let sweep = (0..=4000).map(|i| i as f32 / 4000.0);
+            let near_stops = stops.iter().flat_map(|s| {
+                let bits = s.0.to_bits();
+                [
+                    s.0,
+                    f32::from_bits(bits + 1),
+                    f32::from_bits(bits.max(1) - 1),
+                ]
+            });
+            for u in sweep.chain(near_stops).chain([-0.5, 1.5]) {
+                let (got, want) = (map.color(u), reference(u));
+                for c in 0..3 {
+                    let e = (f64::from(got[c]) - want[c]).abs();
+                    assert!(e <= 1e-6, "{map:?} at u = {u}: {got} against {want:?}");
+                }
+            }
+        }
+    }
+
+    /// A ramp colours a quantity as the map colours its `u`: depth near bright, elevation
+    /// high bright, clamped outside the range, 1 for an empty range.
+    #[test]
+    fn a_ramp_is_the_map_of_u() {
+        for quantity in [DepthQuantity::Depth, DepthQuantity::Elevation] {
+            let shading = DepthShading {
+                quantity,
+                axis: [0.0, 1.0, 0.0],
+                range: None,
+                colormap: Colormap::Viridis,
+            };
+            let ramp = shading.ramp([2.0, 6.0]);
+            for q in [1.0f32, 2.0, 2.5, 4.0, 5.9, 6.0, 7.0] {
+                let u = match quantity {
+                    DepthQuantity::Depth => (6.0 - f64::from(q)) / 4.0,
+                    DepthQuantity::Elevation => (f64::from(q) - 2.0) / 4.0,
+                };
+                let u = u.clamp(0.0, 1.0);
+                assert_eq!(ramp.u(f64::from(q)), u);
+                assert_eq!(ramp.color(q), Colormap::Viridis.color(u as f32));
+            }
+            let empty = shading.ramp([3.0, 3.0]);
+            assert_eq!(empty.u(3.0), 1.0);
+            assert_eq!(empty.u(5.0), 1.0);
+        }
+    }
+}

@@ -558,8 +558,8 @@ impl<'a> Renderer<'a> {
             if self.layers { n } else { 0 },
             LayerSum::default(),
         );
-        let spans = if mode == Mode::Depth { n * spp } else { 0 };
-        refill(&mut out.q, spans, f32::NAN);
+        let q_len = if mode == Mode::Depth { n * spp } else { 0 };
+        refill(&mut out.q, q_len, f32::NAN);
         let TileResult {
             pixels,
             layers,
