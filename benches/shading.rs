@@ -2,6 +2,8 @@
 //! each light type, Phong and Blinn, local and infinite viewer, with and without specular,
 //! and directional lights with Blinn's half vector computed per point or once. Lights are
 //! made ready once (`Lights::new`, as the renderer does; `Lights::general` for "as given").
+//! `shade_four/…`: the same point lights four points at a time (`Lights::shade_four`), as
+//! the renderer lights its hits.
 //! Inputs are generated up front and black-boxed; one element is one surface point.
 //!
 //! `RAYLIT_BENCH_QUICK=1` shortens the measurement.
@@ -211,6 +213,35 @@ fn bench(c: &mut Criterion) {
         }
         group.finish();
     }
+    // Four points at a time, as the renderer lights its hits.
+    let mut group = c.benchmark_group("shade_four/lights (point, blinn, local)");
+    group.throughput(Throughput::Elements(POINTS as u64));
+    for n in [1, 4, 8, 32] {
+        let lights = lights(&mut rng, Kind::Point, n);
+        let material = material(true);
+        let model = LightModel {
+            ambient: Vec3::splat(0.2),
+            viewer: Viewer::Local(Vec3::ZERO),
+            specular_model: SpecularModel::Blinn,
+        };
+        let lights = Lights::new(&lights, &model);
+        group.bench_function(n.to_string(), |b| {
+            b.iter(|| {
+                let mut sum = Vec3::ZERO;
+                for four in black_box(&pts).chunks_exact(4) {
+                    let c = black_box(&lights).shade_four(
+                        std::array::from_fn(|i| four[i].0),
+                        std::array::from_fn(|i| four[i].1),
+                        [black_box(&material); 4],
+                        black_box(&model),
+                    );
+                    sum += c.iter().map(|c| c.total()).sum::<Vec3>();
+                }
+                sum
+            });
+        });
+    }
+    group.finish();
 }
 
 criterion_group! {

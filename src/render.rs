@@ -14,7 +14,7 @@ use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint};
 use crate::modes::{DepthQuantity, FogDistance, Ramp};
 use crate::real::{Real, Vector};
 use crate::scene::{LightDesc, Scene};
-use crate::shade::{Light, LightModel, Lights, Material, Viewer};
+use crate::shade::{Components, Light, LightModel, Lights, Material, Viewer};
 
 /// What a pixel shows.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, clap::ValueEnum)]
@@ -477,7 +477,7 @@ impl<'a> Renderer<'a> {
 
     fn probe_in<R: Trace>(&self, x: u32, y: u32) -> Option<(SurfacePoint<f64>, Sample)> {
         let t = self.trace_at::<R>(x, y, Vec2::splat(0.5))?;
-        let mut sample = self.sample(&t.sp, t.org, t.dir, t.at, t.quadrant, t.view);
+        let mut sample = self.sample(&t.sp, t.org, t.dir, (t.at, t.quadrant, t.view), None);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
             let q = self.depth_quantity::<R>(R::point(self, &t.hit, &t.ray)).0 as f64;
@@ -652,6 +652,9 @@ impl<'a> Renderer<'a> {
         (pixels, layers, q): (&mut [PixelSum], &mut [LayerSum], &mut [f32]),
     ) {
         let mode = self.scene.shading.mode;
+        if matches!(mode, Mode::Lit | Mode::Components) {
+            return self.light_block(traced, pixels, layers);
+        }
         for ((ray, hit), (&([i, j], quadrant, view), &at)) in traced {
             let (i, j) = (i as usize, j as usize);
             let (org, dir) = R::ends(ray);
@@ -668,7 +671,7 @@ impl<'a> Renderer<'a> {
                         &self.scene.triangles,
                         &self.scene.spheres,
                     );
-                    let mut s = self.sample(&sp, org, dir, at, quadrant, view);
+                    let mut s = self.sample(&sp, org, dir, (at, quadrant, view), None);
                     if mode == Mode::Depth {
                         // The same quantity and depth as without layers.
                         let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, ray));
@@ -684,6 +687,88 @@ impl<'a> Renderer<'a> {
             if self.layers {
                 layers[i].add(&s);
             }
+        }
+    }
+
+    /// [`Renderer::shade_block`] in `lit` and `components` modes: the hits are lit four at
+    /// a time ([`Lights::shade_four`]), each added to its pixel once its four are lit. With
+    /// several samples per pixel a four never spans pixels, so each pixel adds its samples
+    /// in an order of its own (a crop is exactly the whole image's window).
+    #[inline(never)]
+    fn light_block<'t, R: Trace>(
+        &self,
+        traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
+        pixels: &mut [PixelSum],
+        layers: &mut [LayerSum],
+    ) {
+        let mut add = |i: usize, s: &Sample| {
+            pixels[i].add(s);
+            if self.layers {
+                layers[i].add(s);
+            }
+        };
+        let background = Sample {
+            color: self.scene.image.background,
+            hit: None,
+        };
+        let mut waiting: [Option<Waiting<R>>; 4] = [None; 4];
+        let mut k = 0;
+        let one_sample = self.scene.image.samples == 1;
+        for ((ray, hit), (&([i, _], quadrant, view), &at)) in traced {
+            let next_pixel = waiting[0].as_ref().is_some_and(|w| w.pixel != i as usize);
+            if k > 0 && !one_sample && next_pixel {
+                self.light_waiting(&waiting[..k], &mut add);
+                k = 0;
+            }
+            let Some(hit) = hit else {
+                add(i as usize, &background);
+                continue;
+            };
+            let (org, dir) = R::ends(ray);
+            let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+            let sp = self.accel.surface(hit, org, dir, tris, spheres);
+            let (n, material) = self.lighting_input(&sp);
+            waiting[k] = Some(Waiting {
+                pixel: i as usize,
+                sp,
+                ends: (org, dir),
+                seen: (at, quadrant, view),
+                n,
+                material,
+            });
+            k += 1;
+            if k == 4 {
+                self.light_waiting(&waiting, &mut add);
+                k = 0;
+            }
+        }
+        if k > 0 {
+            self.light_waiting(&waiting[..k], &mut add);
+        }
+    }
+
+    /// Lights the one to four `waiting` hits together and adds each to its pixel.
+    fn light_waiting<R: Trace>(
+        &self,
+        waiting: &[Option<Waiting<R>>],
+        add: &mut impl FnMut(usize, &Sample),
+    ) {
+        let prepared = R::shading(self);
+        // Lanes beyond the hits repeat the last one.
+        let w = |i: usize| {
+            waiting[i.min(waiting.len() - 1)]
+                .as_ref()
+                .expect("a waiting hit")
+        };
+        let lit = prepared.lights.shade_four(
+            std::array::from_fn(|i| w(i).sp.p),
+            std::array::from_fn(|i| w(i).n),
+            std::array::from_fn(|i| &w(i).material),
+            &prepared.model,
+        );
+        for (h, c) in waiting.iter().flatten().zip(lit) {
+            let s = self.sample(&h.sp, h.ends.0, h.ends.1, h.seen, Some(c));
+            add(h.pixel, &s);
         }
     }
 
@@ -705,26 +790,21 @@ impl<'a> Renderer<'a> {
     }
 
     /// Shades one hit in the scene's mode.
+    /// `seen`: the image position in `view`'s image, the quadrant and `view`; `lit`: the
+    /// hit's lighting when already computed (else it is, here, in modes that light).
     fn sample<R: Trace>(
         &self,
         sp: &SurfacePoint<R>,
         org: R::V3,
         dir: R::V3,
-        at: Vec2,
-        quadrant: usize,
-        view: &Camera,
+        (at, quadrant, view): (Vec2, usize, &Camera),
+        lit: Option<Components<R>>,
     ) -> Sample {
         let shading = &self.scene.shading;
         let prepared = R::shading(self);
-        let back = shading.two_sided && sp.back_facing;
-        let n = if back { -sp.n } else { sp.n };
+        let (n, material) = self.lighting_input(sp);
         let forward = R::V3::of(self.camera.forward.to_array());
         let depth = sp.p.dot(forward).abs().wide();
-        let mut material = prepared.materials[sp.material as usize][back as usize];
-        if let Some(c) = sp.color {
-            material.ambient = R::V3::of(c.as_dvec3().to_array());
-            material.diffuse = material.ambient;
-        }
         let texel = self.scene.materials[sp.material as usize]
             .texture
             .zip(sp.uv)
@@ -734,7 +814,11 @@ impl<'a> Renderer<'a> {
         let mut components = [Vec3::ZERO; 4];
         let rgb = match shading.mode {
             Mode::Lit | Mode::Components => {
-                let mut c = prepared.lights.shade(sp.p, n, &material, &prepared.model);
+                // Alone, as it would be lit among other hits (the same bits).
+                let mut c = lit.unwrap_or_else(|| {
+                    let model = &prepared.model;
+                    prepared.lights.shade_as_four(sp.p, n, &material, model)
+                });
                 if let Some(t) = texel {
                     let t = R::V3::of(t.truncate().as_dvec3().to_array());
                     c = c.modulate(t, shading.separate_specular);
@@ -779,6 +863,19 @@ impl<'a> Renderer<'a> {
                 components,
             }),
         }
+    }
+
+    /// The normal of the side seen (the back one with two-sided lighting) and that side's
+    /// material, vertex colours applied: what lighting needs of a hit.
+    fn lighting_input<R: Trace>(&self, sp: &SurfacePoint<R>) -> (R::V3, Material<R>) {
+        let back = self.scene.shading.two_sided && sp.back_facing;
+        let n = if back { -sp.n } else { sp.n };
+        let mut material = R::shading(self).materials[sp.material as usize][back as usize];
+        if let Some(c) = sp.color {
+            material.ambient = R::V3::of(c.as_dvec3().to_array());
+            material.diffuse = material.ambient;
+        }
+        (n, material)
     }
 
     /// Depth cueing of `rgb` at a hit `radial` from the eye, `depth` along the view axis.
@@ -937,6 +1034,19 @@ impl<R: Trace> Default for Block<'_, R> {
             at: Vec::new(),
         }
     }
+}
+
+/// A hit waiting to be lit with three others: its pixel (index in the tile), surface, ray
+/// (origin, direction), where it was seen (image position, quadrant, camera), and its
+/// normal and material as lit.
+#[derive(Clone, Copy)]
+struct Waiting<'a, R: Real> {
+    pixel: usize,
+    sp: SurfacePoint<R>,
+    ends: (R::V3, R::V3),
+    seen: (Vec2, usize, &'a Camera),
+    n: R::V3,
+    material: Material<R>,
 }
 
 /// A traced sample: its ray and closest hit.

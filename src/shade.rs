@@ -163,6 +163,8 @@ pub fn shade<R: Real>(
 pub struct Lights<R: Real> {
     fours: Vec<Group<R, R::V4>>,
     ones: Vec<Group<R, R::V1>>,
+    /// Each light alone in every lane, for [`Lights::shade_four`].
+    each: Vec<Group<R, R::V4>>,
 }
 
 /// What the lights of a group are; the group evaluates only what its kind needs.
@@ -289,7 +291,11 @@ impl<R: Real> Lights<R> {
                 fours.push(Group::new(k, group, viewer_at_infinity, specialise));
             }
         }
-        Lights { fours, ones }
+        let each = lights
+            .iter()
+            .map(|l| Group::new(kind(l), &[l; 4], viewer_at_infinity, specialise))
+            .collect();
+        Lights { fours, ones, each }
     }
 
     /// The local illumination sum at point `p` with unit normal `n` (world space).
@@ -310,14 +316,7 @@ impl<R: Real> Lights<R> {
         let zero = R::zero();
         // A material without specular never needs V, R or H.
         let specular = material.specular.to_array() != [zero; 3];
-        let v = match model.viewer {
-            Viewer::Local(eye) if specular => {
-                let d = eye - p;
-                d * (R::one() / d.length())
-            }
-            Viewer::Infinite(v) => v,
-            Viewer::Local(_) => R::V3::ZERO,
-        };
+        let v = viewer(model, p, specular);
         let specular = specular.then(|| (model.specular_model, Exponent::of(material.shininess)));
         // Sums over the lights of each light colour times its factor: ambient, diffuse,
         // specular, each [r, g, b].
@@ -329,16 +328,106 @@ impl<R: Real> Lights<R> {
             let ones = sum_over(&self.ones, p, n, v, specular);
             sums = std::array::from_fn(|i| std::array::from_fn(|k| sums[i][k] + ones[i][k]));
         }
-        // Absurd attenuations can exceed the float range: saturate before the material
-        // colour multiplies (0 * inf would be NaN).
-        let [ambient, diffuse, specular] = sums.map(|[r, g, b]| saturate::<R>(R::V3::new(r, g, b)));
-        Components {
-            emission: material.emission,
-            ambient: saturate::<R>(material.ambient * model.ambient + material.ambient * ambient),
-            diffuse: saturate::<R>(material.diffuse * diffuse),
-            specular: saturate::<R>(material.specular * specular),
-        }
+        components(sums, material, model)
     }
+
+    /// [`Lights::shade`] at four points at once, one per SIMD lane in f32, the lights one
+    /// after another: the same terms, summed in another order (so equal up to rounding).
+    /// Each lane's result is that of its point alone, whatever the others are: points
+    /// whose materials differ in shininess or in having a specular colour are each shaded
+    /// in all four lanes ([`Lights::shade_as_four`]).
+    #[must_use]
+    pub fn shade_four(
+        &self,
+        p: [R::V3; 4],
+        n: [R::V3; 4],
+        materials: [&Material<R>; 4],
+        model: &LightModel<R>,
+    ) -> [Components<R>; 4] {
+        let zero = R::zero();
+        let has_specular = |m: &Material<R>| m.specular.to_array() != [zero; 3];
+        let (specular, shininess) = (has_specular(materials[0]), materials[0].shininess);
+        if materials[1..]
+            .iter()
+            .any(|m| has_specular(m) != specular || m.shininess != shininess)
+        {
+            return std::array::from_fn(|i| self.shade_as_four(p[i], n[i], materials[i], model));
+        }
+        let v = p.map(|p| viewer(model, p, specular));
+        let specular = specular.then(|| (model.specular_model, Exponent::of(shininess)));
+        let sums = sum_over_each(&self.each, [p, n, v], specular);
+        std::array::from_fn(|i| components(sums.map(|t| t.map(|c| c.lane(i))), materials[i], model))
+    }
+}
+
+impl<R: Real> Lights<R> {
+    /// One point as [`Lights::shade_four`] shades it among any three others.
+    #[must_use]
+    pub fn shade_as_four(
+        &self,
+        p: R::V3,
+        n: R::V3,
+        material: &Material<R>,
+        model: &LightModel<R>,
+    ) -> Components<R> {
+        self.shade_four([p; 4], [n; 4], [material; 4], model)[0]
+    }
+}
+
+/// The unit direction from `p` to the eye (`lighting.md`'s V); zero where no specular
+/// term needs it and the viewer is local.
+#[inline(always)]
+fn viewer<R: Real>(model: &LightModel<R>, p: R::V3, specular: bool) -> R::V3 {
+    match model.viewer {
+        Viewer::Local(eye) if specular => {
+            let d = eye - p;
+            d * (R::one() / d.length())
+        }
+        Viewer::Infinite(v) => v,
+        Viewer::Local(_) => R::V3::ZERO,
+    }
+}
+
+/// The four terms from the sums over the lights of each light colour times its factor
+/// (ambient, diffuse, specular; each `[r, g, b]`) and the material.
+#[inline(always)]
+fn components<R: Real>(
+    sums: [[R; 3]; 3],
+    material: &Material<R>,
+    model: &LightModel<R>,
+) -> Components<R> {
+    // Absurd attenuations can exceed the float range: saturate before the material
+    // colour multiplies (0 * inf would be NaN).
+    let [ambient, diffuse, specular] = sums.map(|[r, g, b]| saturate::<R>(R::V3::new(r, g, b)));
+    Components {
+        emission: material.emission,
+        ambient: saturate::<R>(material.ambient * model.ambient + material.ambient * ambient),
+        diffuse: saturate::<R>(material.diffuse * diffuse),
+        specular: saturate::<R>(material.specular * specular),
+    }
+}
+
+/// Over `each` light (all lanes one light) at four points (lane `i`: point `i`'s `[p, n,
+/// v]`): per lane, the sums of each light colour times its factor (ambient, diffuse,
+/// specular, each `[r, g, b]`). Not inlined, as [`sum_over_fours`].
+#[inline(never)]
+fn sum_over_each<R: Real>(
+    each: &[Group<R, R::V4>],
+    [p, n, v]: [[R::V3; 4]; 3],
+    specular: Option<(SpecularModel, Exponent<R>)>,
+) -> [[R::V4; 3]; 3] {
+    let lanes = |v: [R::V3; 4]| [0, 1, 2].map(|k| R::V4::from_fn(|i| v[i].to_array()[k]));
+    let x = Point {
+        p: lanes(p),
+        n: lanes(n),
+        v: lanes(v),
+        specular,
+    };
+    let mut sums = [[R::V4::splat(R::zero()); 3]; 3];
+    for light in each {
+        light.add(&x, &mut sums);
+    }
+    sums
 }
 
 /// [`sum_over`] four lanes wide; not inlined (inlined, the loop measured slower).
@@ -799,34 +888,7 @@ mod tests {
             }
             // f32: the same lights four lanes wide and one at a time.
             let f = |v: DVec3| v.as_vec3();
-            let lights32: Vec<Light<f32>> = lights
-                .iter()
-                .map(|l| Light {
-                    emitter: match l.emitter {
-                        Emitter::Directional { to_light } => Emitter::Directional {
-                            to_light: f(to_light),
-                        },
-                        Emitter::Point { position } => Emitter::Point {
-                            position: f(position),
-                        },
-                        Emitter::Spot {
-                            position,
-                            axis,
-                            cos_cutoff,
-                            exponent,
-                        } => Emitter::Spot {
-                            position: f(position),
-                            axis: f(axis),
-                            cos_cutoff: cos_cutoff as f32,
-                            exponent: exponent as f32,
-                        },
-                    },
-                    ambient: f(l.ambient),
-                    diffuse: f(l.diffuse),
-                    specular: f(l.specular),
-                    attenuation: l.attenuation.map(|x| x as f32),
-                })
-                .collect();
+            let lights32: Vec<Light<f32>> = lights.iter().map(light32).collect();
             let model32 = LightModel {
                 ambient: Vec3::splat(0.1),
                 viewer: match viewer {
@@ -862,6 +924,136 @@ mod tests {
             compared += usize::from(together.specular != DVec3::ZERO);
         }
         assert!(compared > 30, "only {compared} cases with a highlight");
+    }
+
+    /// `Lights::shade_four` at four points against each point alone: bit for bit
+    /// against `shade_as_four` (a lane's result does not depend on the other lanes), within
+    /// `tol` (relative, at least absolute) of `shade` (the lights four to a lane).
+    fn check_four<R: Real>(
+        lights: &[Light<R>],
+        model: &LightModel<R>,
+        (ps, ns): ([R::V3; 4], [R::V3; 4]),
+        materials: [&Material<R>; 4],
+        tol: f64,
+    ) where
+        Components<R>: PartialEq + std::fmt::Debug,
+    {
+        let ls = Lights::new(lights, model);
+        let four = ls.shade_four(ps, ns, materials, model);
+        for i in 0..4 {
+            let alone = ls.shade_as_four(ps[i], ns[i], materials[i], model);
+            assert_eq!(four[i], alone, "point {i}");
+            let one = ls.shade(ps[i], ns[i], materials[i], model);
+            for (a, b) in [
+                (four[i].ambient, one.ambient),
+                (four[i].diffuse, one.diffuse),
+                (four[i].specular, one.specular),
+            ] {
+                let (a, b) = (a.to_array().map(R::wide), b.to_array().map(R::wide));
+                for k in 0..3 {
+                    let e = (a[k] - b[k]).abs();
+                    assert!(e <= tol * b[k].abs().max(1.0), "point {i}: {a:?} vs {b:?}");
+                }
+            }
+        }
+    }
+
+    /// Four points lit together are each lit as alone, with lights at one of them, of
+    /// every kind and count, under both models and viewers, with one material and with
+    /// materials that differ in specular and shininess; f64 to 1e-12 of `shade`, f32 to
+    /// 1e-6.
+    #[test]
+    fn four_points_lit_together_are_each_lit_as_alone() {
+        let shiny = Material {
+            emission: DVec3::new(0.01, 0.0, 0.02),
+            ambient: DVec3::new(0.2, 0.3, 0.1),
+            diffuse: DVec3::new(0.7, 0.5, 0.3),
+            alpha: 1.0,
+            specular: DVec3::splat(0.8),
+            shininess: 24.0,
+        };
+        let dull = Material {
+            specular: DVec3::ZERO,
+            ..shiny
+        };
+        let other = Material {
+            shininess: 7.5,
+            ..shiny
+        };
+        let f = |v: DVec3| v.as_vec3();
+        let m32 = |m: &Material<f64>| Material {
+            emission: f(m.emission),
+            ambient: f(m.ambient),
+            diffuse: f(m.diffuse),
+            alpha: m.alpha as f32,
+            specular: f(m.specular),
+            shininess: m.shininess as f32,
+        };
+        for (case, count) in (1..=9).cycle().take(54).enumerate() {
+            let p = DVec3::new(0.1 * case as f64 - 2.0, 0.3, -2.0);
+            let ps = [0.0, 0.3, -0.2, 0.1].map(|d| p + DVec3::new(d, -d, 0.5 * d));
+            let ns = [
+                [0.2, 0.9, 0.4],
+                [-0.3, 0.8, 0.5],
+                [0.1, -0.2, 0.97],
+                [0.6, 0.6, 0.5],
+            ]
+            .map(|n| DVec3::from(n).normalize());
+            let lights = mixed_lights(count, case as u64, p);
+            let model = LightModel {
+                ambient: DVec3::splat(0.1),
+                viewer: [Viewer::Local(DVec3::ZERO), Viewer::Infinite(DVec3::Z)][case / 2 % 2],
+                specular_model: [SpecularModel::Blinn, SpecularModel::Phong][case % 2],
+            };
+            let materials = if case % 3 == 2 {
+                [&shiny, &dull, &shiny, &other]
+            } else {
+                [&shiny; 4]
+            };
+            check_four(&lights, &model, (ps, ns), materials, 1e-12);
+            let lights32: Vec<Light<f32>> = lights.iter().map(light32).collect();
+            let model32 = LightModel {
+                ambient: Vec3::splat(0.1),
+                viewer: match model.viewer {
+                    Viewer::Local(e) => Viewer::Local(f(e)),
+                    Viewer::Infinite(v) => Viewer::Infinite(f(v)),
+                },
+                specular_model: model.specular_model,
+            };
+            let m = materials.map(m32);
+            let m = [&m[0], &m[1], &m[2], &m[3]];
+            check_four(&lights32, &model32, (ps.map(f), ns.map(f)), m, 1e-6);
+        }
+    }
+
+    /// A light rounded to f32.
+    fn light32(l: &Light<f64>) -> Light<f32> {
+        let f = |v: DVec3| v.as_vec3();
+        Light {
+            emitter: match l.emitter {
+                Emitter::Directional { to_light } => Emitter::Directional {
+                    to_light: f(to_light),
+                },
+                Emitter::Point { position } => Emitter::Point {
+                    position: f(position),
+                },
+                Emitter::Spot {
+                    position,
+                    axis,
+                    cos_cutoff,
+                    exponent,
+                } => Emitter::Spot {
+                    position: f(position),
+                    axis: f(axis),
+                    cos_cutoff: cos_cutoff as f32,
+                    exponent: exponent as f32,
+                },
+            },
+            ambient: f(l.ambient),
+            diffuse: f(l.diffuse),
+            specular: f(l.specular),
+            attenuation: l.attenuation.map(|x| x as f32),
+        }
     }
 
     #[test]
