@@ -15,6 +15,9 @@ pub trait Real: num_traits::Float + Debug + Send + Sync + 'static {
     type V4: Lanes<Self>;
     /// One lane of this precision: the scalar as [`Lanes`].
     type V1: Lanes<Self>;
+    /// Whether this is `f32`, the precision of the BVH's leaf data: the renderer's
+    /// surfaces then read the leaves' corners and normals instead of the f64 mesh.
+    const LEAF_PRECISION: bool;
     /// Converts from f64, rounding to nearest.
     fn of(x: f64) -> Self;
     /// Widens to f64 (exact).
@@ -54,6 +57,7 @@ macro_rules! impl_real {
             type V3 = $v;
             type V4 = $v4;
             type V1 = One<$r>;
+            const LEAF_PRECISION: bool = std::mem::size_of::<$r>() == 4;
             #[inline(always)]
             fn of(x: f64) -> Self {
                 x as $r

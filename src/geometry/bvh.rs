@@ -6,7 +6,7 @@
 //! The leaf tests are raylit's own: watertight triangles and analytic spheres. Rays are
 //! traced one at a time or in packets of up to 64 (camera rays of a block of pixels).
 
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::{leaf_collapser::collapse, reinsertion::ReinsertionOptimizer};
@@ -89,6 +89,9 @@ pub struct Accel {
     bvh: Bvh2,
     bvh4: Bvh4,
     leaves: Leaves,
+    /// Per leaf slot, a triangle's unit geometric normal as [`Accel::surface`] computes it
+    /// in f32 (zero for spheres and unused slots).
+    normals: Vec<Vec3>,
     origin: DVec3,
     face_count: u32,
     triangles: usize,
@@ -158,16 +161,26 @@ impl Accel {
             .collect();
         leaf_nodes.sort_by_key(|&n| bvh.nodes[n].first_index);
         let mut leaves = Leaves::default();
+        let mut normals = Vec::new();
         for n in leaf_nodes {
             let node = &mut bvh.nodes[n];
             let range = node.first_index as usize..(node.first_index + node.prim_count) as usize;
-            node.first_index =
-                leaves.push_leaf(bvh.primitive_indices[range].iter().map(|&i| shape(i)));
+            let prims = &bvh.primitive_indices[range];
+            node.first_index = leaves.push_leaf(prims.iter().map(|&i| shape(i)));
+            normals.extend(prims.iter().map(|&i| match shape(i) {
+                (Shape::Triangle(_), face) => {
+                    let [a, b, c] = tris.corners(&tris.faces[face as usize]);
+                    geometric_normal::<f32>(a, b, c)
+                }
+                (Shape::Sphere { .. }, _) => Vec3::ZERO,
+            }));
+            normals.resize(leaves.len(), Vec3::ZERO);
         }
         Accel {
             bvh4: Bvh4::from_bvh2(&bvh),
             bvh,
             leaves,
+            normals,
             origin,
             face_count: tris.faces.len() as u32,
             triangles: triangles.len(),
@@ -191,7 +204,8 @@ impl Accel {
     pub fn stats(&self) -> (usize, usize, usize) {
         let bytes = self.bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
             + self.bvh4.bytes()
-            + self.leaves.bytes();
+            + self.leaves.bytes()
+            + self.normals.len() * std::mem::size_of::<Vec3>();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
 
@@ -396,13 +410,21 @@ impl Accel {
         let local = |p: DVec3| R::V3::of((p - self.origin).to_array());
         let zero = R::zero();
         match shape {
-            Shape::Triangle(_) => {
+            Shape::Triangle(v) => {
                 let face: &Face = &tris.faces[index as usize];
                 let [b1, b2] = hit.b;
                 let b0 = R::one() - b1 - b2;
-                let [a, b, c] = tris.corners(face);
-                let p = local(a) * b0 + local(b) * b1 + local(c) * b2;
-                let ng = unit::<R>(R::V3::of((b - a).cross(c - a).normalize().to_array()));
+                // In f32 the leaf holds exactly what the mesh would give: the corners
+                // relative to the origin rounded to f32, and the normal below.
+                let ([a, b, c], ng) = if R::LEAF_PRECISION {
+                    let of = |v: Vec3A| R::V3::of(v.to_array().map(f64::from));
+                    let ng = self.normals[hit.leaf as usize].to_array().map(f64::from);
+                    (v.map(of), R::V3::of(ng))
+                } else {
+                    let [a, b, c] = tris.corners(face);
+                    ([a, b, c].map(local), geometric_normal::<R>(a, b, c))
+                };
+                let p = a * b0 + b * b1 + c * b2;
                 let w = [b0, b1, b2];
                 let n = if face.n[0] != NONE {
                     let n = (0..3)
@@ -457,6 +479,12 @@ impl Accel {
 
 fn unit<R: Real>(v: R::V3) -> R::V3 {
     v * (R::one() / v.length())
+}
+
+/// The unit normal of triangle `a b c` (world space, counter-clockwise front) in `R`:
+/// computed in f64, rounded, made unit in `R`.
+fn geometric_normal<R: Real>(a: DVec3, b: DVec3, c: DVec3) -> R::V3 {
+    unit::<R>(R::V3::of((b - a).cross(c - a).normalize().to_array()))
 }
 
 /// obvhs's `build_bvh2_from_tris`, over AABBs of mixed primitives (triangles pre-split).
