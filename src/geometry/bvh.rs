@@ -658,6 +658,44 @@ mod tests {
     }
 
     /// Traces `rays` in packets and one by one; asserts the same hits and counts them.
+    /// Packets from one origin inside a soup of triangles and spheres, their rays spread
+    /// over a whole octant (one along an axis, others with components of zero or below
+    /// `f32::EPSILON`), find exactly what single rays find: the packet's interval test
+    /// never sets aside a box that one of its rays enters.
+    #[test]
+    fn spread_packets_from_inside_find_the_same_hits_as_single_rays() {
+        let (tris, spheres) = soup();
+        let accel = Accel::build(&tris, &spheres, DVec3::ZERO, BvhPreset::VerySlow);
+        let mut seed = 99u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut found = 0;
+        for packet in 0..160 {
+            let sign = [0, 1, 2].map(|k| if packet >> k & 1 == 0 { 1.0f32 } else { -1.0 });
+            let origin = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 6.0;
+            let rays: Vec<(Vec3A, Vec3A)> = (0..PACKET)
+                .map(|i| {
+                    let c = [0, 1, 2].map(|k| match (i + k) % 7 {
+                        0 => 0.0,
+                        1 => 1e-9,
+                        _ => rnd() + 1e-3,
+                    });
+                    let c = if i == 0 { [1.0, 0.0, 0.0] } else { c };
+                    let d = Vec3A::from(std::array::from_fn(|k| sign[k] * c[k]));
+                    (origin, d.normalize())
+                })
+                .collect();
+            let octant = rays[0].1.is_negative_bitmask();
+            assert!(rays.iter().all(|r| r.1.is_negative_bitmask() == octant));
+            found += packets_match_single_rays(&accel, &rays);
+        }
+        assert!(found > 2000, "only {found} hits");
+    }
+
     fn packets_match_single_rays(accel: &Accel, rays: &[(Vec3A, Vec3A)]) -> usize {
         let mut hits = vec![None; rays.len()];
         accel.closest_hits(rays, &mut hits);
