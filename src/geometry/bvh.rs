@@ -62,14 +62,22 @@ impl BvhPreset {
         }
     }
 
+    /// obvhs's parameters of the preset, with leaves of at most four primitives: one
+    /// four-lane block of the leaf test, which costs the same for one triangle as for four
+    /// (obvhs's presets allow eight: bare traversal 5 to 8 % faster with four, bunny,
+    /// sphere80k and terrain, fourth session).
     fn params(self) -> BvhBuildParams {
-        match self {
+        let params = match self {
             BvhPreset::Fastest => BvhBuildParams::fastest_build(),
             BvhPreset::VeryFast => BvhBuildParams::very_fast_build(),
             BvhPreset::Fast => BvhBuildParams::fast_build(),
             BvhPreset::Medium => BvhBuildParams::medium_build(),
             BvhPreset::Slow => BvhBuildParams::slow_build(),
             BvhPreset::VerySlow => BvhBuildParams::very_slow_build(),
+        };
+        BvhBuildParams {
+            max_prims_per_leaf: params.max_prims_per_leaf.min(4),
+            ..params
         }
     }
 }
