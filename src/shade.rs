@@ -358,9 +358,7 @@ impl<R: Real> Lights<R> {
         let sums = sum_over_each(&self.each, [p, n, v], specular);
         std::array::from_fn(|i| components(sums.map(|t| t.map(|c| c.lane(i))), materials[i], model))
     }
-}
 
-impl<R: Real> Lights<R> {
     /// One point as [`Lights::shade_four`] shades it among any three others.
     #[must_use]
     pub fn shade_as_four(
