@@ -423,7 +423,7 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .filter(|m| m.front.specular == [0.0; 3] && m.back.specular == [0.0; 3])
         .count();
     println!(
-        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), {groups} groups of up to 4 lights evaluated side by side (SIMD) and {alone} alone; {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
+        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time (one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
         evaluated.len(),
         scene.lights.len(),
         scene.materials.len(),
