@@ -314,8 +314,7 @@ impl<R: Real> Lights<R> {
         model: &LightModel<R>,
     ) -> Components<R> {
         let zero = R::zero();
-        // A material without specular never needs V, R or H.
-        let specular = material.specular.to_array() != [zero; 3];
+        let specular = has_specular(material);
         let v = viewer(model, p, specular);
         let specular = specular.then(|| (model.specular_model, Exponent::of(material.shininess)));
         // Sums over the lights of each light colour times its factor: ambient, diffuse,
@@ -344,8 +343,6 @@ impl<R: Real> Lights<R> {
         materials: [&Material<R>; 4],
         model: &LightModel<R>,
     ) -> [Components<R>; 4] {
-        let zero = R::zero();
-        let has_specular = |m: &Material<R>| m.specular.to_array() != [zero; 3];
         let (specular, shininess) = (has_specular(materials[0]), materials[0].shininess);
         if materials[1..]
             .iter()
@@ -370,6 +367,12 @@ impl<R: Real> Lights<R> {
     ) -> Components<R> {
         self.shade_four([p; 4], [n; 4], [material; 4], model)[0]
     }
+}
+
+/// Whether `material` has a specular colour: without one, no V, R or H is needed.
+#[inline(always)]
+fn has_specular<R: Real>(material: &Material<R>) -> bool {
+    material.specular.to_array() != [R::zero(); 3]
 }
 
 /// The unit direction from `p` to the eye (`lighting.md`'s V); zero where no specular
