@@ -2,7 +2,7 @@
 
 use std::sync::OnceLock;
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use serde::Deserialize;
 
 use crate::texture::srgb_to_linear;
@@ -92,20 +92,21 @@ impl Colormap {
 
     /// [`Colormap::color`] with the map's [`Colormap::stops`] at hand.
     #[inline]
-    fn color_in(self, stops: &[Stop], u: f32) -> Vec3 {
+    fn color_in(self, stops: &StopTable, u: f32) -> Vec3 {
         let u = u.clamp(0.0, 1.0);
         match self {
             Colormap::Gray => Vec3::splat(u),
-            _ => piecewise(stops, u),
+            _ => stops.piecewise(u),
         }
     }
 
-    /// The map's stops in linear light (empty for gray), decoded once per map.
-    fn stops(self) -> &'static [Stop] {
-        static TERRAIN_STOPS: OnceLock<Vec<Stop>> = OnceLock::new();
-        static VIRIDIS_STOPS: OnceLock<Vec<Stop>> = OnceLock::new();
+    /// The map's stops in linear light (none for gray), decoded once per map.
+    fn stops(self) -> &'static StopTable {
+        static GRAY_STOPS: OnceLock<StopTable> = OnceLock::new();
+        static TERRAIN_STOPS: OnceLock<StopTable> = OnceLock::new();
+        static VIRIDIS_STOPS: OnceLock<StopTable> = OnceLock::new();
         match self {
-            Colormap::Gray => &[],
+            Colormap::Gray => linear_stops(&[], &GRAY_STOPS),
             Colormap::Terrain => linear_stops(&TERRAIN, &TERRAIN_STOPS),
             Colormap::Viridis => linear_stops(&VIRIDIS, &VIRIDIS_STOPS),
         }
@@ -148,11 +149,39 @@ struct Stop {
     slope: Vec3,
 }
 
+/// The most stops a map has.
+const MAX_STOPS: usize = 12;
+
+/// A map's stops, with their `u` four to a vector (padded with `+inf`) to count those
+/// below a `u` in three comparisons.
+#[derive(Debug)]
+struct StopTable {
+    stops: Vec<Stop>,
+    at: [Vec4; MAX_STOPS / 4],
+}
+
+impl StopTable {
+    /// The piecewise linear map through the stops (increasing `u`) at `u` in `[0, 1]`.
+    #[inline]
+    fn piecewise(&self, u: f32) -> Vec3 {
+        // The first stop at or beyond `u`, by counting those before it: no branch per stop.
+        // The stops increase, so those below `u` are the mask's low bits, all set.
+        let below = (self.at.iter().enumerate()).fold(0, |m, (v, at)| {
+            m | at.cmplt(Vec4::splat(u)).bitmask() << (4 * v)
+        });
+        let k = (!below).trailing_zeros() as usize;
+        let Some(a) = k.checked_sub(1).map(|j| self.stops[j]) else {
+            return self.stops[0].color;
+        };
+        a.color + a.slope * (u - a.u)
+    }
+}
+
 /// The stops decoded to linear light, once per map.
-fn linear_stops(stops: &'static Stops, cache: &'static OnceLock<Vec<Stop>>) -> &'static [Stop] {
+fn linear_stops(stops: &'static Stops, cache: &'static OnceLock<StopTable>) -> &'static StopTable {
     cache.get_or_init(|| {
         let color = |c: [u8; 3]| Vec3::from(c.map(|x| srgb_to_linear(x as f32 / 255.0)));
-        stops
+        let stops: Vec<Stop> = stops
             .iter()
             .enumerate()
             .map(|(k, &(u, c))| Stop {
@@ -162,19 +191,16 @@ fn linear_stops(stops: &'static Stops, cache: &'static OnceLock<Vec<Stop>>) -> &
                     .get(k + 1)
                     .map_or(Vec3::ZERO, |&(v, d)| (color(d) - color(c)) / (v - u)),
             })
-            .collect()
+            .collect();
+        assert!(
+            stops.len() <= MAX_STOPS,
+            "a colormap has at most {MAX_STOPS} stops"
+        );
+        assert!(stops.windows(2).all(|s| s[0].u < s[1].u), "stops increase");
+        let u = |k: usize| stops.get(k).map_or(f32::INFINITY, |s| s.u);
+        let at = std::array::from_fn(|v| Vec4::from_array(std::array::from_fn(|l| u(4 * v + l))));
+        StopTable { stops, at }
     })
-}
-
-/// The piecewise linear map through `stops` (increasing `u`) at `u` in `[0, 1]`.
-#[inline]
-fn piecewise(stops: &[Stop], u: f32) -> Vec3 {
-    // The first stop at or beyond `u`, by counting those before it: no branch per stop.
-    let k = stops.iter().filter(|s| s.u < u).count();
-    let Some(a) = k.checked_sub(1).map(|j| stops[j]) else {
-        return stops[0].color;
-    };
-    a.color + a.slope * (u - a.u)
 }
 
 /// `[depth_shading]`, validated.
@@ -220,7 +246,7 @@ pub struct Ramp {
     hi: f64,
     scale: f64,
     colormap: Colormap,
-    stops: &'static [Stop],
+    stops: &'static StopTable,
 }
 
 impl Ramp {

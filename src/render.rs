@@ -114,8 +114,8 @@ trait Trace: Real {
     /// The rays through image positions `at` (pixels), appended to `out`.
     fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<Self::Ray>);
     fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
-    /// Where `ray` meets the surface at `hit`, as exactly as this precision allows.
-    fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> Self::V3;
+    /// Where `ray` meets the surface at `hit`, as exactly as this precision allows, in f64.
+    fn point_wide(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
     /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
     fn hits(r: &Renderer, rays: &[Self::Ray], hits: &mut [Option<Hit<Self>>]) {
         one_by_one(r, rays, hits);
@@ -137,8 +137,8 @@ impl Trace for f32 {
         r.accel.closest_hit(o, d)
     }
     #[inline]
-    fn point(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> Vec3 {
-        r.accel.point(hit, o, d).into()
+    fn point_wide(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
+        r.accel.point_wide(hit, o, d)
     }
     fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         if r.packets {
@@ -165,7 +165,7 @@ impl Trace for f64 {
         r.accel
             .closest_hit_f64(o, d, &r.scene.triangles, &r.scene.spheres)
     }
-    fn point(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
+    fn point_wide(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
         o + d * hit.t
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
@@ -321,6 +321,18 @@ impl<'a> Renderer<'a> {
             && self.scene.depth_shading.range.is_none()
             && region == [0, 0, image.width, image.height]
         {
+            if image.samples == 1 && !self.layers {
+                // One sample per pixel: each pixel's `q` waits in its colour until the
+                // range is known, then one pass over the film colours it.
+                let span = self.render_bands_in(region, film, None, progress);
+                let ramp = self.scene.depth_shading.ramp(fitted(span));
+                film.color.par_chunks_mut(4096).for_each(|pixels| {
+                    for c in pixels {
+                        *c = self.depth_color(c[0], &ramp);
+                    }
+                });
+                return;
+            }
             // The range spans the image's hits: every tile is traced before any is coloured.
             let mut done = self.trace_tiles(region, progress);
             let ramp = self.scene.depth_shading.ramp(self.depth_range(&done));
@@ -330,7 +342,7 @@ impl<'a> Renderer<'a> {
                 .zip(done.par_chunks_mut(per_band))
                 .for_each(|(mut band, tiles)| {
                     for tile in tiles {
-                        self.resolve_tile(tile, &mut band, rx0, &ramp);
+                        self.resolve_tile(tile, &mut band, rx0, Some(&ramp));
                     }
                 });
             return;
@@ -342,45 +354,79 @@ impl<'a> Renderer<'a> {
             [0.0; 2]
         };
         let ramp = self.scene.depth_shading.ramp(range);
+        self.render_bands_in(region, film, Some(&ramp), progress);
+    }
+
+    /// [`Renderer::render_bands`] in the renderer's precision.
+    fn render_bands_in(
+        &self,
+        region: [u32; 4],
+        film: &mut Film,
+        ramp: Option<&Ramp>,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> (f32, f32) {
         match self.precision {
-            Precision::F32 => self.render_bands::<f32>(region, film, &ramp, progress),
-            Precision::F64 => self.render_bands::<f64>(region, film, &ramp, progress),
+            Precision::F32 => self.render_bands::<f32>(region, film, ramp, progress),
+            Precision::F64 => self.render_bands::<f64>(region, film, ramp, progress),
         }
     }
 
     /// Traces `region` band by band of tiles in precision `R` and writes each tile to
-    /// `film` as it is done; each task reuses its buffers.
+    /// `film` as it is done; each task reuses its buffers. Returns the span of depth
+    /// mode's `q` over the hits; `ramp` as in [`Renderer::resolve_tile`].
     fn render_bands<R: Trace>(
         &self,
         region: [u32; 4],
         film: &mut Film,
-        ramp: &Ramp,
+        ramp: Option<&Ramp>,
         progress: &(dyn Fn(u64) + Sync),
-    ) {
+    ) -> (f32, f32) {
         let [rx0, ry0, rx1, ry1] = region;
         film.bands(TILE as usize)
             .into_par_iter()
             .enumerate()
-            .for_each_init(
+            .map_init(
                 || (Block::<R>::default(), TileResult::default()),
                 |(block, tile), (b, mut band)| {
                     let y0 = ry0 + b as u32 * TILE;
+                    let mut span = NO_SPAN;
                     for x0 in (rx0..rx1).step_by(TILE as usize) {
                         if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                            return;
+                            break;
                         }
                         let rect = [x0, y0, (x0 + TILE).min(rx1), (y0 + TILE).min(ry1)];
                         self.render_tile::<R>(rect, block, tile);
                         self.resolve_tile(tile, &mut band, rx0, ramp);
+                        span = union(span, tile.span);
                         progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
                     }
+                    span
                 },
-            );
+            )
+            .reduce(|| NO_SPAN, union)
     }
 
     /// Writes `tile` (of a region starting at column `rx0`) to its rows of `band`; in
-    /// depth mode its samples are coloured by `ramp` first.
-    fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: &Ramp) {
+    /// depth mode its samples are coloured by `ramp` first. Without a ramp (depth mode,
+    /// one sample per pixel, no layers) a pixel's colour holds `q` (NaN for a miss) in
+    /// red until the range is known.
+    fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: Option<&Ramp>) {
+        let [x0, _, x1, _] = tile.rect;
+        let tw = (x1 - x0) as usize;
+        let rows = tile.pixels.len().max(tile.nearest.len()) / tw;
+        // Tile row `row` and where it goes in the band.
+        let (width, left) = (band.width, (x0 - rx0) as usize);
+        let row = move |row: usize| (row * tw..(row + 1) * tw, row * width + left);
+        let Some(ramp) = ramp else {
+            for (ks, i) in (0..rows).map(row) {
+                let color = &mut band.color[i..i + tw];
+                for (c, &q) in color.iter_mut().zip(&tile.q[ks.clone()]) {
+                    *c = [q, 0.0, 0.0, 0.0];
+                }
+                band.depth[i..i + tw].copy_from_slice(&tile.nearest[ks]);
+            }
+            return;
+        };
         let spp = self.scene.image.samples as usize;
         if self.scene.shading.mode == Mode::Depth && self.layers {
             for (p, qs) in tile.pixels.iter_mut().zip(tile.q.chunks_exact(spp)) {
@@ -390,29 +436,20 @@ impl<'a> Renderer<'a> {
                 }
             }
         }
-        let [x0, _, x1, _] = tile.rect;
-        let tw = (x1 - x0) as usize;
         // Depth shading without layers resolves straight from the samples' `q`.
         let lean = !tile.nearest.is_empty();
-        let miss = self.depth_pixel(&[f32::NAN], f32::INFINITY, ramp);
-        let rows = tile.pixels.len().max(tile.nearest.len()) / tw;
-        for row in 0..rows {
-            for col in 0..tw {
-                let (k, i) = (row * tw + col, row * band.width + (x0 - rx0) as usize + col);
-                if lean && spp == 1 {
-                    // What `depth_pixel` gives one sample, in fewer steps.
-                    let q = tile.q[k];
-                    (band.color[i], band.depth[i]) = if q.is_nan() {
-                        miss
-                    } else {
-                        (ramp.color(q).extend(1.0).to_array(), tile.nearest[k])
-                    };
+        for (ks, i0) in (0..rows).map(row) {
+            for (k, i) in ks.zip(i0..) {
+                (band.color[i], band.depth[i]) = if lean && spp == 1 {
+                    // What `depth_pixel` gives one sample, in fewer steps (a miss's depth is
+                    // `nearest`'s +inf).
+                    (self.depth_color(tile.q[k], ramp), tile.nearest[k])
                 } else if lean {
-                    let qs = &tile.q[k * spp..(k + 1) * spp];
-                    (band.color[i], band.depth[i]) = self.depth_pixel(qs, tile.nearest[k], ramp);
+                    self.depth_pixel(&tile.q[k * spp..(k + 1) * spp], tile.nearest[k], ramp)
                 } else {
                     band.set(i, &tile.pixels[k], tile.layers.get(k));
-                }
+                    continue;
+                };
             }
         }
     }
@@ -484,7 +521,9 @@ impl<'a> Renderer<'a> {
         let mut sample = self.sample(&t.sp, org, dir, (t.at, t.quadrant, t.view), None);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
-            let q = self.depth_quantity::<R>(R::point(self, &t.hit, &t.ray)).0 as f64;
+            let q = self
+                .depth_quantity::<R>(R::point_wide(self, &t.hit, &t.ray))
+                .0 as f64;
             let c = ds
                 .colormap
                 .color(ds.u(q, self.depth_range_of_image()) as f32);
@@ -582,17 +621,21 @@ impl<'a> Renderer<'a> {
                 samples.clear();
                 at.clear();
                 for y in by..(by + BLOCK).min(y1) {
-                    for x in bx..(bx + BLOCK).min(x1) {
+                    let (xs, row) = (bx..(bx + BLOCK).min(x1), (y - y0) as usize * w);
+                    let i = |x: u32| row + (x - x0) as usize;
+                    if spp == 1 && mode != Mode::Components {
+                        // The common case, a row at a time (one capacity check per row, not
+                        // per sample: 10 instructions per sample fewer, callgrind, 960x540
+                        // terrain depth).
+                        let (view, quadrant, ..) = self.view_of(bx, y);
+                        let sample = |x| Vec2::new(x as f32, y as f32) + sample_offset(x, y, 0, 1);
+                        at.extend(xs.clone().map(sample));
+                        samples.extend(xs.map(|x| ([i(x) as u32; 2], quadrant, view)));
+                        continue;
+                    }
+                    for x in xs {
                         let (view, quadrant, px, py) = self.view_of(x, y);
-                        let i = (y - y0) as usize * w + (x - x0) as usize;
-                        let corner = Vec2::new(px as f32, py as f32);
-                        if spp == 1 {
-                            // The common case without the sample loop: 18 instructions per
-                            // sample fewer (callgrind, 960x540 terrain depth).
-                            at.push(corner + sample_offset(x, y, 0, 1));
-                            samples.push(([i as u32; 2], quadrant, view));
-                            continue;
-                        }
+                        let (i, corner) = (i(x), Vec2::new(px as f32, py as f32));
                         for k in 0..spp {
                             at.push(corner + sample_offset(x, y, k as u32, spp as u32));
                             samples.push(([i, i * spp + k].map(|n| n as u32), quadrant, view));
@@ -641,7 +684,7 @@ impl<'a> Renderer<'a> {
     ) {
         for ((ray, hit), (&([i, j], ..), _)) in traced {
             if let Some(hit) = hit {
-                let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, ray));
+                let (qh, depth) = self.depth_quantity::<R>(R::point_wide(self, hit, ray));
                 q[j as usize] = qh;
                 nearest[i as usize] = nearest[i as usize].min(depth);
             }
@@ -678,7 +721,7 @@ impl<'a> Renderer<'a> {
                     let mut s = self.sample(&sp, org, dir, (at, quadrant, view), None);
                     if mode == Mode::Depth {
                         // The same quantity and depth as without layers.
-                        let (qh, depth) = self.depth_quantity::<R>(R::point(self, hit, ray));
+                        let (qh, depth) = self.depth_quantity::<R>(R::point_wide(self, hit, ray));
                         q[j] = qh;
                         if let Some(h) = &mut s.hit {
                             h.depth = depth;
@@ -900,30 +943,27 @@ impl<'a> Renderer<'a> {
         rgb * g + color * (1.0 - g)
     }
 
-    /// Depth shading's quantity `q` of a hit: planar depth or elevation (world space).
-    fn depth_quantity<R: Real>(&self, p: R::V3) -> (f32, f32) {
+    /// Depth shading's quantity `q` and the depth of an eye-relative hit point `p`
+    /// ([`Trace::point_wide`]): planar depth as the other modes take it (from `p` in
+    /// precision `R`), or elevation `P . axis` in world space.
+    fn depth_quantity<R: Real>(&self, p: DVec3) -> (f32, f32) {
         let forward = R::V3::of(self.camera.forward.to_array());
-        let depth = p.dot(forward).abs().wide() as f32;
+        let depth = R::V3::of(p.to_array()).dot(forward).abs().wide() as f32;
         let q = match self.scene.depth_shading.quantity {
             DepthQuantity::Depth => depth,
-            DepthQuantity::Elevation => self.elevation::<R>(p),
+            DepthQuantity::Elevation => {
+                let world = self.accel.origin() + p;
+                world.dot(DVec3::from(self.scene.depth_shading.axis)) as f32
+            }
         };
         (q, depth)
-    }
-
-    /// `P . axis` of an eye-relative point, in world space.
-    fn elevation<R: Real>(&self, p: R::V3) -> f32 {
-        let world = self.accel.origin() + DVec3::from(p.to_array().map(R::wide));
-        world.dot(DVec3::from(self.scene.depth_shading.axis)) as f32
     }
 
     /// Depth mode's `[lo, hi]`: the scene's range, or the span of `q` over `tiles` (all of
     /// the image's samples, so no ray is traced twice).
     fn depth_range(&self, tiles: &[TileResult]) -> [f64; 2] {
-        self.scene.depth_shading.range.unwrap_or_else(|| {
-            let (lo, hi) = tiles.iter().map(|t| t.span).fold(NO_SPAN, union);
-            [lo as f64, hi as f64]
-        })
+        (self.scene.depth_shading.range)
+            .unwrap_or_else(|| fitted(tiles.iter().map(|t| t.span).fold(NO_SPAN, union)))
     }
 
     /// [`Renderer::depth_range`] of the whole image, for a crop or a probe: a fitted range
@@ -1083,9 +1123,17 @@ fn union((lo, hi): (f32, f32), (l, h): (f32, f32)) -> (f32, f32) {
     (lo.min(l), hi.max(h))
 }
 
-/// The span of the values in `q`; `min` and `max` pass over the misses' NaN.
+/// A fitted range: the span of the hits' `q`.
+fn fitted((lo, hi): (f32, f32)) -> [f64; 2] {
+    [lo as f64, hi as f64]
+}
+
+/// The span of the values in `q`, passing over the misses' NaN (a comparison with NaN is
+/// false: one `minss` and one `maxss` per value).
 fn span(q: &[f32]) -> (f32, f32) {
-    q.iter().fold(NO_SPAN, |s, &q| union(s, (q, q)))
+    q.iter().fold(NO_SPAN, |(lo, hi), &q| {
+        (if q < lo { q } else { lo }, if q > hi { q } else { hi })
+    })
 }
 
 /// Width of the left and height of the top quadrants of the components mosaic.

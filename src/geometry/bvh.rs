@@ -298,18 +298,20 @@ impl Accel {
     /// terrain's grazing slopes); this keeps only the f32 rounding of the inputs.
     #[must_use]
     pub fn point(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> Vec3A {
-        let (Shape::Triangle(v), _) = self.leaves.get(hit.leaf as usize) else {
-            return origin + dir * hit.t;
-        };
-        let [a, b, c] = v.map(Vec3A::as_dvec3);
+        self.point_wide(hit, origin, dir).as_vec3a()
+    }
+
+    /// [`Accel::point`] before its rounding to f32.
+    #[must_use]
+    pub fn point_wide(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> DVec3 {
         let (o, d) = (origin.as_dvec3(), dir.as_dvec3());
+        let along = |t: f64| o + d * t;
+        let Some([a, b, c]) = self.leaves.corners_wide(hit.leaf as usize) else {
+            return along(f64::from(hit.t));
+        };
         let n = (b - a).cross(c - a);
         let t = (a - o).dot(n) / d.dot(n);
-        if t.is_finite() {
-            (o + d * t).as_vec3a()
-        } else {
-            origin + dir * hit.t
-        }
+        along(if t.is_finite() { t } else { f64::from(hit.t) })
     }
 
     /// [`Accel::closest_hit`] with obvhs's own BVH2 traversal (`ray_traverse`): the

@@ -1,7 +1,7 @@
 //! The primitives in tree order, four to a block of SIMD lanes: each BVH leaf starts a new
 //! block, so one four-lane watertight test covers up to four of its triangles.
 
-use glam::{Vec3A, Vec4};
+use glam::{DVec3, Vec3A, Vec4};
 
 use super::intersect::Triangles4;
 
@@ -75,6 +75,18 @@ impl Leaves {
                 r & !SPHERE,
             )
         }
+    }
+
+    /// The corners of the triangle in `slot`, widened to f64; `None` for a sphere.
+    #[inline(always)]
+    #[must_use]
+    pub fn corners_wide(&self, slot: usize) -> Option<[DVec3; 3]> {
+        let (c, lane) = (&self.blocks[slot / 4], slot % 4);
+        let at = |j: usize| {
+            let k = |axis: usize| f64::from(c[3 * j + axis][lane]);
+            DVec3::new(k(0), k(1), k(2))
+        };
+        (self.refs[slot] & SPHERE == 0).then(|| [at(0), at(1), at(2)])
     }
 
     /// The blocks covering slots `first..first + count` (`first` a block boundary): each
