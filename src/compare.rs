@@ -171,5 +171,6 @@ pub fn read_exr(path: &Path) -> Result<Film> {
         depth: get("Z", f32::INFINITY),
         normal: (0..w * h).map(|i| Vec3::new(nx[i], ny[i], nz[i])).collect(),
         components: ["emission", "ambient", "diffuse", "specular"].map(vec3),
+        quantity: Vec::new(),
     })
 }

@@ -136,6 +136,8 @@ pub(crate) struct Band<'a> {
     pub(crate) depth: &'a mut [f32],
     normal: &'a mut [Vec3],
     components: [&'a mut [Vec3]; 4],
+    /// The film's `quantity` (empty when it has none).
+    pub(crate) quantity: &'a mut [f32],
 }
 
 impl Band<'_> {
@@ -178,6 +180,10 @@ pub struct Film {
     /// Emission, ambient, diffuse, specular: means over all samples (misses count as 0).
     /// Empty when the film was made without layers.
     pub components: [Vec<Vec3>; 4],
+    /// Depth shading with a fitted range and one sample per pixel: each pixel's quantity
+    /// (NaN for a miss) until the range is known, kept with the film to be reused with it.
+    /// Empty otherwise.
+    pub(crate) quantity: Vec<f32>,
 }
 
 impl Film {
@@ -196,6 +202,7 @@ impl Film {
             depth: vec![0.0; n],
             normal: bytemuck::zeroed_vec(m),
             components: std::array::from_fn(|_| bytemuck::zeroed_vec(m)),
+            quantity: Vec::new(),
         }
     }
 
@@ -228,6 +235,7 @@ impl Film {
     pub(crate) fn bands(&mut self, rows: usize) -> Vec<Band<'_>> {
         let band = (rows * self.width as usize).max(1);
         let mut normal = self.normal.chunks_mut(band);
+        let mut quantity = self.quantity.chunks_mut(band);
         let [c0, c1, c2, c3] = &mut self.components;
         let mut components = [c0, c1, c2, c3].map(|c| c.chunks_mut(band));
         self.color
@@ -238,6 +246,7 @@ impl Film {
                 color,
                 depth,
                 normal: normal.next().unwrap_or_default(),
+                quantity: quantity.next().unwrap_or_default(),
                 components: components.each_mut().map(|c| c.next().unwrap_or_default()),
             })
             .collect()

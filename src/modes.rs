@@ -87,13 +87,12 @@ impl Colormap {
     /// The colour at `u` (clamped to `[0, 1]`), linear RGB.
     #[must_use]
     pub fn color(self, u: f32) -> Vec3 {
-        self.color_in(self.stops(), u)
+        self.color_in(self.stops(), u.clamp(0.0, 1.0))
     }
 
-    /// [`Colormap::color`] with the map's [`Colormap::stops`] at hand.
+    /// [`Colormap::color`] of a `u` in `[0, 1]`, with the map's [`Colormap::stops`] at hand.
     #[inline]
     fn color_in(self, stops: &StopTable, u: f32) -> Vec3 {
-        let u = u.clamp(0.0, 1.0);
         match self {
             Colormap::Gray => Vec3::splat(u),
             _ => stops.piecewise(u),

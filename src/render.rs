@@ -136,7 +136,7 @@ impl Trace for f32 {
     fn hit(r: &Renderer, &(o, d): &(Vec3A, Vec3A)) -> Option<Hit<f32>> {
         r.accel.closest_hit(o, d)
     }
-    #[inline]
+    #[inline(always)]
     fn point_wide(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
         r.accel.point_wide(hit, o, d)
     }
@@ -322,15 +322,19 @@ impl<'a> Renderer<'a> {
             && region == [0, 0, image.width, image.height]
         {
             if image.samples == 1 && !self.layers {
-                // One sample per pixel: each pixel's `q` waits in its colour until the
-                // range is known, then one pass over the film colours it.
+                // One sample per pixel: each pixel's `q` waits in the film's `quantity`
+                // until the range is known, then one pass colours the film.
+                film.quantity.resize(film.color.len(), f32::NAN);
                 let span = self.render_bands_in(region, film, None, progress);
                 let ramp = self.scene.depth_shading.ramp(fitted(span));
-                film.color.par_chunks_mut(4096).for_each(|pixels| {
-                    for c in pixels {
-                        *c = self.depth_color(c[0], &ramp);
-                    }
-                });
+                const CHUNK: usize = 4096;
+                (film.color.par_chunks_mut(CHUNK))
+                    .zip(film.quantity.par_chunks(CHUNK))
+                    .for_each(|(colors, qs)| {
+                        for (c, &q) in colors.iter_mut().zip(qs) {
+                            *c = self.depth_color(q, &ramp);
+                        }
+                    });
                 return;
             }
             // The range spans the image's hits: every tile is traced before any is coloured.
@@ -408,8 +412,8 @@ impl<'a> Renderer<'a> {
 
     /// Writes `tile` (of a region starting at column `rx0`) to its rows of `band`; in
     /// depth mode its samples are coloured by `ramp` first. Without a ramp (depth mode,
-    /// one sample per pixel, no layers) a pixel's colour holds `q` (NaN for a miss) in
-    /// red until the range is known.
+    /// one sample per pixel, no layers) each pixel's `q` (NaN for a miss) goes to the
+    /// band's `quantity` and its colour is left for when the range is known.
     fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: Option<&Ramp>) {
         let [x0, _, x1, _] = tile.rect;
         let tw = (x1 - x0) as usize;
@@ -419,10 +423,7 @@ impl<'a> Renderer<'a> {
         let row = move |row: usize| (row * tw..(row + 1) * tw, row * width + left);
         let Some(ramp) = ramp else {
             for (ks, i) in (0..rows).map(row) {
-                let color = &mut band.color[i..i + tw];
-                for (c, &q) in color.iter_mut().zip(&tile.q[ks.clone()]) {
-                    *c = [q, 0.0, 0.0, 0.0];
-                }
+                band.quantity[i..i + tw].copy_from_slice(&tile.q[ks.clone()]);
                 band.depth[i..i + tw].copy_from_slice(&tile.nearest[ks]);
             }
             return;
@@ -521,9 +522,7 @@ impl<'a> Renderer<'a> {
         let mut sample = self.sample(&t.sp, org, dir, (t.at, t.quadrant, t.view), None);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
-            let q = self
-                .depth_quantity::<R>(R::point_wide(self, &t.hit, &t.ray))
-                .0 as f64;
+            let q = self.depth_quantity(R::point_wide(self, &t.hit, &t.ray)).0 as f64;
             let c = ds
                 .colormap
                 .color(ds.u(q, self.depth_range_of_image()) as f32);
@@ -601,11 +600,13 @@ impl<'a> Renderer<'a> {
         );
         let q_len = if mode == Mode::Depth { n * spp } else { 0 };
         refill(&mut out.q, q_len, f32::NAN);
+        out.span = NO_SPAN;
         let TileResult {
             pixels,
             layers,
             q,
             nearest,
+            span,
             ..
         } = out;
         let Block {
@@ -659,34 +660,35 @@ impl<'a> Renderer<'a> {
                 }
                 hits.resize(rays.len(), None);
                 R::hits(self, rays, hits);
-                let traced = rays
-                    .iter()
-                    .zip(hits.iter())
-                    .zip(samples.iter().zip(at.iter()));
+                let traced = rays.iter().zip(hits.iter());
                 if depth_only {
-                    self.depth_block::<R>(traced, q, nearest);
+                    self.depth_block::<R>(traced.zip(samples.iter()), q, nearest, span);
                 } else {
+                    let traced = traced.zip(samples.iter().zip(at.iter()));
                     let sums = (&mut pixels[..], &mut layers[..], &mut q[..]);
-                    self.shade_block::<R>(traced, sums);
+                    self.shade_block::<R>(traced, sums, span);
                 }
             }
         }
-        out.span = span(&out.q);
     }
 
     /// Depth shading without layers: each hit's quantity and depth, nothing else.
     #[inline(never)]
     fn depth_block<'t, R: Trace>(
         &self,
-        traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
+        traced: impl Iterator<Item = (TracedRay<'t, R>, &'t SampleAt<'t>)>,
         q: &mut [f32],
         nearest: &mut [f32],
+        span: &mut (f32, f32),
     ) {
-        for ((ray, hit), (&([i, j], ..), _)) in traced {
+        for ((ray, hit), &([i, j], ..)) in traced {
             if let Some(hit) = hit {
-                let (qh, depth) = self.depth_quantity::<R>(R::point_wide(self, hit, ray));
+                let (qh, depth) = self.depth_quantity(R::point_wide(self, hit, ray));
                 q[j as usize] = qh;
-                nearest[i as usize] = nearest[i as usize].min(depth);
+                *span = union(*span, (qh, qh));
+                // `min` without its NaN test (a depth is never NaN).
+                let d = &mut nearest[i as usize];
+                *d = if depth < *d { depth } else { *d };
             }
         }
     }
@@ -697,6 +699,7 @@ impl<'a> Renderer<'a> {
         &self,
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
         (pixels, layers, q): (&mut [PixelSum], &mut [LayerSum], &mut [f32]),
+        span: &mut (f32, f32),
     ) {
         let mode = self.scene.shading.mode;
         if matches!(mode, Mode::Lit | Mode::Components) {
@@ -721,8 +724,9 @@ impl<'a> Renderer<'a> {
                     let mut s = self.sample(&sp, org, dir, (at, quadrant, view), None);
                     if mode == Mode::Depth {
                         // The same quantity and depth as without layers.
-                        let (qh, depth) = self.depth_quantity::<R>(R::point_wide(self, hit, ray));
+                        let (qh, depth) = self.depth_quantity(R::point_wide(self, hit, ray));
                         q[j] = qh;
+                        *span = union(*span, (qh, qh));
                         if let Some(h) = &mut s.hit {
                             h.depth = depth;
                         }
@@ -944,11 +948,11 @@ impl<'a> Renderer<'a> {
     }
 
     /// Depth shading's quantity `q` and the depth of an eye-relative hit point `p`
-    /// ([`Trace::point_wide`]): planar depth as the other modes take it (from `p` in
-    /// precision `R`), or elevation `P . axis` in world space.
-    fn depth_quantity<R: Real>(&self, p: DVec3) -> (f32, f32) {
-        let forward = R::V3::of(self.camera.forward.to_array());
-        let depth = R::V3::of(p.to_array()).dot(forward).abs().wide() as f32;
+    /// ([`Trace::point_wide`]): planar depth, or elevation `P . axis` in world space. Both
+    /// in f64, rounded once (the other modes' depth comes from the point in their precision:
+    /// in f32 it may differ in the last bit).
+    fn depth_quantity(&self, p: DVec3) -> (f32, f32) {
+        let depth = p.dot(self.camera.forward).abs() as f32;
         let q = match self.scene.depth_shading.quantity {
             DepthQuantity::Depth => depth,
             DepthQuantity::Elevation => {
@@ -1118,22 +1122,15 @@ fn refill<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
 /// The span of no value: `union`'s identity.
 const NO_SPAN: (f32, f32) = (f32::INFINITY, f32::NEG_INFINITY);
 
-/// The smallest interval holding both.
+/// The smallest interval holding both (of values that are not NaN: plain comparisons, one
+/// `minss` and one `maxss`).
 fn union((lo, hi): (f32, f32), (l, h): (f32, f32)) -> (f32, f32) {
-    (lo.min(l), hi.max(h))
+    (if l < lo { l } else { lo }, if h > hi { h } else { hi })
 }
 
 /// A fitted range: the span of the hits' `q`.
 fn fitted((lo, hi): (f32, f32)) -> [f64; 2] {
     [lo as f64, hi as f64]
-}
-
-/// The span of the values in `q`, passing over the misses' NaN (a comparison with NaN is
-/// false: one `minss` and one `maxss` per value).
-fn span(q: &[f32]) -> (f32, f32) {
-    q.iter().fold(NO_SPAN, |(lo, hi), &q| {
-        (if q < lo { q } else { lo }, if q > hi { q } else { hi })
-    })
 }
 
 /// Width of the left and height of the top quadrants of the components mosaic.

@@ -302,6 +302,7 @@ impl Accel {
     }
 
     /// [`Accel::point`] before its rounding to f32.
+    #[inline(always)]
     #[must_use]
     pub fn point_wide(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> DVec3 {
         let (o, d) = (origin.as_dvec3(), dir.as_dvec3());

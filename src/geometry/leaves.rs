@@ -62,7 +62,8 @@ impl Leaves {
     #[must_use]
     pub fn get(&self, slot: usize) -> (Shape, u32) {
         let (c, lane, r) = (&self.blocks[slot / 4], slot % 4, self.refs[slot]);
-        let at = |j: usize| Vec3A::new(c[3 * j][lane], c[3 * j + 1][lane], c[3 * j + 2][lane]);
+        let k = |j: usize| c[j].as_ref()[lane];
+        let at = |j: usize| Vec3A::new(k(3 * j), k(3 * j + 1), k(3 * j + 2));
         if r & SPHERE == 0 {
             (Shape::Triangle([at(0), at(1), at(2)]), r)
         } else {
@@ -83,7 +84,7 @@ impl Leaves {
     pub fn corners_wide(&self, slot: usize) -> Option<[DVec3; 3]> {
         let (c, lane) = (&self.blocks[slot / 4], slot % 4);
         let at = |j: usize| {
-            let k = |axis: usize| f64::from(c[3 * j + axis][lane]);
+            let k = |axis: usize| f64::from(c[3 * j + axis].as_ref()[lane]);
             DVec3::new(k(0), k(1), k(2))
         };
         (self.refs[slot] & SPHERE == 0).then(|| [at(0), at(1), at(2)])
