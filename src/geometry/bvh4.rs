@@ -280,7 +280,8 @@ impl Bvh4 {
                 let ray = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 let (g, lane) = (ray / 4, ray % 4);
-                p.tmax[g][lane] = leaf(ray, (r & !LEAF) >> 4, r & 15, p.tmax[g][lane]);
+                let tmax = &mut p.tmax[g].as_mut()[lane];
+                *tmax = leaf(ray, (r & !LEAF) >> 4, r & 15, *tmax);
             }
         };
         if self.root & LEAF != 0 {

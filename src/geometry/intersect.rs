@@ -164,11 +164,12 @@ impl RayShear<f32, Vec3A> {
             let lane = candidates.trailing_zeros() as usize;
             candidates &= candidates - 1;
             let found = if special & (1 << lane) != 0 {
-                let at =
-                    |j: usize| Vec3A::new(c[3 * j][lane], c[3 * j + 1][lane], c[3 * j + 2][lane]);
+                let k = |j: usize| c[j].as_ref()[lane];
+                let at = |j: usize| Vec3A::new(k(3 * j), k(3 * j + 1), k(3 * j + 2));
                 self.triangle(&[at(0), at(1), at(2)], tmax)
             } else {
-                let (ts, d) = (t_scaled[lane], det[lane]);
+                // Lanes by address, not glam's `Index` (a jump table).
+                let (ts, d) = (t_scaled.as_ref()[lane], det.as_ref()[lane]);
                 let limit = tmax * d;
                 let inside = if d > 0.0 {
                     ts > 0.0 && ts < limit
@@ -177,7 +178,7 @@ impl RayShear<f32, Vec3A> {
                 };
                 inside.then(|| {
                     let inv = 1.0 / d;
-                    (ts * inv, v[lane] * inv, w[lane] * inv)
+                    (ts * inv, v.as_ref()[lane] * inv, w.as_ref()[lane] * inv)
                 })
             };
             if let Some((t, b1, b2)) = found {
