@@ -872,7 +872,9 @@ impl<'a> Renderer<'a> {
                     let t = R::V3::of(t.truncate().as_dvec3().to_array());
                     c = c.modulate(t, shading.separate_specular);
                 }
-                components = [c.emission, c.ambient, c.diffuse, c.specular].map(f32s::<R>);
+                // Not `[..].map(f32s)`: the compiler left that a call per hit.
+                let f = f32s::<R>;
+                components = [f(c.emission), f(c.ambient), f(c.diffuse), f(c.specular)];
                 match quadrant {
                     0 => components[1],
                     1 => components[2],
