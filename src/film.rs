@@ -11,6 +11,17 @@ pub struct Sample {
     pub hit: Option<SampleHit>,
 }
 
+impl Sample {
+    /// What a pixel of this one sample resolves to ([`PixelSum::resolve`]).
+    #[inline]
+    #[must_use]
+    pub fn resolve(&self) -> ([f32; 4], f32) {
+        let mut p = PixelSum::default();
+        p.add(self);
+        p.resolve()
+    }
+}
+
 /// The per-hit layers of a sample.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SampleHit {

@@ -417,7 +417,7 @@ impl<'a> Renderer<'a> {
     fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: Option<&Ramp>) {
         let [x0, _, x1, _] = tile.rect;
         let tw = (x1 - x0) as usize;
-        let rows = tile.pixels.len().max(tile.nearest.len()) / tw;
+        let rows = (tile.pixels.len().max(tile.nearest.len())).max(tile.resolved.len()) / tw;
         // Tile row `row` and where it goes in the band.
         let (width, left) = (band.width, (x0 - rx0) as usize);
         let row = move |row: usize| (row * tw..(row + 1) * tw, row * width + left);
@@ -436,6 +436,17 @@ impl<'a> Renderer<'a> {
                     p.add_color(self.depth_color(q, ramp));
                 }
             }
+        }
+        if !tile.resolved.is_empty() {
+            for (ks, i) in (0..rows).map(row) {
+                for ((c, d), &r) in (band.color[i..i + tw].iter_mut())
+                    .zip(&mut band.depth[i..i + tw])
+                    .zip(&tile.resolved[ks])
+                {
+                    (*c, *d) = r;
+                }
+            }
+            return;
         }
         // Depth shading without layers resolves straight from the samples' `q`.
         let lean = !tile.nearest.is_empty();
@@ -582,11 +593,18 @@ impl<'a> Renderer<'a> {
         // Depth shading without an EXR: only the hit point matters; its colour comes
         // from `q` once the range is known.
         let depth_only = mode == Mode::Depth && !self.layers;
+        // One sample per pixel without layers: each pixel is its sample, resolved at once.
+        let direct = spp == 1 && !self.layers && mode != Mode::Depth;
         out.rect = rect;
         refill(
             &mut out.pixels,
-            if depth_only { 0 } else { n },
+            if depth_only || direct { 0 } else { n },
             PixelSum::default(),
+        );
+        refill(
+            &mut out.resolved,
+            if direct { n } else { 0 },
+            ([0.0; 4], 0.0),
         );
         refill(
             &mut out.nearest,
@@ -604,6 +622,7 @@ impl<'a> Renderer<'a> {
         let TileResult {
             pixels,
             layers,
+            resolved,
             q,
             nearest,
             span,
@@ -665,8 +684,12 @@ impl<'a> Renderer<'a> {
                     self.depth_block::<R>(traced.zip(samples.iter()), q, nearest, span);
                 } else {
                     let traced = traced.zip(samples.iter().zip(at.iter()));
-                    let sums = (&mut pixels[..], &mut layers[..], &mut q[..]);
-                    self.shade_block::<R>(traced, sums, span);
+                    let sums = Sums {
+                        pixels,
+                        layers,
+                        resolved,
+                    };
+                    self.shade_block::<R>(traced, sums, (&mut q[..], span));
                 }
             }
         }
@@ -698,12 +721,12 @@ impl<'a> Renderer<'a> {
     fn shade_block<'t, R: Trace>(
         &self,
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
-        (pixels, layers, q): (&mut [PixelSum], &mut [LayerSum], &mut [f32]),
-        span: &mut (f32, f32),
+        mut sums: Sums,
+        (q, span): (&mut [f32], &mut (f32, f32)),
     ) {
         let mode = self.scene.shading.mode;
         if matches!(mode, Mode::Lit | Mode::Components) {
-            return self.light_block(traced, pixels, layers);
+            return self.light_block(traced, sums);
         }
         for ((ray, hit), (&([i, j], quadrant, view), &at)) in traced {
             let (i, j) = (i as usize, j as usize);
@@ -734,10 +757,7 @@ impl<'a> Renderer<'a> {
                     s
                 }
             };
-            pixels[i].add(&s);
-            if self.layers {
-                layers[i].add(&s);
-            }
+            sums.add(i, &s);
         }
     }
 
@@ -749,15 +769,9 @@ impl<'a> Renderer<'a> {
     fn light_block<'t, R: Trace>(
         &self,
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
-        pixels: &mut [PixelSum],
-        layers: &mut [LayerSum],
+        mut sums: Sums,
     ) {
-        let mut add = |i: usize, s: &Sample| {
-            pixels[i].add(s);
-            if self.layers {
-                layers[i].add(s);
-            }
-        };
+        let mut add = |i: usize, s: &Sample| sums.add(i, s);
         let background = Sample {
             color: self.scene.image.background,
             hit: None,
@@ -1105,6 +1119,9 @@ struct TileResult {
     pixels: Vec<PixelSum>,
     /// Per pixel, when the film has layers; else empty.
     layers: Vec<LayerSum>,
+    /// Per pixel instead of `pixels` with one sample per pixel and no layers, outside
+    /// depth mode: the pixel's colour and depth; else empty.
+    resolved: Vec<([f32; 4], f32)>,
     /// Per sample in depth mode: the quantity shaded, NaN for a miss; else empty.
     q: Vec<f32>,
     /// Per pixel in depth mode without layers (instead of `pixels`): the nearest hit's
@@ -1113,6 +1130,31 @@ struct TileResult {
     /// Depth mode: the least and greatest `q` of the tile's hits (`(+inf, -inf)` without
     /// one), folded into a fitted range without another pass over `q`.
     span: (f32, f32),
+}
+
+/// Where a tile's shaded samples go, by pixel index in the tile.
+struct Sums<'a> {
+    pixels: &'a mut [PixelSum],
+    /// Empty without layers.
+    layers: &'a mut [LayerSum],
+    /// With one sample per pixel and no layers (then `pixels` is empty): the pixel's
+    /// colour and depth, its one sample resolved.
+    resolved: &'a mut [([f32; 4], f32)],
+}
+
+impl Sums<'_> {
+    /// Adds sample `s` to pixel `i`.
+    #[inline]
+    fn add(&mut self, i: usize, s: &Sample) {
+        if let Some(r) = self.resolved.get_mut(i) {
+            *r = s.resolve();
+            return;
+        }
+        self.pixels[i].add(s);
+        if let Some(l) = self.layers.get_mut(i) {
+            l.add(s);
+        }
+    }
 }
 
 /// Makes `v` hold `n` copies of `value`, keeping its allocation.

@@ -1,0 +1,93 @@
+//! A render without layers (PNG only) takes shortcuts: depth shading keeps only each
+//! sample's quantity and its pixel's nearest depth (with one sample per pixel and a fitted
+//! range, `q` waits in the film until the range is known); with one sample per pixel,
+//! the other modes resolve each pixel from its sample at once, without sums. Its colour
+//! and depth must be exactly those of the render with every layer, which
+//! `tests/modes.rs` checks against the definitions.
+
+use std::path::Path;
+
+use raylit::{Film, Precision, Renderer, Scene};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// `scene` (a file in `scenes/`) at 72x40 with `overrides` (key, TOML value).
+fn load(scene: &str, overrides: &[(&str, &str)]) -> Scene {
+    let mut all = vec![("image.width", "72"), ("image.height", "40")];
+    all.extend_from_slice(overrides);
+    let all: Vec<(String, String)> = all
+        .iter()
+        .map(|&(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    Scene::load_with(Path::new(ROOT).join("scenes").join(scene), &all).expect("the scene loads")
+}
+
+/// Renders `scene` with and without layers and asserts colour and depth agree bit for
+/// bit; returns the render with layers.
+fn same_without_layers(scene: &Scene, case: &str) -> Film {
+    let render = |layers| {
+        Renderer::new(scene, None, Precision::F32)
+            .with_layers(layers)
+            .render(&|_| {})
+    };
+    let (full, lean) = (render(true), render(false));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(
+        bits(&lean.color.concat()),
+        bits(&full.color.concat()),
+        "{case}"
+    );
+    assert_eq!(bits(&lean.depth), bits(&full.depth), "{case}");
+    let hits = full.depth.iter().filter(|d| d.is_finite()).count();
+    assert!(hits > 200 && hits < full.depth.len(), "{case}: {hits} hits");
+    let colors: std::collections::HashSet<_> =
+        full.color.iter().map(|c| c.map(f32::to_bits)).collect();
+    assert!(colors.len() > 50, "{case}: {} colours", colors.len());
+    full
+}
+
+#[test]
+fn every_mode_without_layers_gives_the_colour_and_depth_of_a_render_with_layers() {
+    for mode in [
+        "lit",
+        "unlit",
+        "normals",
+        "primid",
+        "wireframe",
+        "components",
+    ] {
+        for samples in ["1", "3"] {
+            let m = format!("\"{mode}\"");
+            // The cow: a texture with lit and unlit, misses around it.
+            let scene = load(
+                "cow.toml",
+                &[("image.samples", samples), ("shading.mode", &m)],
+            );
+            same_without_layers(&scene, &format!("{mode}, {samples} samples"));
+        }
+    }
+}
+
+#[test]
+fn depth_shading_without_layers_gives_the_colour_and_depth_of_a_render_with_layers() {
+    // Each quantity with its colormap and a fixed range that clamps some hits.
+    let cases = [
+        ("\"depth\"", "\"gray\"", "[3.0, 4.2]"),
+        ("\"elevation\"", "\"terrain\"", "[-0.3, 0.5]"),
+    ];
+    for (quantity, colormap, fixed) in cases {
+        for range in [None, Some(fixed)] {
+            for samples in ["1", "3"] {
+                let mut overrides = vec![
+                    ("image.samples", samples),
+                    ("shading.mode", "\"depth\""),
+                    ("depth_shading.quantity", quantity),
+                    ("depth_shading.colormap", colormap),
+                ];
+                overrides.extend(range.map(|r| ("depth_shading.range", r)));
+                let case = format!("{quantity}, range {range:?}, {samples} samples");
+                same_without_layers(&load("cow.toml", &overrides), &case);
+            }
+        }
+    }
+}
