@@ -1,6 +1,6 @@
 //! The film: per-pixel layers, linear, box-filtered over a pixel's samples.
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// What one sample contributes to its pixel.
 #[derive(Clone, Copy, Debug, Default)]
@@ -16,6 +16,12 @@ impl Sample {
     #[inline]
     #[must_use]
     pub fn resolve(&self) -> ([f32; 4], f32) {
+        if self.color[3] == 1.0 {
+            // The sum's one-opaque-sample case, without the sum: its colour added to zero
+            // (which turns -0 into +0) and its depth.
+            let depth = self.hit.as_ref().map_or(f32::INFINITY, |h| h.depth);
+            return ((Vec4::ZERO + Vec4::from(self.color)).to_array(), depth);
+        }
         let mut p = PixelSum::default();
         p.add(self);
         p.resolve()

@@ -165,7 +165,8 @@ macro_rules! impl_lanes {
             }
             #[inline(always)]
             fn lane(self, i: usize) -> $r {
-                self[i]
+                // By address: glam's `Index` is a jump table over the lanes.
+                self.to_array()[i]
             }
             #[inline(always)]
             fn sqrt(self) -> Self {
