@@ -138,7 +138,7 @@ impl Trace for f32 {
     }
     #[inline(always)]
     fn point_wide(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
-        r.accel.point_wide(hit, o, d)
+        r.accel.point(hit, o, d)
     }
     fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         if r.packets {
@@ -417,6 +417,7 @@ impl<'a> Renderer<'a> {
     fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: Option<&Ramp>) {
         let [x0, _, x1, _] = tile.rect;
         let tw = (x1 - x0) as usize;
+        // Rows from what the tile holds (none for a tile a stop left untraced).
         let rows = (tile.pixels.len().max(tile.nearest.len())).max(tile.resolved.len()) / tw;
         // Tile row `row` and where it goes in the band.
         let (width, left) = (band.width, (x0 - rx0) as usize);
@@ -771,7 +772,6 @@ impl<'a> Renderer<'a> {
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
         mut sums: Sums,
     ) {
-        let mut add = |i: usize, s: &Sample| sums.add(i, s);
         let background = Sample {
             color: self.scene.image.background,
             hit: None,
@@ -782,11 +782,11 @@ impl<'a> Renderer<'a> {
         for ((ray, hit), (&([i, _], quadrant, view), &at)) in traced {
             let next_pixel = waiting[0].as_ref().is_some_and(|w| w.pixel != i as usize);
             if k > 0 && !one_sample && next_pixel {
-                self.light_waiting(&waiting[..k], &mut add);
+                self.light_waiting(&waiting[..k], &mut sums);
                 k = 0;
             }
             let Some(hit) = hit else {
-                add(i as usize, &background);
+                sums.add(i as usize, &background);
                 continue;
             };
             let (org, dir) = R::ends(ray);
@@ -799,21 +799,17 @@ impl<'a> Renderer<'a> {
             });
             k += 1;
             if k == 4 {
-                self.light_waiting(&waiting, &mut add);
+                self.light_waiting(&waiting, &mut sums);
                 k = 0;
             }
         }
         if k > 0 {
-            self.light_waiting(&waiting[..k], &mut add);
+            self.light_waiting(&waiting[..k], &mut sums);
         }
     }
 
     /// Lights the one to four `waiting` hits together and adds each to its pixel.
-    fn light_waiting<R: Trace>(
-        &self,
-        waiting: &[Option<Waiting<R>>],
-        add: &mut impl FnMut(usize, &Sample),
-    ) {
+    fn light_waiting<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
         let prepared = R::shading(self);
         // Lanes beyond the hits repeat the last one.
         let sp = |i: usize| {
@@ -831,7 +827,7 @@ impl<'a> Renderer<'a> {
         );
         for (h, c) in waiting.iter().flatten().zip(lit) {
             let s = self.sample(&h.sp, h.ends.0, h.ends.1, h.seen, Some(c));
-            add(h.pixel, &s);
+            sums.add(h.pixel, &s);
         }
     }
 

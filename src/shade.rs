@@ -419,7 +419,7 @@ fn sum_over_each<R: Real>(
 ) -> [[R::V4; 3]; 3] {
     // Written out: as `[0, 1, 2].map(..)` the transposition stayed a call.
     let lanes = |v: [R::V3; 4]| {
-        let a = [v[0], v[1], v[2], v[3]].map(|p| p.to_array());
+        let a = v.map(|p| p.to_array());
         let axis = |k: usize| R::V4::from_fn(|i| a[i][k]);
         [axis(0), axis(1), axis(2)]
     };

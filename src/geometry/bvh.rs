@@ -295,16 +295,10 @@ impl Accel {
     /// The point of the f32 `hit` of the ray `origin + t dir`: for a triangle, the ray met
     /// again in f64 with the plane of the corners it was tested against. The f32 distance
     /// `t` loses precision as `1 / cos` of the angle of incidence (220 ulps at 0.09°, the
-    /// terrain's grazing slopes); this keeps only the f32 rounding of the inputs.
-    #[must_use]
-    pub fn point(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> Vec3A {
-        self.point_wide(hit, origin, dir).as_vec3a()
-    }
-
-    /// [`Accel::point`] before its rounding to f32.
+    /// terrain's grazing slopes); this keeps only the f32 rounding of the inputs. In f64.
     #[inline(always)]
     #[must_use]
-    pub fn point_wide(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> DVec3 {
+    pub fn point(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> DVec3 {
         let (o, d) = (origin.as_dvec3(), dir.as_dvec3());
         let along = |t: f64| o + d * t;
         let Some([a, b, c]) = self.leaves.corners_wide(hit.leaf as usize) else {
@@ -617,7 +611,7 @@ mod tests {
                 .expect("the ground is hit");
             let d = dir.as_dvec3();
             let exact = d * (a.dot(n) / d.dot(n));
-            let got = accel.point(&hit, Vec3A::ZERO, dir).as_dvec3();
+            let got = accel.point(&hit, Vec3A::ZERO, dir);
             assert!(
                 (got - exact).length() < 2e-7 * exact.length(),
                 "ray {k}: {got} vs {exact}"
