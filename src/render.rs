@@ -115,7 +115,7 @@ trait Trace: Real {
     fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<Self::Ray>);
     fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
     /// Where `ray` meets the surface at `hit`, as exactly as this precision allows, in f64.
-    fn point_wide(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
+    fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
     /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
     fn hits(r: &Renderer, rays: &[Self::Ray], hits: &mut [Option<Hit<Self>>]) {
         one_by_one(r, rays, hits);
@@ -137,7 +137,7 @@ impl Trace for f32 {
         r.accel.closest_hit(o, d)
     }
     #[inline(always)]
-    fn point_wide(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
+    fn point(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
         r.accel.point(hit, o, d)
     }
     fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
@@ -165,7 +165,7 @@ impl Trace for f64 {
         r.accel
             .closest_hit_f64(o, d, &r.scene.triangles, &r.scene.spheres)
     }
-    fn point_wide(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
+    fn point(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
         o + d * hit.t
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
@@ -534,7 +534,7 @@ impl<'a> Renderer<'a> {
         let mut sample = self.sample(&t.sp, org, dir, (t.at, t.quadrant, t.view), None);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
-            let q = self.depth_quantity(R::point_wide(self, &t.hit, &t.ray)).0 as f64;
+            let q = self.depth_quantity(R::point(self, &t.hit, &t.ray)).0 as f64;
             let c = ds
                 .colormap
                 .color(ds.u(q, self.depth_range_of_image()) as f32);
@@ -707,7 +707,7 @@ impl<'a> Renderer<'a> {
     ) {
         for ((ray, hit), &([i, j], ..)) in traced {
             if let Some(hit) = hit {
-                let (qh, depth) = self.depth_quantity(R::point_wide(self, hit, ray));
+                let (qh, depth) = self.depth_quantity(R::point(self, hit, ray));
                 q[j as usize] = qh;
                 *span = union(*span, (qh, qh));
                 // `min` without its NaN test (a depth is never NaN).
@@ -748,7 +748,7 @@ impl<'a> Renderer<'a> {
                     let mut s = self.sample(&sp, org, dir, (at, quadrant, view), None);
                     if mode == Mode::Depth {
                         // The same quantity and depth as without layers.
-                        let (qh, depth) = self.depth_quantity(R::point_wide(self, hit, ray));
+                        let (qh, depth) = self.depth_quantity(R::point(self, hit, ray));
                         q[j] = qh;
                         *span = union(*span, (qh, qh));
                         if let Some(h) = &mut s.hit {
@@ -960,7 +960,7 @@ impl<'a> Renderer<'a> {
     }
 
     /// Depth shading's quantity `q` and the depth of an eye-relative hit point `p`
-    /// ([`Trace::point_wide`]): planar depth, or elevation `P . axis` in world space. Both
+    /// ([`Trace::point`]): planar depth, or elevation `P . axis` in world space. Both
     /// in f64, rounded once (the other modes' depth comes from the point in their precision:
     /// in f32 it may differ in the last bit).
     fn depth_quantity(&self, p: DVec3) -> (f32, f32) {
