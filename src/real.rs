@@ -160,8 +160,9 @@ macro_rules! impl_lanes {
                 <$v>::splat(x)
             }
             #[inline(always)]
-            fn from_fn(f: impl FnMut(usize) -> $r) -> Self {
-                <$v>::from_array(std::array::from_fn(f))
+            fn from_fn(mut f: impl FnMut(usize) -> $r) -> Self {
+                // Not `std::array::from_fn`: in large callers that stayed a call.
+                <$v>::new(f(0), f(1), f(2), f(3))
             }
             #[inline(always)]
             fn lane(self, i: usize) -> $r {

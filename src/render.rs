@@ -12,7 +12,7 @@ use crate::camera::{sample_offset, Camera, Projection};
 use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint};
 use crate::modes::{DepthQuantity, FogDistance, Ramp};
-use crate::real::{Real, Vector};
+use crate::real::{Lanes, Real, Vector};
 use crate::scene::{LightDesc, Scene};
 use crate::shade::{Components, Light, LightModel, Lights, Material, Viewer};
 
@@ -819,12 +819,35 @@ impl<'a> Renderer<'a> {
                 .sp
         };
         let [a, b, c, d] = [0, 1, 2, 3].map(|i| self.lighting_input(sp(i)));
-        let lit = prepared.lights.shade_four(
-            [sp(0).p, sp(1).p, sp(2).p, sp(3).p],
-            [a.0, b.0, c.0, d.0],
-            [&a.1, &b.1, &c.1, &d.1],
-            &prepared.model,
-        );
+        let (p, n) = ([sp(0).p, sp(1).p, sp(2).p, sp(3).p], [a.0, b.0, c.0, d.0]);
+        let (materials, model) = ([&a.1, &b.1, &c.1, &d.1], &prepared.model);
+        let untextured = || {
+            let texture = |h: &Waiting<R>| self.scene.materials[h.sp.material as usize].texture;
+            waiting
+                .iter()
+                .flatten()
+                .all(|h| h.sp.uv.is_none() || texture(h).is_none())
+        };
+        if !sums.resolved.is_empty() && self.scene.shading.mode == Mode::Lit && untextured() {
+            // Only the colour is kept: what `sample` would resolve to, without the terms.
+            let total = prepared.lights.shade_four_total(p, n, materials, model);
+            let forward = R::V3::of(self.camera.forward.to_array());
+            for ((l, h), m) in waiting.iter().flatten().enumerate().zip(materials) {
+                let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
+                let depth = h.sp.p.dot(forward).abs().wide();
+                let rgb = self.depth_cue(f32s::<R>(rgb), h.sp.p.length().wide(), depth);
+                let s = Sample {
+                    color: [rgb.x, rgb.y, rgb.z, m.alpha.wide() as f32],
+                    hit: Some(SampleHit {
+                        depth: depth as f32,
+                        ..SampleHit::default()
+                    }),
+                };
+                sums.resolved[h.pixel] = s.resolve();
+            }
+            return;
+        }
+        let lit = prepared.lights.shade_four(p, n, materials, model);
         for (h, c) in waiting.iter().flatten().zip(lit) {
             let s = self.sample(&h.sp, h.ends.0, h.ends.1, h.seen, Some(c));
             sums.add(h.pixel, &s);

@@ -327,7 +327,15 @@ impl<R: Real> Lights<R> {
             let ones = sum_over(&self.ones, p, n, v, specular);
             sums = std::array::from_fn(|i| std::array::from_fn(|k| sums[i][k] + ones[i][k]));
         }
-        components(sums, material, model)
+        let terms = components(sums.map(|s| s.map(R::V1::splat)), &[material], model);
+        let [emission, ambient, diffuse, specular] =
+            terms.map(|[r, g, b]| R::V3::new(r.lane(0), g.lane(0), b.lane(0)));
+        Components {
+            emission,
+            ambient,
+            diffuse,
+            specular,
+        }
     }
 
     /// [`Lights::shade`] at four points at once, one per SIMD lane in f32, the lights one
@@ -343,17 +351,61 @@ impl<R: Real> Lights<R> {
         materials: [&Material<R>; 4],
         model: &LightModel<R>,
     ) -> [Components<R>; 4] {
+        let Some(terms) = self.four_in_lanes(p, n, materials, model) else {
+            return std::array::from_fn(|i| self.shade_as_four(p[i], n[i], materials[i], model));
+        };
+        let at = |i: usize, [r, g, b]: [R::V4; 3]| R::V3::new(r.lane(i), g.lane(i), b.lane(i));
+        std::array::from_fn(|i| Components {
+            emission: at(i, terms[0]),
+            ambient: at(i, terms[1]),
+            diffuse: at(i, terms[2]),
+            specular: at(i, terms[3]),
+        })
+    }
+
+    /// The colours ([`Components::total`]) of [`Lights::shade_four`], bit for bit, in
+    /// lanes: `[r, g, b]`, lane `i` point `i`'s. For a renderer that needs only the colour.
+    #[must_use]
+    pub fn shade_four_total(
+        &self,
+        p: [R::V3; 4],
+        n: [R::V3; 4],
+        materials: [&Material<R>; 4],
+        model: &LightModel<R>,
+    ) -> [R::V4; 3] {
+        let Some([e, a, d, s]) = self.four_in_lanes(p, n, materials, model) else {
+            let c: [[R; 3]; 4] = std::array::from_fn(|i| {
+                let c = self.shade_as_four(p[i], n[i], materials[i], model);
+                c.total().to_array()
+            });
+            return [0, 1, 2].map(|k| R::V4::from_fn(|i| c[i][k]));
+        };
+        let total = |k: usize| e[k] + a[k] + d[k] + s[k];
+        [total(0), total(1), total(2)]
+    }
+
+    /// [`Lights::shade_four`]'s emission, ambient, diffuse and specular terms in lanes
+    /// (each `[r, g, b]`), where the four materials agree in shininess and in having a
+    /// specular colour; `None` where they do not.
+    #[inline(always)]
+    fn four_in_lanes(
+        &self,
+        p: [R::V3; 4],
+        n: [R::V3; 4],
+        materials: [&Material<R>; 4],
+        model: &LightModel<R>,
+    ) -> Option<[[R::V4; 3]; 4]> {
         let (specular, shininess) = (has_specular(materials[0]), materials[0].shininess);
         if materials[1..]
             .iter()
             .any(|m| has_specular(m) != specular || m.shininess != shininess)
         {
-            return std::array::from_fn(|i| self.shade_as_four(p[i], n[i], materials[i], model));
+            return None;
         }
         let v = p.map(|p| viewer(model, p, specular));
         let specular = specular.then(|| (model.specular_model, Exponent::of(shininess)));
         let sums = sum_over_each(&self.each, [p, n, v], specular);
-        std::array::from_fn(|i| components(sums.map(|t| t.map(|c| c.lane(i))), materials[i], model))
+        Some(components(sums, &materials, model))
     }
 
     /// One point as [`Lights::shade_four`] shades it among any three others.
@@ -389,23 +441,42 @@ fn viewer<R: Real>(model: &LightModel<R>, p: R::V3, specular: bool) -> R::V3 {
     }
 }
 
-/// The four terms from the sums over the lights of each light colour times its factor
-/// (ambient, diffuse, specular; each `[r, g, b]`) and the material.
+/// The four terms (emission, ambient, diffuse, specular; each `[r, g, b]`, per lane) from
+/// the sums over the lights of each light colour times its factor (ambient, diffuse,
+/// specular; each `[r, g, b]`) and the materials, lane `i` `materials[i]` (the last one for
+/// lanes beyond).
 #[inline(always)]
-fn components<R: Real>(
-    sums: [[R; 3]; 3],
-    material: &Material<R>,
+fn components<R: Real, L: Lanes<R>>(
+    [a, d, s]: [[L; 3]; 3],
+    materials: &[&Material<R>],
     model: &LightModel<R>,
-) -> Components<R> {
+) -> [[L; 3]; 4] {
+    // Written out: array `map`s and `from_fn`s here stayed calls per hit.
+    let last = materials.len() - 1;
+    let lane =
+        |c: fn(&Material<R>) -> R::V3, k: usize| L::from_fn(|i| c(materials[i.min(last)])[k]);
+    let lanes = |c: fn(&Material<R>) -> R::V3| [lane(c, 0), lane(c, 1), lane(c, 2)];
+    let (emission, ambient) = (lanes(|m| m.emission), lanes(|m| m.ambient));
+    let (diffuse, specular) = (lanes(|m| m.diffuse), lanes(|m| m.specular));
+    let global = |k: usize| L::splat(model.ambient[k]);
     // Absurd attenuations can exceed the float range: saturate before the material
     // colour multiplies (0 * inf would be NaN).
-    let [ambient, diffuse, specular] = sums.map(|[r, g, b]| saturate::<R>(R::V3::new(r, g, b)));
-    Components {
-        emission: material.emission,
-        ambient: saturate::<R>(material.ambient * model.ambient + material.ambient * ambient),
-        diffuse: saturate::<R>(material.diffuse * diffuse),
-        specular: saturate::<R>(material.specular * specular),
-    }
+    let most = L::splat(R::max_value());
+    let sat = |x: L| x.min(most);
+    let term = |c: [L; 3], sum: [L; 3]| {
+        [
+            sat(c[0] * sat(sum[0])),
+            sat(c[1] * sat(sum[1])),
+            sat(c[2] * sat(sum[2])),
+        ]
+    };
+    let ambient_term = |k: usize| sat(ambient[k] * global(k) + ambient[k] * sat(a[k]));
+    [
+        emission,
+        [ambient_term(0), ambient_term(1), ambient_term(2)],
+        term(diffuse, d),
+        term(specular, s),
+    ]
 }
 
 /// Over `each` light (all lanes one light) at four points (lane `i`: point `i`'s `[p, n,
@@ -741,14 +812,6 @@ fn power_lanes<R: Real, L: Lanes<R>>(x: L, n: Exponent<R>) -> L {
         }
         Exponent::Real(n) => L::from_fn(|i| x.lane(i).powf(n)),
     }
-}
-
-/// Each component limited to the largest finite value.
-#[inline(always)]
-fn saturate<R: Real>(v: R::V3) -> R::V3 {
-    let [x, y, z] = v.to_array();
-    let m = R::max_value();
-    R::V3::new(x.min(m), y.min(m), z.min(m))
 }
 
 /// Per lane `|v|` and `v / |v|`, also where squaring the components would overflow or

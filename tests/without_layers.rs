@@ -1,7 +1,8 @@
 //! A render without layers (PNG only) takes shortcuts: depth shading keeps only each
 //! sample's quantity and its pixel's nearest depth (with one sample per pixel and a fitted
 //! range, `q` waits in the film until the range is known); with one sample per pixel,
-//! the other modes resolve each pixel from its sample at once, without sums. Its colour
+//! the other modes resolve each pixel from its sample at once, without sums (and `lit`,
+//! where no texture is seen, keeps only each hit's colour, not its terms). Its colour
 //! and depth must be exactly those of the render with every layer, which
 //! `tests/modes.rs` checks against the definitions.
 
@@ -65,6 +66,31 @@ fn every_mode_without_layers_gives_the_colour_and_depth_of_a_render_with_layers(
             );
             same_without_layers(&scene, &format!("{mode}, {samples} samples"));
         }
+    }
+}
+
+#[test]
+fn lit_colour_alone_is_the_colour_of_a_render_with_layers() {
+    // Untextured, one sample: only the colour of each hit is computed. Materials that
+    // differ in shininess side by side (lights-spot, unlit.toml's four lit), translucent
+    // and two-sided, depth cueing, spot lights.
+    let lit = ("shading.mode", "\"lit\"");
+    let translucent = ("material.0.diffuse", "[0.8, 0.33, 0.07, 0.5]");
+    let back = ("material.0.back", "{ diffuse = [0.1, 0.2, 0.9] }");
+    for (scene, overrides) in [
+        ("lit.toml", vec![]),
+        (
+            "lit.toml",
+            vec![translucent, ("shading.two_sided", "true"), back],
+        ),
+        ("lights-spot.toml", vec![]),
+        ("unlit.toml", vec![lit]),
+        ("depth-cue.toml", vec![]),
+        ("depth-cue.toml", vec![("depth_cue.distance", "\"planar\"")]),
+    ] {
+        let mut all = vec![("image.samples", "1"), lit];
+        all.extend_from_slice(&overrides);
+        same_without_layers(&load(scene, &all), &format!("{scene} {overrides:?}"));
     }
 }
 
