@@ -664,7 +664,7 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
                 } else {
                     [0, 1, 2].map(|k| self.at[k] - x.p[k])
                 };
-                let (d, l) = distance_and_direction(to);
+                let (d, l, regular) = distance_and_direction(to);
                 let positional = self.w.gt(zero);
                 // A directional lane's L is the light's own, exactly.
                 let l = if mixed {
@@ -673,13 +673,17 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
                     l
                 };
                 let [kc, kl, kq] = self.attenuation;
-                let finite = l[0].finite() & l[1].finite() & l[2].finite();
-                let at_light = !(d.gt(zero) & finite);
-                let at_light = if mixed {
-                    at_light & positional
-                } else {
-                    at_light
-                };
+                // Where every lane's distance is a normal float below the largest, L is
+                // finite and no lane is at the light (the common case, no test per lane).
+                let at_light = (!regular).then(|| {
+                    let finite = l[0].finite() & l[1].finite() & l[2].finite();
+                    let at_light = !(d.gt(zero) & finite);
+                    if mixed {
+                        at_light & positional
+                    } else {
+                        at_light
+                    }
+                });
                 // kl = kq = 0 (e.g. OpenGL's [1, 0, 0]): no distance terms; same value.
                 let att = if self.distance_terms {
                     one / (kc + kl * d + kq * d * d)
@@ -700,7 +704,8 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
                 } else {
                     att
                 };
-                (l, L::select(at_light, zero, scale), Some(at_light))
+                let scale = at_light.map_or(scale, |at| L::select(at, zero, scale));
+                (l, scale, at_light)
             }
         };
         let ambient_scale = match at_light {
@@ -816,16 +821,17 @@ fn power_lanes<R: Real, L: Lanes<R>>(x: L, n: Exponent<R>) -> L {
 
 /// Per lane `|v|` and `v / |v|`, also where squaring the components would overflow or
 /// underflow (then lane by lane; the common case costs two comparisons more than the plain
-/// formula).
+/// formula), and whether every lane's `|v|` was a normal float below the largest.
 #[inline(always)]
-fn distance_and_direction<R: Real, L: Lanes<R>>(v: [L; 3]) -> (L, [L; 3]) {
+fn distance_and_direction<R: Real, L: Lanes<R>>(v: [L; 3]) -> (L, [L; 3], bool) {
     let d = length(v);
     let regular = d.ge(L::splat(R::min_positive_value())) & !d.ge(L::splat(R::max_value()));
     if L::all(regular) {
         let inverse = L::splat(R::one()) / d;
-        return (d, v.map(|c| c * inverse));
+        return (d, [v[0] * inverse, v[1] * inverse, v[2] * inverse], true);
     }
-    lane_by_lane(v, d)
+    let (d, l) = lane_by_lane(v, d);
+    (d, l, false)
 }
 
 /// [`distance_and_direction`] where some lane's length is not a normal float below the
