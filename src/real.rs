@@ -6,6 +6,7 @@ use std::fmt::Debug;
 use std::ops::{Add, BitAnd, BitOr, Div, Index, Mul, Neg, Not, Sub};
 
 use glam::{BVec4, BVec4A, DVec3, DVec4, Vec3, Vec3A, Vec4};
+use wide::{f32x8, CmpGe, CmpGt};
 
 /// A float precision: `f32` or `f64`, with its 3-vector type from glam.
 pub trait Real: num_traits::Float + Debug + Send + Sync + 'static {
@@ -15,6 +16,9 @@ pub trait Real: num_traits::Float + Debug + Send + Sync + 'static {
     type V4: Lanes<Self>;
     /// One lane of this precision: the scalar as [`Lanes`].
     type V1: Lanes<Self>;
+    /// Eight lanes of this precision (`wide::f32x8`: one AVX register where the build
+    /// enables AVX, else two SSE ones; two `DVec4` for f64).
+    type V8: Lanes<Self>;
     /// Whether this is `f32`, the precision of the BVH's leaf data: the renderer's
     /// surfaces then read the leaves' corners and normals instead of the f64 mesh.
     const LEAF_PRECISION: bool;
@@ -52,11 +56,12 @@ pub trait Vector<R>:
 }
 
 macro_rules! impl_real {
-    ($r:ty, $v:ty, $v4:ty, $m:ty) => {
+    ($r:ty, $v:ty, $v4:ty, $v8:ty, $m:ty) => {
         impl Real for $r {
             type V3 = $v;
             type V4 = $v4;
             type V1 = One<$r>;
+            type V8 = $v8;
             const LEAF_PRECISION: bool = std::mem::size_of::<$r>() == 4;
             #[inline(always)]
             fn of(x: f64) -> Self {
@@ -102,8 +107,8 @@ macro_rules! impl_vector {
 }
 
 /// Values side by side, the lanes that [`crate::shade::Lights`] evaluates lights in: four
-/// (glam's `Vec4`, SIMD, for f32; `DVec4` for f64) or one ([`One`]). Every operation is
-/// lane by lane and rounds as the scalar one does.
+/// (glam's `Vec4`, SIMD, for f32; `DVec4` for f64), eight ([`Real::V8`]) or one ([`One`]);
+/// at most eight. Every operation is lane by lane and rounds as the scalar one does.
 pub trait Lanes<R>:
     Copy
     + Debug
@@ -146,7 +151,7 @@ pub trait Lanes<R>:
     fn all(mask: Self::Mask) -> bool;
     /// Whether some lane of `mask` is set.
     fn any(mask: Self::Mask) -> bool;
-    /// The sum of the four lanes.
+    /// The sum of the lanes.
     fn sum(self) -> R;
 }
 
@@ -317,6 +322,170 @@ macro_rules! impl_one {
     };
 }
 
-impl_real!(f32, Vec3, Vec4, BVec4A);
-impl_real!(f64, DVec3, DVec4, BVec4);
+impl_real!(f32, Vec3, Vec4, f32x8, BVec4A);
+impl_real!(f64, DVec3, DVec4, Pair<DVec4>, BVec4);
 impl_vector!(f32, Vec3A);
+
+/// `wide`'s eight f32 lanes. Its `fast_min` and `fast_max` are SSE's and AVX's `min` and
+/// `max`, as glam's `Vec4` (the second operand where a lane is NaN), and the comparisons
+/// are ordered, so eight lanes round and compare as four do.
+impl Lanes<f32> for f32x8 {
+    type Mask = f32x8;
+    const N: usize = 8;
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        f32x8::splat(x)
+    }
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f32) -> Self {
+        // Written out, as for four lanes.
+        f32x8::new([f(0), f(1), f(2), f(3), f(4), f(5), f(6), f(7)])
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f32 {
+        self.as_array_ref()[i]
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f32x8::sqrt(self)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        self.fast_min(other)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        self.fast_max(other)
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> f32x8 {
+        self.cmp_gt(other)
+    }
+    #[inline(always)]
+    fn ge(self, other: Self) -> f32x8 {
+        self.cmp_ge(other)
+    }
+    #[inline(always)]
+    fn finite(self) -> f32x8 {
+        self.is_finite()
+    }
+    #[inline(always)]
+    fn select(mask: f32x8, yes: Self, no: Self) -> Self {
+        mask.blend(yes, no)
+    }
+    #[inline(always)]
+    fn all(mask: f32x8) -> bool {
+        mask.all()
+    }
+    #[inline(always)]
+    fn any(mask: f32x8) -> bool {
+        mask.any()
+    }
+    #[inline(always)]
+    fn sum(self) -> f32 {
+        self.reduce_add()
+    }
+}
+
+/// Two sets of lanes side by side as one: eight f64 lanes from two `DVec4`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pair<L>(L, L);
+
+macro_rules! impl_pair_op {
+    ($t:ident, $f:ident) => {
+        impl<L: $t<Output = L>> $t for Pair<L> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                Pair(self.0.$f(o.0), self.1.$f(o.1))
+            }
+        }
+    };
+}
+impl_pair_op!(Add, add);
+impl_pair_op!(Sub, sub);
+impl_pair_op!(Mul, mul);
+impl_pair_op!(Div, div);
+impl_pair_op!(BitAnd, bitand);
+impl_pair_op!(BitOr, bitor);
+
+impl<L: Neg<Output = L>> Neg for Pair<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Pair(-self.0, -self.1)
+    }
+}
+
+impl<L: Not<Output = L>> Not for Pair<L> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        Pair(!self.0, !self.1)
+    }
+}
+
+impl<R: Real, L: Lanes<R>> Lanes<R> for Pair<L> {
+    type Mask = Pair<L::Mask>;
+    const N: usize = 2 * L::N;
+    #[inline(always)]
+    fn splat(x: R) -> Self {
+        Pair(L::splat(x), L::splat(x))
+    }
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> R) -> Self {
+        let low = L::from_fn(&mut f);
+        Pair(low, L::from_fn(|i| f(i + L::N)))
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> R {
+        if i < L::N {
+            self.0.lane(i)
+        } else {
+            self.1.lane(i - L::N)
+        }
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        Pair(self.0.min(other.0), self.1.min(other.1))
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        Pair(self.0.max(other.0), self.1.max(other.1))
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> Self::Mask {
+        Pair(self.0.gt(other.0), self.1.gt(other.1))
+    }
+    #[inline(always)]
+    fn ge(self, other: Self) -> Self::Mask {
+        Pair(self.0.ge(other.0), self.1.ge(other.1))
+    }
+    #[inline(always)]
+    fn finite(self) -> Self::Mask {
+        Pair(self.0.finite(), self.1.finite())
+    }
+    #[inline(always)]
+    fn select(mask: Self::Mask, yes: Self, no: Self) -> Self {
+        Pair(
+            L::select(mask.0, yes.0, no.0),
+            L::select(mask.1, yes.1, no.1),
+        )
+    }
+    #[inline(always)]
+    fn all(mask: Self::Mask) -> bool {
+        L::all(mask.0) && L::all(mask.1)
+    }
+    #[inline(always)]
+    fn any(mask: Self::Mask) -> bool {
+        L::any(mask.0) || L::any(mask.1)
+    }
+    #[inline(always)]
+    fn sum(self) -> R {
+        self.0.sum() + self.1.sum()
+    }
+}

@@ -776,7 +776,10 @@ impl<'a> Renderer<'a> {
             color: self.scene.image.background,
             hit: None,
         };
-        let mut waiting: [Option<Waiting<R>>; 4] = [None; 4];
+        // Eight at a time where only the colour is kept (`light_colors`), else four.
+        let colors_only = !sums.resolved.is_empty() && self.scene.shading.mode == Mode::Lit;
+        let size = if colors_only { 8 } else { 4 };
+        let mut waiting: [Option<Waiting<R>>; 8] = [None; 8];
         let mut k = 0;
         let one_sample = self.scene.image.samples == 1;
         for ((ray, hit), (&([i, _], quadrant, view), &at)) in traced {
@@ -798,8 +801,8 @@ impl<'a> Renderer<'a> {
                 seen: (at, quadrant, view),
             });
             k += 1;
-            if k == 4 {
-                self.light_waiting(&waiting, &mut sums);
+            if k == size {
+                self.light_waiting(&waiting[..k], &mut sums);
                 k = 0;
             }
         }
@@ -808,8 +811,72 @@ impl<'a> Renderer<'a> {
         }
     }
 
-    /// Lights the one to four `waiting` hits together and adds each to its pixel.
+    /// Lights the `waiting` hits (one to eight) together and adds each to its pixel: only
+    /// their colours ([`Renderer::light_colors`]) in `lit` mode with one sample per pixel,
+    /// no layers and no texture seen, else four at a time ([`Renderer::light_four`]).
     fn light_waiting<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
+        let texture = |h: &Waiting<R>| self.scene.materials[h.sp.material as usize].texture;
+        let untextured = || {
+            let mut hits = waiting.iter().flatten();
+            hits.all(|h| h.sp.uv.is_none() || texture(h).is_none())
+        };
+        if !sums.resolved.is_empty() && self.scene.shading.mode == Mode::Lit && untextured() {
+            return self.light_colors(waiting, sums);
+        }
+        for four in waiting.chunks(4) {
+            self.light_four(four, sums);
+        }
+    }
+
+    /// The colours of one to eight `waiting` hits, lit together, each resolved into its
+    /// pixel: what [`Renderer::sample`] would resolve to, without the terms apart.
+    fn light_colors<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
+        let prepared = R::shading(self);
+        // Lanes beyond the hits repeat the last one.
+        let sp = |i: usize| {
+            &waiting[i.min(waiting.len() - 1)]
+                .as_ref()
+                .expect("a waiting hit")
+                .sp
+        };
+        // Written out: arrays made by `map` or `from_fn` here stayed calls.
+        let input = |i: usize| self.lighting_input(sp(i));
+        let inputs = [
+            input(0),
+            input(1),
+            input(2),
+            input(3),
+            input(4),
+            input(5),
+            input(6),
+            input(7),
+        ];
+        let p = |i: usize| sp(i).p;
+        let p = [p(0), p(1), p(2), p(3), p(4), p(5), p(6), p(7)];
+        let n = |i: usize| inputs[i].0;
+        let n = [n(0), n(1), n(2), n(3), n(4), n(5), n(6), n(7)];
+        let m = |i: usize| &inputs[i].1;
+        let materials = [m(0), m(1), m(2), m(3), m(4), m(5), m(6), m(7)];
+        let lights = &prepared.lights;
+        let total = lights.shade_eight_total(p, n, materials, &prepared.model);
+        let forward = R::V3::of(self.camera.forward.to_array());
+        for ((l, h), m) in waiting.iter().flatten().enumerate().zip(materials) {
+            let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
+            let depth = h.sp.p.dot(forward).abs().wide();
+            let rgb = self.depth_cue(f32s::<R>(rgb), h.sp.p.length().wide(), depth);
+            let s = Sample {
+                color: [rgb.x, rgb.y, rgb.z, m.alpha.wide() as f32],
+                hit: Some(SampleHit {
+                    depth: depth as f32,
+                    ..SampleHit::default()
+                }),
+            };
+            sums.resolved[h.pixel] = s.resolve();
+        }
+    }
+
+    /// Lights the one to four `waiting` hits together and adds each to its pixel.
+    fn light_four<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
         let prepared = R::shading(self);
         // Lanes beyond the hits repeat the last one.
         let sp = |i: usize| {
@@ -819,35 +886,12 @@ impl<'a> Renderer<'a> {
                 .sp
         };
         let [a, b, c, d] = [0, 1, 2, 3].map(|i| self.lighting_input(sp(i)));
-        let (p, n) = ([sp(0).p, sp(1).p, sp(2).p, sp(3).p], [a.0, b.0, c.0, d.0]);
-        let (materials, model) = ([&a.1, &b.1, &c.1, &d.1], &prepared.model);
-        let untextured = || {
-            let texture = |h: &Waiting<R>| self.scene.materials[h.sp.material as usize].texture;
-            waiting
-                .iter()
-                .flatten()
-                .all(|h| h.sp.uv.is_none() || texture(h).is_none())
-        };
-        if !sums.resolved.is_empty() && self.scene.shading.mode == Mode::Lit && untextured() {
-            // Only the colour is kept: what `sample` would resolve to, without the terms.
-            let total = prepared.lights.shade_four_total(p, n, materials, model);
-            let forward = R::V3::of(self.camera.forward.to_array());
-            for ((l, h), m) in waiting.iter().flatten().enumerate().zip(materials) {
-                let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
-                let depth = h.sp.p.dot(forward).abs().wide();
-                let rgb = self.depth_cue(f32s::<R>(rgb), h.sp.p.length().wide(), depth);
-                let s = Sample {
-                    color: [rgb.x, rgb.y, rgb.z, m.alpha.wide() as f32],
-                    hit: Some(SampleHit {
-                        depth: depth as f32,
-                        ..SampleHit::default()
-                    }),
-                };
-                sums.resolved[h.pixel] = s.resolve();
-            }
-            return;
-        }
-        let lit = prepared.lights.shade_four(p, n, materials, model);
+        let lit = prepared.lights.shade_four(
+            [sp(0).p, sp(1).p, sp(2).p, sp(3).p],
+            [a.0, b.0, c.0, d.0],
+            [&a.1, &b.1, &c.1, &d.1],
+            &prepared.model,
+        );
         for (h, c) in waiting.iter().flatten().zip(lit) {
             let s = self.sample(&h.sp, h.ends.0, h.ends.1, h.seen, Some(c));
             sums.add(h.pixel, &s);

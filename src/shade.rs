@@ -165,6 +165,8 @@ pub struct Lights<R: Real> {
     ones: Vec<Group<R, R::V1>>,
     /// Each light alone in every lane, for [`Lights::shade_four`].
     each: Vec<Group<R, R::V4>>,
+    /// The same eight lanes wide, for [`Lights::shade_eight_total`].
+    each_eight: Vec<Group<R, R::V8>>,
 }
 
 /// What the lights of a group are; the group evaluates only what its kind needs.
@@ -295,7 +297,16 @@ impl<R: Real> Lights<R> {
             .iter()
             .map(|l| Group::new(kind(l), &[l; 4], viewer_at_infinity, specialise))
             .collect();
-        Lights { fours, ones, each }
+        let each_eight = lights
+            .iter()
+            .map(|l| Group::new(kind(l), &[l; 8], viewer_at_infinity, specialise))
+            .collect();
+        Lights {
+            fours,
+            ones,
+            each,
+            each_eight,
+        }
     }
 
     /// The local illumination sum at point `p` with unit normal `n` (world space).
@@ -315,7 +326,8 @@ impl<R: Real> Lights<R> {
     ) -> Components<R> {
         let zero = R::zero();
         let specular = has_specular(material);
-        let v = viewer(model, p, specular);
+        let v = viewer::<R, R::V1>(model, p.to_array().map(R::V1::splat), specular);
+        let v = R::V3::new(v[0].lane(0), v[1].lane(0), v[2].lane(0));
         let specular = specular.then(|| (model.specular_model, Exponent::of(material.shininess)));
         // Sums over the lights of each light colour times its factor: ambient, diffuse,
         // specular, each [r, g, b].
@@ -351,7 +363,7 @@ impl<R: Real> Lights<R> {
         materials: [&Material<R>; 4],
         model: &LightModel<R>,
     ) -> [Components<R>; 4] {
-        let Some(terms) = self.four_in_lanes(p, n, materials, model) else {
+        let Some(terms) = self.in_lanes(&self.each, &p, &n, &materials, model) else {
             return std::array::from_fn(|i| self.shade_as_four(p[i], n[i], materials[i], model));
         };
         let at = |i: usize, [r, g, b]: [R::V4; 3]| R::V3::new(r.lane(i), g.lane(i), b.lane(i));
@@ -363,38 +375,39 @@ impl<R: Real> Lights<R> {
         })
     }
 
-    /// The colours ([`Components::total`]) of [`Lights::shade_four`], bit for bit, in
-    /// lanes: `[r, g, b]`, lane `i` point `i`'s. For a renderer that needs only the colour.
+    /// The colours ([`Components::total`]) of eight points as [`Lights::shade_four`] shades
+    /// them, bit for bit, in lanes: `[r, g, b]`, lane `i` point `i`'s (eight SIMD lanes in
+    /// f32). For a renderer that needs only the colour.
     #[must_use]
-    pub fn shade_four_total(
+    pub fn shade_eight_total(
         &self,
-        p: [R::V3; 4],
-        n: [R::V3; 4],
-        materials: [&Material<R>; 4],
+        p: [R::V3; 8],
+        n: [R::V3; 8],
+        materials: [&Material<R>; 8],
         model: &LightModel<R>,
-    ) -> [R::V4; 3] {
-        let Some([e, a, d, s]) = self.four_in_lanes(p, n, materials, model) else {
-            let c: [[R; 3]; 4] = std::array::from_fn(|i| {
-                let c = self.shade_as_four(p[i], n[i], materials[i], model);
-                c.total().to_array()
-            });
-            return [0, 1, 2].map(|k| R::V4::from_fn(|i| c[i][k]));
+    ) -> [R::V8; 3] {
+        let Some([e, a, d, s]) = self.in_lanes(&self.each_eight, &p, &n, &materials, model) else {
+            let c = |i: usize| self.shade_as_four(p[i], n[i], materials[i], model).total();
+            let c = [c(0), c(1), c(2), c(3), c(4), c(5), c(6), c(7)];
+            return [0, 1, 2].map(|k| R::V8::from_fn(|i| c[i][k]));
         };
         let total = |k: usize| e[k] + a[k] + d[k] + s[k];
         [total(0), total(1), total(2)]
     }
 
-    /// [`Lights::shade_four`]'s emission, ambient, diffuse and specular terms in lanes
-    /// (each `[r, g, b]`), where the four materials agree in shininess and in having a
-    /// specular colour; `None` where they do not.
+    /// The emission, ambient, diffuse and specular terms (each `[r, g, b]`) at the points
+    /// `p` with normals `n` and `materials`, lane `i` point `i` (`L::N` of each), under
+    /// `each` light alone in all lanes, where the materials agree in shininess and in
+    /// having a specular colour; `None` where they do not.
     #[inline(always)]
-    fn four_in_lanes(
+    fn in_lanes<L: Lanes<R>>(
         &self,
-        p: [R::V3; 4],
-        n: [R::V3; 4],
-        materials: [&Material<R>; 4],
+        each: &[Group<R, L>],
+        p: &[R::V3],
+        n: &[R::V3],
+        materials: &[&Material<R>],
         model: &LightModel<R>,
-    ) -> Option<[[R::V4; 3]; 4]> {
+    ) -> Option<[[L; 3]; 4]> {
         let (specular, shininess) = (has_specular(materials[0]), materials[0].shininess);
         if materials[1..]
             .iter()
@@ -402,10 +415,20 @@ impl<R: Real> Lights<R> {
         {
             return None;
         }
-        let v = p.map(|p| viewer(model, p, specular));
-        let specular = specular.then(|| (model.specular_model, Exponent::of(shininess)));
-        let sums = sum_over_each(&self.each, [p, n, v], specular);
-        Some(components(sums, &materials, model))
+        // Written out: as `[0, 1, 2].map(..)` the transposition stayed a call.
+        let lanes = |v: &[R::V3]| {
+            let axis = |k: usize| L::from_fn(|i| v[i][k]);
+            [axis(0), axis(1), axis(2)]
+        };
+        let p = lanes(p);
+        let x = Point {
+            p,
+            n: lanes(n),
+            v: viewer(model, p, specular),
+            specular: specular.then(|| (model.specular_model, Exponent::of(shininess))),
+        };
+        let sums = sum_over_each(each, &x);
+        Some(components(sums, materials, model))
     }
 
     /// One point as [`Lights::shade_four`] shades it among any three others.
@@ -427,17 +450,18 @@ fn has_specular<R: Real>(material: &Material<R>) -> bool {
     material.specular.to_array() != [R::zero(); 3]
 }
 
-/// The unit direction from `p` to the eye (`lighting.md`'s V); zero where no specular
-/// term needs it and the viewer is local.
+/// The unit direction from `p` to the eye (`lighting.md`'s V), per lane; zero where no
+/// specular term needs it and the viewer is local.
 #[inline(always)]
-fn viewer<R: Real>(model: &LightModel<R>, p: R::V3, specular: bool) -> R::V3 {
+fn viewer<R: Real, L: Lanes<R>>(model: &LightModel<R>, p: [L; 3], specular: bool) -> [L; 3] {
     match model.viewer {
         Viewer::Local(eye) if specular => {
-            let d = eye - p;
-            d * (R::one() / d.length())
+            let d = [0, 1, 2].map(|k| L::splat(eye[k]) - p[k]);
+            let inverse = L::splat(R::one()) / length(d);
+            [d[0] * inverse, d[1] * inverse, d[2] * inverse]
         }
-        Viewer::Infinite(v) => v,
-        Viewer::Local(_) => R::V3::ZERO,
+        Viewer::Infinite(v) => v.to_array().map(L::splat),
+        Viewer::Local(_) => [L::splat(R::zero()); 3],
     }
 }
 
@@ -479,30 +503,14 @@ fn components<R: Real, L: Lanes<R>>(
     ]
 }
 
-/// Over `each` light (all lanes one light) at four points (lane `i`: point `i`'s `[p, n,
-/// v]`): per lane, the sums of each light colour times its factor (ambient, diffuse,
-/// specular, each `[r, g, b]`). Not inlined, as [`sum_over_fours`].
+/// Over `each` light (all lanes one light) at the points `x` (one per lane): per lane, the
+/// sums of each light colour times its factor (ambient, diffuse, specular, each `[r, g,
+/// b]`). Not inlined, as [`sum_over_fours`].
 #[inline(never)]
-fn sum_over_each<R: Real>(
-    each: &[Group<R, R::V4>],
-    [p, n, v]: [[R::V3; 4]; 3],
-    specular: Option<(SpecularModel, Exponent<R>)>,
-) -> [[R::V4; 3]; 3] {
-    // Written out: as `[0, 1, 2].map(..)` the transposition stayed a call.
-    let lanes = |v: [R::V3; 4]| {
-        let a = v.map(|p| p.to_array());
-        let axis = |k: usize| R::V4::from_fn(|i| a[i][k]);
-        [axis(0), axis(1), axis(2)]
-    };
-    let x = Point {
-        p: lanes(p),
-        n: lanes(n),
-        v: lanes(v),
-        specular,
-    };
-    let mut sums = [[R::V4::splat(R::zero()); 3]; 3];
+fn sum_over_each<R: Real, L: Lanes<R>>(each: &[Group<R, L>], x: &Point<R, L>) -> [[L; 3]; 3] {
+    let mut sums = [[L::splat(R::zero()); 3]; 3];
     for light in each {
-        light.add(&x, &mut sums);
+        light.add(x, &mut sums);
     }
     sums
 }
@@ -839,10 +847,11 @@ fn distance_and_direction<R: Real, L: Lanes<R>>(v: [L; 3]) -> (L, [L; 3], bool) 
 #[cold]
 #[inline(never)]
 fn lane_by_lane<R: Real, L: Lanes<R>>(v: [L; 3], d: L) -> (L, [L; 3]) {
-    let lanes: [(R, [R; 3]); 4] = std::array::from_fn(|i| {
-        let i = i.min(L::N - 1);
-        scaled_distance_and_direction(v.map(|c| c.lane(i)), d.lane(i))
-    });
+    let lane = |i: usize| scaled_distance_and_direction(v.map(|c| c.lane(i)), d.lane(i));
+    let mut lanes = [(R::zero(), [R::zero(); 3]); 8];
+    for (i, l) in lanes.iter_mut().enumerate().take(L::N) {
+        *l = lane(i);
+    }
     (
         L::from_fn(|i| lanes[i].0),
         [0, 1, 2].map(|k| L::from_fn(|i| lanes[i].1[k])),
@@ -1015,6 +1024,19 @@ mod tests {
     {
         let ls = Lights::new(lights, model);
         let four = ls.shade_four(ps, ns, materials, model);
+        // The four and the four again, reversed, eight lanes wide: each colour bit for bit.
+        let order = [0, 1, 2, 3, 3, 2, 1, 0];
+        let totals = ls.shade_eight_total(
+            order.map(|i| ps[i]),
+            order.map(|i| ns[i]),
+            order.map(|i| materials[i]),
+            model,
+        );
+        for (lane, &i) in order.iter().enumerate() {
+            let total = totals.map(|c| c.lane(lane));
+            let alone = ls.shade_as_four(ps[i], ns[i], materials[i], model).total();
+            assert_eq!(total, alone.to_array(), "lane {lane}, point {i}");
+        }
         for i in 0..4 {
             let alone = ls.shade_as_four(ps[i], ns[i], materials[i], model);
             assert_eq!(four[i], alone, "point {i}");
@@ -1033,10 +1055,10 @@ mod tests {
         }
     }
 
-    /// Four points lit together are each lit as alone, with lights at one of them, of
-    /// every kind and count, under both models and viewers, with one material and with
-    /// materials that differ in specular and shininess; f64 to 1e-12 of `shade`, f32 to
-    /// 1e-6.
+    /// Four points lit together (and eight, for their colours) are each lit as alone, with
+    /// lights at one of them, of every kind and count, under both models and viewers, with
+    /// one material and with materials that differ in specular and shininess; f64 to 1e-12
+    /// of `shade`, f32 to 1e-6.
     #[test]
     fn four_points_lit_together_are_each_lit_as_alone() {
         let shiny = Material {
