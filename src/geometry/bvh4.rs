@@ -1,12 +1,13 @@
 //! raylit's own closest-hit traversal: obvhs's BVH2 collapsed into a 4-wide BVH whose
 //! nodes hold their children's boxes in structure-of-arrays form, so one SSE slab test
 //! (glam `Vec4`) tests four boxes against one ray, or, for a packet of rays, one box
-//! against four rays. Children are visited nearest first and popped entries farther than
+//! against eight rays (`wide`'s `f32x8`, one AVX operation). Children are visited nearest first and popped entries farther than
 //! the best hit (of every ray of a packet) are skipped. obvhs has no wide CPU layout (its CWBVH is
 //! compressed for GPUs and traced slower here), hence this file.
 
 use glam::{Vec3A, Vec4};
 use obvhs::bvh2::Bvh2;
+use wide::{f32x8, CmpLe};
 
 /// Leaf flag of a child reference; the low bits are `first << 4 | count`.
 const LEAF: u32 = 1 << 31;
@@ -205,16 +206,20 @@ impl Bvh4 {
 /// Rays traced together by the packet traversal (`Bvh4::traverse_packet`): at most 64, one
 /// bit each in a mask.
 pub const PACKET: usize = 64;
-/// Groups of four rays in a packet: one SIMD lane per ray.
-const GROUPS: usize = PACKET / 4;
+/// Rays tested together per SIMD operation (`wide`'s `f32x8`: one AVX register).
+const WIDTH: usize = 8;
+/// Groups of [`WIDTH`] rays in a packet: one SIMD lane per ray.
+const GROUPS: usize = PACKET / WIDTH;
+/// A group's lanes as bits.
+const GROUP_BITS: u64 = (1 << WIDTH) - 1;
 
-/// A packet's rays by coordinate, four to a group.
+/// A packet's rays by coordinate, eight to a group.
 struct Packet {
     /// Origin x, y, z and inverse direction x, y, z.
-    o: [[Vec4; GROUPS]; 3],
-    inv: [[Vec4; GROUPS]; 3],
+    o: [[f32x8; GROUPS]; 3],
+    inv: [[f32x8; GROUPS]; 3],
     /// Best distance so far; `-inf` in lanes without a ray, so they never enter a box.
-    tmax: [Vec4; GROUPS],
+    tmax: [f32x8; GROUPS],
     groups: usize,
     /// The least and greatest inverse direction of the rays, per axis.
     inv_lo: [Vec4; 3],
@@ -242,28 +247,32 @@ impl Bvh4 {
             return None;
         }
         let mut p = Packet {
-            o: [[Vec4::ZERO; GROUPS]; 3],
-            inv: [[Vec4::ZERO; GROUPS]; 3],
-            tmax: [Vec4::NEG_INFINITY; GROUPS],
-            groups: n.div_ceil(4),
+            o: [[f32x8::ZERO; GROUPS]; 3],
+            inv: [[f32x8::ZERO; GROUPS]; 3],
+            tmax: [f32x8::splat(f32::NEG_INFINITY); GROUPS],
+            groups: n.div_ceil(WIDTH),
             inv_lo: [Vec4::INFINITY; 3],
             inv_hi: [Vec4::NEG_INFINITY; 3],
         };
-        for (g, four) in rays.chunks(4).enumerate() {
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for (g, group) in rays.chunks(WIDTH).enumerate() {
             // Lanes without a ray repeat the last one; their `tmax` keeps them out.
-            let ray = |l: usize| four[l.min(four.len() - 1)];
+            let ray = |l: usize| group[l.min(group.len() - 1)];
             for axis in 0..3 {
-                p.o[axis][g] = Vec4::from_array(std::array::from_fn(|l| ray(l).0[axis]));
-                let d = Vec4::from_array(std::array::from_fn(|l| ray(l).1[axis]));
-                p.inv[axis][g] = safe_inverse4(d);
-                let (lo, hi) = (p.inv[axis][g].min_element(), p.inv[axis][g].max_element());
-                p.inv_lo[axis] = p.inv_lo[axis].min(Vec4::splat(lo));
-                p.inv_hi[axis] = p.inv_hi[axis].max(Vec4::splat(hi));
+                let o = p.o[axis][g].as_array_mut();
+                let inv = p.inv[axis][g].as_array_mut();
+                for l in 0..WIDTH {
+                    let (origin, dir) = ray(l);
+                    o[l] = origin[axis];
+                    inv[l] = safe_inverse(dir[axis]);
+                    lo[axis] = lo[axis].min(inv[l]);
+                    hi[axis] = hi[axis].max(inv[l]);
+                }
             }
-            for lane in 0..four.len() {
-                p.tmax[g][lane] = f32::INFINITY;
-            }
+            p.tmax[g].as_array_mut()[..group.len()].fill(f32::INFINITY);
         }
+        p.inv_lo = lo.map(Vec4::splat);
+        p.inv_hi = hi.map(Vec4::splat);
         let shared = rays.iter().all(|r| r.0 == rays[0].0);
         let negative = sign(rays[0].1);
         let near = [0, 1, 2].map(|axis| {
@@ -279,8 +288,8 @@ impl Bvh4 {
             while mask != 0 {
                 let ray = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let (g, lane) = (ray / 4, ray % 4);
-                let tmax = &mut p.tmax[g].as_mut()[lane];
+                let (g, lane) = (ray / WIDTH, ray % WIDTH);
+                let tmax = &mut p.tmax[g].as_array_mut()[lane];
                 *tmax = leaf(ray, (r & !LEAF) >> 4, r & 15, *tmax);
             }
         };
@@ -309,10 +318,13 @@ impl Bvh4 {
                 }
                 if r & LEAF != 0 {
                     leaf_rays(&mut p, r, mask);
-                    reach = p.tmax[..p.groups]
+                    let most = p.tmax[..p.groups]
                         .iter()
-                        .fold(Vec4::NEG_INFINITY, |m, &t| m.max(t))
-                        .max_element();
+                        .fold(f32x8::splat(f32::NEG_INFINITY), |m, &t| m.fast_max(t));
+                    reach = most
+                        .to_array()
+                        .into_iter()
+                        .fold(f32::NEG_INFINITY, f32::max);
                     continue;
                 }
                 let node = &self.nodes[r as usize];
@@ -330,7 +342,7 @@ impl Bvh4 {
         }
         let mut tmax = [0.0; PACKET];
         for (i, t) in tmax.iter_mut().enumerate().take(n) {
-            *t = p.tmax[i / 4][i % 4];
+            *t = p.tmax[i / WIDTH].as_array_ref()[i % WIDTH];
         }
         Some(tmax)
     }
@@ -352,7 +364,7 @@ fn node_test<const SHARED: bool>(
     reach: f32,
 ) -> ([u64; 4], [f32; 4]) {
     let b = node.bounds.map(|v| v.to_array());
-    let origin = [p.o[0][0].x, p.o[1][0].x, p.o[2][0].x];
+    let origin = [0, 1, 2].map(|axis| p.o[axis][0].as_array_ref()[0]);
     let mut live: [bool; 4] = std::array::from_fn(|c| node.child[c] != EMPTY);
     if SHARED {
         // Per axis, `(plane - origin) * inv` is monotonic in `inv` (rounding included), so
@@ -376,7 +388,7 @@ fn node_test<const SHARED: bool>(
         }
     }
     // Per child: its near and far planes, splatted (minus the shared origin).
-    let planes: [[Vec4; 6]; 4] = std::array::from_fn(|c| {
+    let planes: [[f32x8; 6]; 4] = std::array::from_fn(|c| {
         std::array::from_fn(|k| {
             let (plane, axis) = if k < 3 {
                 (near[k], k)
@@ -384,16 +396,17 @@ fn node_test<const SHARED: bool>(
                 (far[k - 3], k - 3)
             };
             if SHARED {
-                Vec4::splat(b[plane][c] - origin[axis])
+                f32x8::splat(b[plane][c] - origin[axis])
             } else {
-                Vec4::splat(b[plane][c])
+                f32x8::splat(b[plane][c])
             }
         })
     });
+    let (zero, grow) = (f32x8::ZERO, f32x8::splat(grow.x));
     let mut kids = [0u64; 4];
-    let mut entries = [Vec4::INFINITY; 4];
+    let mut entries = [f32x8::splat(f32::INFINITY); 4];
     for g in 0..p.groups {
-        let active = (mask >> (4 * g)) & 15;
+        let active = (mask >> (WIDTH * g)) & GROUP_BITS;
         if active == 0 {
             continue;
         }
@@ -404,29 +417,31 @@ fn node_test<const SHARED: bool>(
                 continue;
             }
             let q = &planes[c];
+            // `fast_max` and `fast_min` are SSE's and AVX's `max` and `min`, as glam's.
             let (tn, tf) = if SHARED {
                 (
-                    (q[0] * ix).max(q[1] * iy).max(q[2] * iz),
-                    (q[3] * ix).min(q[4] * iy).min(q[5] * iz),
+                    (q[0] * ix).fast_max(q[1] * iy).fast_max(q[2] * iz),
+                    (q[3] * ix).fast_min(q[4] * iy).fast_min(q[5] * iz),
                 )
             } else {
                 let [ox, oy, oz] = [p.o[0][g], p.o[1][g], p.o[2][g]];
                 (
                     ((q[0] - ox) * ix)
-                        .max((q[1] - oy) * iy)
-                        .max((q[2] - oz) * iz),
+                        .fast_max((q[1] - oy) * iy)
+                        .fast_max((q[2] - oz) * iz),
                     ((q[3] - ox) * ix)
-                        .min((q[4] - oy) * iy)
-                        .min((q[5] - oz) * iz),
+                        .fast_min((q[4] - oy) * iy)
+                        .fast_min((q[5] - oz) * iz),
                 )
             };
-            let tn = tn.max(Vec4::ZERO);
-            let hit = tn.cmple((tf * grow).min(tmax));
-            kids[c] |= (u64::from(hit.bitmask()) & active) << (4 * g);
-            entries[c] = entries[c].min(Vec4::select(hit, tn, Vec4::INFINITY));
+            let tn = tn.fast_max(zero);
+            let hit = tn.cmp_le((tf * grow).fast_min(tmax));
+            kids[c] |= (hit.move_mask() as u64 & active) << (WIDTH * g);
+            entries[c] = entries[c].fast_min(hit.blend(tn, f32x8::splat(f32::INFINITY)));
         }
     }
-    (kids, entries.map(Vec4::min_element))
+    let nearest = |e: f32x8| e.to_array().into_iter().fold(f32::INFINITY, f32::min);
+    (kids, entries.map(nearest))
 }
 
 /// Pushes the `reached` children (bit per lane; each a stack entry and its entry distance)
@@ -473,13 +488,6 @@ fn empty_node() -> Node4 {
         child: [EMPTY; 4],
         _pad: [0; 4],
     }
-}
-
-/// [`safe_inverse`] of four lanes at once, with the same results.
-#[inline(always)]
-fn safe_inverse4(x: Vec4) -> Vec4 {
-    let small = x.abs().cmple(Vec4::splat(f32::EPSILON));
-    Vec4::select(small, x.signum() / f32::EPSILON, Vec4::ONE / x)
 }
 
 /// obvhs's `safe_inverse`: `1/x`, with |x| <= f32::EPSILON mapped to ±1/EPSILON so that no
