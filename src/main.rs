@@ -423,7 +423,7 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .filter(|m| m.front.specular == [0.0; 3] && m.back.specular == [0.0; 3])
         .count();
     println!(
-        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time (one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
+        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, one sample, PNG only, untextured; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
         evaluated.len(),
         scene.lights.len(),
         scene.materials.len(),
@@ -432,6 +432,14 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
             Mode::Lit | Mode::Components => "",
             Mode::Depth => " evaluates no light, and without EXR output nothing but depth or elevation per hit",
             _ => " evaluates no light",
+        }
+    );
+    println!(
+        "simd        {}",
+        if cfg!(target_feature = "avx2") {
+            "AVX2 build (x86-64-v3): eight lanes per operation"
+        } else {
+            "baseline build (no AVX2): eight lanes as two SSE operations"
         }
     );
     println!("materials   {}", scene.materials.len());
