@@ -70,7 +70,7 @@ impl Settings {
 pub struct Row {
     /// The scene file's stem.
     pub scene: String,
-    /// `f32`, `f64`, `f32-1thread`, `f32-single-ray`, `spp4`, …, `bvh-<preset>`.
+    /// `f32`, `f64`, `f32-png`, `f32-1thread`, `f32-single-ray`, `spp4`, …, `bvh-<preset>`.
     pub variant: String,
     /// `f32` or `f64`.
     pub precision: String,
@@ -167,13 +167,15 @@ struct Timed {
 
 fn time_renders(
     scene: &Scene,
-    (preset, packets): (Option<BvhPreset>, bool),
+    (preset, packets, layers): (Option<BvhPreset>, bool, bool),
     precision: Precision,
     repeats: usize,
     pool: &rayon::ThreadPool,
 ) -> Timed {
     pool.install(|| {
-        let renderer = Renderer::new(scene, preset, precision).with_packets(packets);
+        let renderer = Renderer::new(scene, preset, precision)
+            .with_packets(packets)
+            .with_layers(layers);
         let mut times = Vec::with_capacity(repeats);
         let mut films = Vec::with_capacity(2);
         for k in 0..repeats.max(1) {
@@ -271,9 +273,9 @@ fn bench_scene(
 
     // The f64 variant is the reference itself: its first render is the reference image,
     // its error is that of a repeated render (0 when rendering is deterministic).
-    let f64s = time_renders(&base, (None, true), Precision::F64, s.repeats, all);
+    let f64s = time_renders(&base, (None, true, true), Precision::F64, s.repeats, all);
     let reference = f64s.first.clone();
-    let f32s = time_renders(&base, (None, true), Precision::F32, s.repeats, all);
+    let f32s = time_renders(&base, (None, true, true), Precision::F32, s.repeats, all);
     rows.push(row(
         &name,
         "f32".into(),
@@ -292,7 +294,19 @@ fn bench_scene(
         &f64s,
         &reference,
     ));
-    let single = time_renders(&base, (None, true), Precision::F32, s.repeats, one);
+    // As for PNG output: no normal or component layers (`lit` then keeps only each hit's
+    // colour, eight hits per SIMD pass).
+    let png = time_renders(&base, (None, true, false), Precision::F32, s.repeats, all);
+    rows.push(row(
+        &name,
+        "f32-png".into(),
+        Precision::F32,
+        1,
+        n,
+        &png,
+        &reference,
+    ));
+    let single = time_renders(&base, (None, true, true), Precision::F32, s.repeats, one);
     rows.push(row(
         &name,
         "f32-1thread".into(),
@@ -303,7 +317,7 @@ fn bench_scene(
         &reference,
     ));
 
-    let rays = time_renders(&base, (None, false), Precision::F32, s.repeats, all);
+    let rays = time_renders(&base, (None, false, true), Precision::F32, s.repeats, all);
     rows.push(row(
         &name,
         "f32-single-ray".into(),
@@ -320,7 +334,7 @@ fn bench_scene(
     };
     for spp in [4, 16, 64] {
         let scene = load(path, s.spp_size, spp)?;
-        let t = time_renders(&scene, (None, true), Precision::F32, s.repeats, all);
+        let t = time_renders(&scene, (None, true, true), Precision::F32, s.repeats, all);
         rows.push(row(
             &name,
             format!("spp{spp}"),
@@ -333,7 +347,13 @@ fn bench_scene(
     }
 
     for preset in BvhPreset::ALL {
-        let t = time_renders(&base, (Some(preset), true), Precision::F32, s.repeats, all);
+        let t = time_renders(
+            &base,
+            (Some(preset), true, true),
+            Precision::F32,
+            s.repeats,
+            all,
+        );
         rows.push(row(
             &name,
             format!("bvh-{}", preset_name(preset)),

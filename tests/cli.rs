@@ -656,6 +656,8 @@ fn bench_quick_writes_the_table_json_and_plot() {
     assert!(f32 > 0.0 && f32 < 1e-4, "f32 against f64: {f32}");
     assert_eq!(max_abs("f32-single-ray"), f32);
     assert_eq!(max_abs("f32-1thread"), f32);
+    // The PNG path (eight hits per SIMD pass in lit scenes) gives the same colours.
+    assert_eq!(max_abs("f32-png"), f32);
     let spp = [4, 16, 64].map(|n| max_abs(&format!("spp{n}")));
     assert!(spp[0] > spp[1] && spp[1] > spp[2], "{spp:?}");
     for preset in [
@@ -668,7 +670,7 @@ fn bench_quick_writes_the_table_json_and_plot() {
     ] {
         assert_eq!(max_abs(&format!("bvh-{preset}")), f32, "{preset}");
     }
-    assert_eq!(rows.len(), 13);
+    assert_eq!(rows.len(), 14);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("bench.json")).unwrap())
             .unwrap();
