@@ -3,7 +3,8 @@
 //! and directional lights with Blinn's half vector computed per point or once. Lights are
 //! made ready once (`Lights::new`, as the renderer does; `Lights::general` for "as given").
 //! `shade_four/…`: the same point lights four points at a time (`Lights::shade_four`), as
-//! the renderer lights its hits.
+//! the renderer lights its hits; `shade_eight_total/…`: eight at a time, colours only, as it
+//! lights them for PNG output.
 //! Inputs are generated up front and black-boxed; one element is one surface point.
 //!
 //! `RAYLIT_BENCH_QUICK=1` shortens the measurement.
@@ -236,6 +237,36 @@ fn bench(c: &mut Criterion) {
                         black_box(&model),
                     );
                     sum += c.iter().map(|c| c.total()).sum::<Vec3>();
+                }
+                sum
+            });
+        });
+    }
+    group.finish();
+    // Eight points at a time, their colours only: how the renderer lights hits for PNG
+    // output.
+    let mut group = c.benchmark_group("shade_eight_total/lights (point, blinn, local)");
+    group.throughput(Throughput::Elements(POINTS as u64));
+    for n in [1, 4, 8, 32] {
+        let lights = lights(&mut rng, Kind::Point, n);
+        let material = material(true);
+        let model = LightModel {
+            ambient: Vec3::splat(0.2),
+            viewer: Viewer::Local(Vec3::ZERO),
+            specular_model: SpecularModel::Blinn,
+        };
+        let lights = Lights::new(&lights, &model);
+        group.bench_function(n.to_string(), |b| {
+            b.iter(|| {
+                let mut sum = 0.0;
+                for eight in black_box(&pts).chunks_exact(8) {
+                    let [r, g, b] = black_box(&lights).shade_eight_total(
+                        std::array::from_fn(|i| eight[i].0),
+                        std::array::from_fn(|i| eight[i].1),
+                        [black_box(&material); 8],
+                        black_box(&model),
+                    );
+                    sum += (r + g + b).reduce_add();
                 }
                 sum
             });
