@@ -785,7 +785,7 @@ impl<'a> Renderer<'a> {
         for ((ray, hit), (&([i, _], quadrant, view), &at)) in traced {
             let next_pixel = waiting[0].as_ref().is_some_and(|w| w.pixel != i as usize);
             if k > 0 && !one_sample && next_pixel {
-                self.light_waiting(&waiting[..k], &mut sums);
+                self.light_waiting(&waiting[..k], colors_only, &mut sums);
                 k = 0;
             }
             let Some(hit) = hit else {
@@ -802,25 +802,31 @@ impl<'a> Renderer<'a> {
             });
             k += 1;
             if k == size {
-                self.light_waiting(&waiting[..k], &mut sums);
+                self.light_waiting(&waiting[..k], colors_only, &mut sums);
                 k = 0;
             }
         }
         if k > 0 {
-            self.light_waiting(&waiting[..k], &mut sums);
+            self.light_waiting(&waiting[..k], colors_only, &mut sums);
         }
     }
 
     /// Lights the `waiting` hits (one to eight) together and adds each to its pixel: only
-    /// their colours ([`Renderer::light_colors`]) in `lit` mode with one sample per pixel,
-    /// no layers and no texture seen, else four at a time ([`Renderer::light_four`]).
-    fn light_waiting<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
+    /// their colours ([`Renderer::light_colors`]) where `colors_only` (`lit` mode, one
+    /// sample per pixel, no layers) and no texture is seen, else four at a time
+    /// ([`Renderer::light_four`]).
+    fn light_waiting<R: Trace>(
+        &self,
+        waiting: &[Option<Waiting<R>>],
+        colors_only: bool,
+        sums: &mut Sums,
+    ) {
         let texture = |h: &Waiting<R>| self.scene.materials[h.sp.material as usize].texture;
         let untextured = || {
             let mut hits = waiting.iter().flatten();
             hits.all(|h| h.sp.uv.is_none() || texture(h).is_none())
         };
-        if !sums.resolved.is_empty() && self.scene.shading.mode == Mode::Lit && untextured() {
+        if colors_only && untextured() {
             return self.light_colors(waiting, sums);
         }
         for four in waiting.chunks(4) {
