@@ -869,7 +869,7 @@ impl<'a> Renderer<'a> {
         for ((l, h), m) in waiting.iter().flatten().enumerate().zip(materials) {
             let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
             let depth = h.sp.p.dot(forward).abs().wide();
-            let rgb = self.depth_cue(f32s::<R>(rgb), h.sp.p.length().wide(), depth);
+            let rgb = self.depth_cue(f32s::<R>(rgb), || h.sp.p.length().wide(), depth);
             let s = Sample {
                 color: [rgb.x, rgb.y, rgb.z, m.alpha.wide() as f32],
                 hit: Some(SampleHit {
@@ -962,12 +962,12 @@ impl<'a> Renderer<'a> {
                     0 => components[1],
                     1 => components[2],
                     2 => components[3],
-                    _ => self.depth_cue(f32s::<R>(c.total()), radial(), depth),
+                    _ => self.depth_cue(f32s::<R>(c.total()), radial, depth),
                 }
             }
             Mode::Unlit => {
                 let d = f32s::<R>(material.diffuse) * texel.map_or(Vec3::ONE, |t| t.truncate());
-                self.depth_cue(d, radial(), depth)
+                self.depth_cue(d, radial, depth)
             }
             Mode::Normals => f32s::<R>(n) * 0.5 + 0.5,
             Mode::Depth => Vec3::ZERO,
@@ -1012,14 +1012,15 @@ impl<'a> Renderer<'a> {
         (n, material)
     }
 
-    /// Depth cueing of `rgb` at a hit `radial` from the eye, `depth` along the view axis.
-    fn depth_cue(&self, rgb: Vec3, radial: f64, depth: f64) -> Vec3 {
+    /// Depth cueing of `rgb` at a hit `radial()` from the eye (computed only for radial
+    /// fog), `depth` along the view axis.
+    fn depth_cue(&self, rgb: Vec3, radial: impl FnOnce() -> f64, depth: f64) -> Vec3 {
         let Some(cue) = &self.scene.depth_cue else {
             return rgb;
         };
         let z = match cue.distance {
             FogDistance::Planar => depth,
-            FogDistance::Radial => radial,
+            FogDistance::Radial => radial(),
         };
         let g = cue.factor(z) as f32;
         let color = cue.color.map_or_else(
