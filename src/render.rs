@@ -685,10 +685,15 @@ impl<'a> Renderer<'a> {
                     self.depth_block::<R>(traced.zip(samples.iter()), q, nearest, span);
                 } else {
                     let traced = traced.zip(samples.iter().zip(at.iter()));
+                    let background = Sample {
+                        color: self.scene.image.background,
+                        hit: None,
+                    };
                     let sums = Sums {
                         pixels,
                         layers,
                         resolved,
+                        background: (background, background.resolve()),
                     };
                     self.shade_block::<R>(traced, sums, (&mut q[..], span));
                 }
@@ -733,10 +738,10 @@ impl<'a> Renderer<'a> {
             let (i, j) = (i as usize, j as usize);
             let (org, dir) = R::ends(ray);
             let s = match hit {
-                None => Sample {
-                    color: self.scene.image.background,
-                    hit: None,
-                },
+                None => {
+                    sums.add_miss(i);
+                    continue;
+                }
                 Some(hit) => {
                     let sp = self.accel.surface(
                         hit,
@@ -772,10 +777,6 @@ impl<'a> Renderer<'a> {
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
         mut sums: Sums,
     ) {
-        let background = Sample {
-            color: self.scene.image.background,
-            hit: None,
-        };
         // Eight at a time where only the colour is kept (`light_colors`), else four.
         let colors_only = !sums.resolved.is_empty() && self.scene.shading.mode == Mode::Lit;
         let size = if colors_only { 8 } else { 4 };
@@ -789,7 +790,7 @@ impl<'a> Renderer<'a> {
                 k = 0;
             }
             let Some(hit) = hit else {
-                sums.add(i as usize, &background);
+                sums.add_miss(i as usize);
                 continue;
             };
             let (org, dir) = R::ends(ray);
@@ -1210,6 +1211,8 @@ struct Sums<'a> {
     /// With one sample per pixel and no layers (then `pixels` is empty): the pixel's
     /// colour and depth, its one sample resolved.
     resolved: &'a mut [([f32; 4], f32)],
+    /// A miss's sample, and what it resolves to.
+    background: (Sample, ([f32; 4], f32)),
 }
 
 impl Sums<'_> {
@@ -1224,6 +1227,17 @@ impl Sums<'_> {
         if let Some(l) = self.layers.get_mut(i) {
             l.add(s);
         }
+    }
+
+    /// Adds a miss (the background) to pixel `i`.
+    #[inline]
+    fn add_miss(&mut self, i: usize) {
+        if let Some(r) = self.resolved.get_mut(i) {
+            *r = self.background.1;
+            return;
+        }
+        let background = self.background.0;
+        self.add(i, &background);
     }
 }
 
