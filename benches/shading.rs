@@ -173,6 +173,18 @@ fn cases() -> Vec<(&'static str, Vec<Case>)> {
     ]
 }
 
+/// `n` point lights made ready under Blinn's model and a local viewer, and a specular
+/// material: the cases of the `shade_four` and `shade_eight_total` groups.
+fn point_lights(rng: &mut Lcg, n: usize) -> (Lights<f32>, Material<f32>, LightModel<f32>) {
+    let model = LightModel {
+        ambient: Vec3::splat(0.2),
+        viewer: Viewer::Local(Vec3::ZERO),
+        specular_model: SpecularModel::Blinn,
+    };
+    let lights = Lights::new(&lights(rng, Kind::Point, n), &model);
+    (lights, material(true), model)
+}
+
 fn bench(c: &mut Criterion) {
     let mut rng = Lcg(0x5eed);
     let pts = points(&mut rng);
@@ -218,14 +230,7 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("shade_four/lights (point, blinn, local)");
     group.throughput(Throughput::Elements(POINTS as u64));
     for n in [1, 4, 8, 32] {
-        let lights = lights(&mut rng, Kind::Point, n);
-        let material = material(true);
-        let model = LightModel {
-            ambient: Vec3::splat(0.2),
-            viewer: Viewer::Local(Vec3::ZERO),
-            specular_model: SpecularModel::Blinn,
-        };
-        let lights = Lights::new(&lights, &model);
+        let (lights, material, model) = point_lights(&mut rng, n);
         group.bench_function(n.to_string(), |b| {
             b.iter(|| {
                 let mut sum = Vec3::ZERO;
@@ -248,14 +253,7 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("shade_eight_total/lights (point, blinn, local)");
     group.throughput(Throughput::Elements(POINTS as u64));
     for n in [1, 4, 8, 32] {
-        let lights = lights(&mut rng, Kind::Point, n);
-        let material = material(true);
-        let model = LightModel {
-            ambient: Vec3::splat(0.2),
-            viewer: Viewer::Local(Vec3::ZERO),
-            specular_model: SpecularModel::Blinn,
-        };
-        let lights = Lights::new(&lights, &model);
+        let (lights, material, model) = point_lights(&mut rng, n);
         group.bench_function(n.to_string(), |b| {
             b.iter(|| {
                 let mut sum = 0.0;

@@ -839,13 +839,7 @@ impl<'a> Renderer<'a> {
     /// pixel: what [`Renderer::sample`] would resolve to, without the terms apart.
     fn light_colors<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
         let prepared = R::shading(self);
-        // Lanes beyond the hits repeat the last one.
-        let sp = |i: usize| {
-            &waiting[i.min(waiting.len() - 1)]
-                .as_ref()
-                .expect("a waiting hit")
-                .sp
-        };
+        let sp = |i: usize| lane_surface(waiting, i);
         // Written out: arrays made by `map` or `from_fn` here stayed calls.
         let input = |i: usize| self.lighting_input(sp(i));
         let inputs = [
@@ -885,13 +879,7 @@ impl<'a> Renderer<'a> {
     /// Lights the one to four `waiting` hits together and adds each to its pixel.
     fn light_four<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
         let prepared = R::shading(self);
-        // Lanes beyond the hits repeat the last one.
-        let sp = |i: usize| {
-            &waiting[i.min(waiting.len() - 1)]
-                .as_ref()
-                .expect("a waiting hit")
-                .sp
-        };
+        let sp = |i: usize| lane_surface(waiting, i);
         let [a, b, c, d] = [0, 1, 2, 3].map(|i| self.lighting_input(sp(i)));
         let lit = prepared.lights.shade_four(
             [sp(0).p, sp(1).p, sp(2).p, sp(3).p],
@@ -1239,6 +1227,15 @@ impl Sums<'_> {
         let background = self.background.0;
         self.add(i, &background);
     }
+}
+
+/// The surface of the waiting hit in lane `i`; lanes beyond the hits repeat the last one.
+#[inline(always)]
+fn lane_surface<'w, R: Trace>(waiting: &'w [Option<Waiting<R>>], i: usize) -> &'w SurfacePoint<R> {
+    &waiting[i.min(waiting.len() - 1)]
+        .as_ref()
+        .expect("a waiting hit")
+        .sp
 }
 
 /// Makes `v` hold `n` copies of `value`, keeping its allocation.
