@@ -15,9 +15,10 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::splits::split_aabbs_preset;
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
+use wide::{f32x8, i32x8, CmpEq};
 
-use super::bvh4::{Bvh4, PACKET};
-use super::intersect::{sphere, RayShear};
+use super::bvh4::{Bvh4, PACKET, WIDTH};
+use super::intersect::{one_triangle, sphere, RayShear, RayShear8, Triangles4};
 use super::leaves::{Leaves, Shape};
 use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
 use crate::real::{Real, Vector};
@@ -230,7 +231,8 @@ impl Accel {
             f32::INFINITY,
             Bvh4::SLACK,
             |first, count, tmax| {
-                self.leaf_hit(first, count, &shear, (origin, dir), tmax, &mut best)
+                let four = |c: &Triangles4, active, tmax| shear.triangles4(c, active, tmax);
+                self.leaf_hit(first, count, four, (origin, dir), tmax, &mut best)
             },
         );
         best
@@ -242,16 +244,57 @@ impl Accel {
     /// exactly the same distance is reported.
     pub fn closest_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
-            let shears: [RayShear<f32, Vec3A>; PACKET] = std::array::from_fn(|i| {
-                let (o, d) = rays[i.min(rays.len() - 1)];
-                RayShear::new(o, d)
+            // Per group of eight rays, their shears as lanes if they share their axis
+            // permutation (as neighbouring camera rays do).
+            let groups: [Option<RayShear8>; PACKET / WIDTH] = std::array::from_fn(|g| {
+                let at = (WIDTH * g).min(rays.len())..(WIDTH * (g + 1)).min(rays.len());
+                (!at.is_empty())
+                    .then(|| RayShear8::new(&rays[at]))
+                    .flatten()
             });
             hits.fill(None);
-            let traced = self
-                .bvh4
-                .traverse_packet(rays, Bvh4::SLACK, |ray, first, count, tmax| {
-                    self.leaf_hit(first, count, &shears[ray], rays[ray], tmax, &mut hits[ray])
-                });
+            let traced =
+                self.bvh4
+                    .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
+                        let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
+                        let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
+                        match &groups[g] {
+                            // Each triangle against all the group's rays where that takes
+                            // at most about as many tests as each ray against the blocks of
+                            // four (`4 rays blocks >= 3 triangles`: least instructions of
+                            // 2 to 6 in place of 3, callgrind, bunny, sphere80k, terrain).
+                            Some(wide)
+                                if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count =>
+                            {
+                                self.leaf_hits8(first, count, wide, rays, lanes, tmax, hits);
+                            }
+                            Some(wide) => {
+                                let tmax = tmax.as_array_mut();
+                                for l in bits(lanes) {
+                                    let four = |c: &Triangles4, active, tmax| {
+                                        wide.triangles4(l, rays[l], c, active, tmax)
+                                    };
+                                    let t = tmax[l];
+                                    tmax[l] =
+                                        self.leaf_hit(first, count, four, rays[l], t, &mut hits[l]);
+                                }
+                            }
+                            // Rays of different permutations (rare for camera rays: only
+                            // across a 45 degree line), their shears made at each leaf.
+                            None => {
+                                let tmax = tmax.as_array_mut();
+                                for l in bits(lanes) {
+                                    let t = tmax[l];
+                                    let shear = RayShear::new(rays[l].0, rays[l].1);
+                                    let four = |c: &Triangles4, active, tmax| {
+                                        shear.triangles4(c, active, tmax)
+                                    };
+                                    tmax[l] =
+                                        self.leaf_hit(first, count, four, rays[l], t, &mut hits[l]);
+                                }
+                            }
+                        }
+                    });
             if traced.is_none() {
                 for (&(o, d), hit) in rays.iter().zip(hits.iter_mut()) {
                     *hit = self.closest_hit(o, d);
@@ -260,20 +303,96 @@ impl Accel {
         }
     }
 
-    /// Tests the primitives in slots `first..first + count` against one ray: updates `best`
-    /// and returns its distance, or `tmax` if nothing nearer was hit.
+    /// [`Accel::leaf_hit`] for the `lanes` (bit per lane) of a group of up to eight
+    /// `rays`, each triangle against all of them at once: lowers their best distances,
+    /// the lanes of `tmax`, and updates their `best`. Tests each ray's primitives in the
+    /// same order as [`Accel::leaf_hit`], so it finds the same hits.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn leaf_hits8(
+        &self,
+        first: u32,
+        count: u32,
+        group: &RayShear8,
+        rays: &[(Vec3A, Vec3A)],
+        lanes: u32,
+        tmax: &mut f32x8,
+        best: &mut [Option<Hit<f32>>],
+    ) {
+        let lane_bits = i32x8::from([1, 2, 4, 8, 16, 32, 64, 128]);
+        let active: f32x8 =
+            bytemuck::cast((i32x8::splat(lanes as i32) & lane_bits).cmp_eq(lane_bits));
+        for (slot, block, triangles, spheres) in self.leaves.blocks(first, count) {
+            for lane in bits(triangles) {
+                let leaf = (slot + lane) as u32;
+                let found = group.triangle(block, lane, *tmax, active);
+                if found.lanes != 0 {
+                    *tmax = found.mask.blend(found.t, *tmax);
+                    let (t, b1, b2) = (
+                        found.t.as_array_ref(),
+                        found.b1.as_array_ref(),
+                        found.b2.as_array_ref(),
+                    );
+                    for l in bits(found.lanes) {
+                        best[l] = Some(Hit {
+                            t: t[l],
+                            b: [b1[l], b2[l]],
+                            leaf,
+                        });
+                    }
+                }
+                for l in bits(found.one_by_one) {
+                    let k = |j: usize| block[j].as_ref()[lane];
+                    let at = |j: usize| Vec3A::new(k(3 * j), k(3 * j + 1), k(3 * j + 2));
+                    let t = &mut tmax.as_array_mut()[l];
+                    let (o, d) = rays[l];
+                    if let Some((tl, b1, b2)) = one_triangle(o, d, &[at(0), at(1), at(2)], *t) {
+                        *t = tl;
+                        best[l] = Some(Hit {
+                            t: tl,
+                            b: [b1, b2],
+                            leaf,
+                        });
+                    }
+                }
+            }
+            for lane in bits(spheres) {
+                let id = (slot + lane) as u32;
+                let Shape::Sphere { center, radius } = self.leaves.get(id as usize).0 else {
+                    continue;
+                };
+                let tmax = tmax.as_array_mut();
+                for l in bits(lanes) {
+                    let (o, d) = rays[l];
+                    if let Some(t) = sphere(o, d, center, radius, tmax[l]) {
+                        tmax[l] = t;
+                        best[l] = Some(Hit {
+                            t,
+                            b: [0.0; 2],
+                            leaf: id,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    /// Tests the primitives in slots `first..first + count` against the ray `(origin,
+    /// dir)`, whose triangle test of a block is `four(block, lanes, tmax)`
+    /// ([`RayShear::triangles4`]): updates `best` and returns its distance, or `tmax` if
+    /// nothing nearer was hit.
     #[inline(always)]
     fn leaf_hit(
         &self,
         first: u32,
         count: u32,
-        shear: &RayShear<f32, Vec3A>,
+        four: impl Fn(&Triangles4, u32, f32) -> Option<(usize, f32, f32, f32)>,
         (origin, dir): (Vec3A, Vec3A),
         mut tmax: f32,
         best: &mut Option<Hit<f32>>,
     ) -> f32 {
         for (slot, block, triangles, spheres) in self.leaves.blocks(first, count) {
-            if let Some((lane, t, b1, b2)) = shear.triangles4(block, triangles, tmax) {
+            if let Some((lane, t, b1, b2)) = four(block, triangles, tmax) {
                 tmax = t;
                 *best = Some(Hit {
                     t,
@@ -281,11 +400,18 @@ impl Accel {
                     leaf: (slot + lane) as u32,
                 });
             }
-            for lane in (0..4).filter(|l| spheres & (1 << l) != 0) {
+            for lane in bits(spheres) {
                 let id = (slot + lane) as u32;
-                if let Some((t, b)) = self.test(id, shear, origin, dir, tmax) {
+                let Shape::Sphere { center, radius } = self.leaves.get(id as usize).0 else {
+                    continue;
+                };
+                if let Some(t) = sphere(origin, dir, center, radius, tmax) {
                     tmax = t;
-                    *best = Some(Hit { t, b, leaf: id });
+                    *best = Some(Hit {
+                        t,
+                        b: [0.0; 2],
+                        leaf: id,
+                    });
                 }
             }
         }
@@ -517,6 +643,18 @@ fn build_bvh2(aabbs: &[Aabb], indices: Vec<u32>, params: BvhBuildParams) -> Bvh2
     bvh
 }
 
+/// The set bits of `mask`, lowest first.
+#[inline(always)]
+fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let l = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            l
+        })
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -745,6 +883,10 @@ mod tests {
             assert!(uniform >= 60, "{uniform} packets of one sign");
             let found = packets_match_single_rays(&accel, &rays);
             assert!(found > 1000, "only {found} hits");
+            // Packets of fewer rays than eight groups hold (as at an image's edge).
+            for n in [1, 13, 100] {
+                packets_match_single_rays(&accel, &rays[41 * 64..41 * 64 + n]);
+            }
         }
         // Orthographic-like rays: one direction, origins on a grid (no shared origin).
         let dir = Vec3A::new(0.01, -0.02, -1.0).normalize();

@@ -207,7 +207,7 @@ impl Bvh4 {
 /// bit each in a mask.
 pub const PACKET: usize = 64;
 /// Rays tested together per SIMD operation (`wide`'s `f32x8`: one AVX register).
-const WIDTH: usize = 8;
+pub const WIDTH: usize = 8;
 /// Groups of [`WIDTH`] rays in a packet: one SIMD lane per ray.
 const GROUPS: usize = PACKET / WIDTH;
 /// A group's lanes as bits.
@@ -230,15 +230,16 @@ impl Bvh4 {
     /// [`Bvh4::traverse`] for up to [`PACKET`] rays at once, whose directions all have the
     /// same sign on each axis (`None` if not, or if there are more rays): each node is
     /// fetched once for all the rays that reach it, and each child's box is tested against
-    /// four rays per SIMD operation; children are visited in the order of the nearest
-    /// ray's entry. `leaf(ray, first, count, tmax)` tests the primitives for ray number
-    /// `ray` and returns its new best distance. Returns every ray's final `tmax`.
+    /// eight rays per SIMD operation; children are visited in the order of the nearest
+    /// ray's entry. `leaf(group, lanes, first, count, tmax)` tests the primitives for the
+    /// rays `8 group + lane` of each lane in `lanes` (bit per lane) and lowers their best
+    /// distances, the lanes of `tmax`. Returns every ray's final `tmax`.
     #[inline]
     pub fn traverse_packet(
         &self,
         rays: &[(Vec3A, Vec3A)],
         slack: f32,
-        mut leaf: impl FnMut(usize, u32, u32, f32) -> f32,
+        mut leaf: impl FnMut(usize, u32, u32, u32, &mut f32x8),
     ) -> Option<[f32; PACKET]> {
         let n = rays.len();
         // The sign bit decides the sign of `safe_inverse`, also for zeros.
@@ -284,13 +285,17 @@ impl Bvh4 {
         });
         let far = near.map(|k| (k + 3) % 6);
         let all = u64::MAX >> (64 - n);
-        let mut leaf_rays = |p: &mut Packet, r: u32, mut mask: u64| {
-            while mask != 0 {
-                let ray = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let (g, lane) = (ray / WIDTH, ray % WIDTH);
-                let tmax = &mut p.tmax[g].as_array_mut()[lane];
-                *tmax = leaf(ray, (r & !LEAF) >> 4, r & 15, *tmax);
+        let mut leaf_rays = |p: &mut Packet, r: u32, mask: u64| {
+            // Bit 8 g set where group g has a ray in `mask`.
+            let mut any = mask | mask >> 4;
+            any |= any >> 2;
+            any |= any >> 1;
+            any &= 0x0101_0101_0101_0101;
+            while any != 0 {
+                let g = any.trailing_zeros() as usize / WIDTH;
+                any &= any - 1;
+                let lanes = (mask >> (WIDTH * g)) & GROUP_BITS;
+                leaf(g, lanes as u32, (r & !LEAF) >> 4, r & 15, &mut p.tmax[g]);
             }
         };
         if self.root & LEAF != 0 {

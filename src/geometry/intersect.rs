@@ -1,6 +1,7 @@
 //! Ray–primitive tests: a watertight triangle test and a numerically careful sphere test.
 
 use glam::{Vec3A, Vec4};
+use wide::{f32x8, CmpEq, CmpGe, CmpGt, CmpLt};
 
 use crate::real::{Real, Vector};
 
@@ -25,18 +26,7 @@ impl<R: Real, V: Vector<R>> RayShear<R, V> {
     #[inline]
     #[must_use]
     pub fn new(origin: V, dir: V) -> Self {
-        let [ax, ay, az] = dir.to_array().map(R::abs);
-        let kz = if ax >= ay && ax >= az {
-            0
-        } else if ay >= az {
-            1
-        } else {
-            2
-        };
-        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
-        if dir[kz] < R::zero() {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let [kx, ky, kz] = permutation(dir.to_array());
         let dz = dir[kz];
         let (sx, sy, sz) = (dir[kx] / dz, dir[ky] / dz, R::one() / dz);
         let row = |k: usize, a: R, scale_z: R| {
@@ -110,6 +100,39 @@ impl<R: Real, V: Vector<R>> RayShear<R, V> {
     }
 }
 
+/// The axes `kx, ky, kz` of the watertight test for direction `dir`: `kz` its largest
+/// component's, `kx, ky` the others, swapped when `dir[kz] < 0` to keep the winding.
+#[inline(always)]
+fn permutation<R: Real>(dir: [R; 3]) -> [usize; 3] {
+    let [ax, ay, az] = dir.map(R::abs);
+    let kz = if ax >= ay && ax >= az {
+        0
+    } else if ay >= az {
+        1
+    } else {
+        2
+    };
+    let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+    if dir[kz] < R::zero() {
+        [ky, kx, kz]
+    } else {
+        [kx, ky, kz]
+    }
+}
+
+/// [`RayShear::triangle`] of a ray without its shear at hand: the rare edge case of the
+/// eight-ray tests, kept out of line.
+#[cold]
+#[inline(never)]
+pub fn one_triangle(
+    origin: Vec3A,
+    dir: Vec3A,
+    v: &[Vec3A; 3],
+    tmax: f32,
+) -> Option<(f32, f32, f32)> {
+    RayShear::new(origin, dir).triangle(v, tmax)
+}
+
 /// Four triangles by coordinate, one per SIMD lane: `c[3 * corner + axis]`.
 pub type Triangles4 = [Vec4; 9];
 
@@ -128,16 +151,178 @@ impl RayShear<f32, Vec3A> {
         tmax: f32,
     ) -> Option<(usize, f32, f32, f32)> {
         let [kx, ky, kz] = self.k;
-        let [sx, sy, sz] = self.s.map(Vec4::splat);
-        let o = self.origin.to_array().map(Vec4::splat);
-        // A corner's 2-D coordinates in the ray's frame and its scaled distance; the
-        // products by the shear rows' zeros and ones in `triangle` are exact, so these
-        // are the same numbers.
+        let o = [self.origin[kx], self.origin[ky], self.origin[kz]];
+        triangles4(self.k, o, self.s, c, active, tmax, |v, tmax| {
+            self.triangle(v, tmax)
+        })
+    }
+}
+
+/// [`RayShear::triangles4`] of the ray with axes `k`, origin `o` on those axes and shear
+/// `s`; `one(corners, tmax)` is its one-triangle test.
+#[inline(always)]
+fn triangles4(
+    [kx, ky, kz]: [usize; 3],
+    o: [f32; 3],
+    s: [f32; 3],
+    c: &Triangles4,
+    active: u32,
+    tmax: f32,
+    one: impl Fn(&[Vec3A; 3], f32) -> Option<(f32, f32, f32)>,
+) -> Option<(usize, f32, f32, f32)> {
+    let [sx, sy, sz] = s.map(Vec4::splat);
+    let [ox, oy, oz] = o.map(Vec4::splat);
+    // A corner's 2-D coordinates in the ray's frame and its scaled distance; the
+    // products by the shear rows' zeros and ones in `triangle` are exact, so these
+    // are the same numbers.
+    let corner = |j: usize| {
+        let (x, y, z) = (c[3 * j + kx] - ox, c[3 * j + ky] - oy, c[3 * j + kz] - oz);
+        (x - sx * z, y - sy * z, z * sz)
+    };
+    let (ax, ay, az) = corner(0);
+    let (bx, by, bz) = corner(1);
+    let (cx, cy, cz) = corner(2);
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    let zero = Vec4::ZERO;
+    let on_edge = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
+    let outside = (u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero))
+        & (u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero));
+    let det = u + v + w;
+    let t_scaled = u * az + v * bz + w * cz;
+    let limit = Vec4::splat(tmax) * det;
+    let inside = (det.cmpgt(zero) & t_scaled.cmpgt(zero) & t_scaled.cmplt(limit))
+        | (det.cmplt(zero) & t_scaled.cmplt(zero) & t_scaled.cmpgt(limit));
+    let special = (on_edge | !t_scaled.is_finite_mask()).bitmask() & active;
+    let mut candidates = ((!outside & inside).bitmask() & active) | special;
+    let mut best = None;
+    let mut tmax = tmax;
+    while candidates != 0 {
+        let lane = candidates.trailing_zeros() as usize;
+        candidates &= candidates - 1;
+        let found = if special & (1 << lane) != 0 {
+            let k = |j: usize| c[j].as_ref()[lane];
+            let at = |j: usize| Vec3A::new(k(3 * j), k(3 * j + 1), k(3 * j + 2));
+            one(&[at(0), at(1), at(2)], tmax)
+        } else {
+            // Lanes by address, not glam's `Index` (a jump table).
+            let (ts, d) = (t_scaled.as_ref()[lane], det.as_ref()[lane]);
+            let limit = tmax * d;
+            let inside = if d > 0.0 {
+                ts > 0.0 && ts < limit
+            } else {
+                ts < 0.0 && ts > limit
+            };
+            inside.then(|| {
+                let inv = 1.0 / d;
+                (ts * inv, v.as_ref()[lane] * inv, w.as_ref()[lane] * inv)
+            })
+        };
+        if let Some((t, b1, b2)) = found {
+            tmax = t;
+            best = Some((lane, t, b1, b2));
+        }
+    }
+    best
+}
+
+/// Eight rays' [`RayShear`]s, one per lane of `wide`'s `f32x8`, for rays with the same
+/// axis permutation (as neighbouring camera rays have): one triangle against eight rays.
+#[derive(Clone, Copy, Debug)]
+pub struct RayShear8 {
+    /// The origins on the axes `kx, ky, kz`.
+    o: [f32x8; 3],
+    /// `sx, sy, sz` per lane.
+    s: [f32x8; 3],
+    k: [usize; 3],
+}
+
+/// What [`RayShear8::triangle`] found, lane by lane.
+pub struct Hits8 {
+    /// Lanes that hit, all bits set (for `blend`).
+    pub mask: f32x8,
+    /// The same lanes as bits.
+    pub lanes: u32,
+    /// Distance, meaningful in the lanes hit.
+    pub t: f32x8,
+    /// Barycentrics of corners 1 and 2, meaningful in the lanes hit.
+    pub b1: f32x8,
+    /// See `b1`.
+    pub b2: f32x8,
+    /// Lanes on an edge or with an overflowing distance: left to [`RayShear::triangle`].
+    pub one_by_one: u32,
+}
+
+impl RayShear8 {
+    /// The shears of up to eight rays `(origin, dir)` as lanes (lanes past the last ray
+    /// repeat it), or `None` unless they share their axis permutation. Each lane holds
+    /// what [`RayShear::new`] computes for its ray.
+    #[must_use]
+    pub fn new(rays: &[(Vec3A, Vec3A)]) -> Option<RayShear8> {
+        let ray = |l: usize| rays[l.min(rays.len() - 1)];
+        let dir = |axis: usize| f32x8::from([0, 1, 2, 3, 4, 5, 6, 7].map(|l| ray(l).1[axis]));
+        let d = [dir(0), dir(1), dir(2)];
+        // `permutation` lane by lane: its comparisons, and the signs, as bits.
+        let [ax, ay, az] = d.map(f32x8::abs);
+        let tests = [
+            (ax.cmp_ge(ay) & ax.cmp_ge(az)).move_mask(),
+            ay.cmp_ge(az).move_mask(),
+            d[0].cmp_lt(f32x8::ZERO).move_mask(),
+            d[1].cmp_lt(f32x8::ZERO).move_mask(),
+            d[2].cmp_lt(f32x8::ZERO).move_mask(),
+        ];
+        let k = permutation(ray(0).1.to_array());
+        // Lane 0 decides `k`; the others must agree on every test that decides it.
+        let same = |bits: i32| bits == 0 || bits == 0xff;
+        let kz_agrees = same(tests[0]) && (tests[0] != 0 || same(tests[1]));
+        if !kz_agrees || !same(tests[2 + k[2]]) {
+            return None;
+        }
+        let o = k.map(|axis| f32x8::from([0, 1, 2, 3, 4, 5, 6, 7].map(|l| ray(l).0[axis])));
+        let d = k.map(|axis| d[axis]);
+        Some(RayShear8 {
+            o,
+            s: [d[0] / d[2], d[1] / d[2], f32x8::ONE / d[2]],
+            k,
+        })
+    }
+
+    /// [`RayShear::triangles4`] for the ray in lane `l`, whose origin and direction are
+    /// `ray` (for the rare one-triangle test).
+    #[inline(always)]
+    #[must_use]
+    pub fn triangles4(
+        &self,
+        l: usize,
+        (origin, dir): (Vec3A, Vec3A),
+        c: &Triangles4,
+        active: u32,
+        tmax: f32,
+    ) -> Option<(usize, f32, f32, f32)> {
+        let o = self.o.map(|v| v.as_array_ref()[l]);
+        let s = self.s.map(|v| v.as_array_ref()[l]);
+        triangles4(self.k, o, s, c, active, tmax, |v, tmax| {
+            one_triangle(origin, dir, v, tmax)
+        })
+    }
+
+    /// [`RayShear::triangle`] of lane `lane` of the four triangles `c` against the `active`
+    /// rays (lanes with all bits set), each against its own `tmax`. Bit for bit what each ray's own
+    /// test gives (the same operations in the same order as [`RayShear::triangles4`]), but
+    /// for the rays it leaves to that test (`one_by_one`).
+    #[inline(always)]
+    #[must_use]
+    pub fn triangle(&self, c: &Triangles4, lane: usize, tmax: f32x8, active: f32x8) -> Hits8 {
+        let [kx, ky, kz] = self.k;
+        let [sx, sy, sz] = self.s;
+        let [ox, oy, oz] = self.o;
+        let at = |j: usize| f32x8::splat(c[j].as_ref()[lane]);
         let corner = |j: usize| {
             let (x, y, z) = (
-                c[3 * j + kx] - o[kx],
-                c[3 * j + ky] - o[ky],
-                c[3 * j + kz] - o[kz],
+                at(3 * j + kx) - ox,
+                at(3 * j + ky) - oy,
+                at(3 * j + kz) - oz,
             );
             (x - sx * z, y - sy * z, z * sz)
         };
@@ -147,46 +332,38 @@ impl RayShear<f32, Vec3A> {
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
-        let zero = Vec4::ZERO;
-        let on_edge = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
-        let outside = (u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero))
-            & (u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero));
+        let zero = f32x8::ZERO;
+        let on_edge = u.cmp_eq(zero) | v.cmp_eq(zero) | w.cmp_eq(zero);
+        let outside = (u.cmp_lt(zero) | v.cmp_lt(zero) | w.cmp_lt(zero))
+            & (u.cmp_gt(zero) | v.cmp_gt(zero) | w.cmp_gt(zero));
         let det = u + v + w;
         let t_scaled = u * az + v * bz + w * cz;
-        let limit = Vec4::splat(tmax) * det;
-        let inside = (det.cmpgt(zero) & t_scaled.cmpgt(zero) & t_scaled.cmplt(limit))
-            | (det.cmplt(zero) & t_scaled.cmplt(zero) & t_scaled.cmpgt(limit));
-        let special = (on_edge | !t_scaled.is_finite_mask()).bitmask() & active;
-        let mut candidates = ((!outside & inside).bitmask() & active) | special;
-        let mut best = None;
-        let mut tmax = tmax;
-        while candidates != 0 {
-            let lane = candidates.trailing_zeros() as usize;
-            candidates &= candidates - 1;
-            let found = if special & (1 << lane) != 0 {
-                let k = |j: usize| c[j].as_ref()[lane];
-                let at = |j: usize| Vec3A::new(k(3 * j), k(3 * j + 1), k(3 * j + 2));
-                self.triangle(&[at(0), at(1), at(2)], tmax)
-            } else {
-                // Lanes by address, not glam's `Index` (a jump table).
-                let (ts, d) = (t_scaled.as_ref()[lane], det.as_ref()[lane]);
-                let limit = tmax * d;
-                let inside = if d > 0.0 {
-                    ts > 0.0 && ts < limit
-                } else {
-                    ts < 0.0 && ts > limit
-                };
-                inside.then(|| {
-                    let inv = 1.0 / d;
-                    (ts * inv, v.as_ref()[lane] * inv, w.as_ref()[lane] * inv)
-                })
+        let limit = tmax * det;
+        let inside = (det.cmp_gt(zero) & t_scaled.cmp_gt(zero) & t_scaled.cmp_lt(limit))
+            | (det.cmp_lt(zero) & t_scaled.cmp_lt(zero) & t_scaled.cmp_gt(limit));
+        let special = on_edge | !t_scaled.is_finite();
+        let mask = inside & !outside & !special & active;
+        let lanes = mask.move_mask() as u32;
+        let one_by_one = (special & active).move_mask() as u32;
+        if lanes == 0 {
+            return Hits8 {
+                mask,
+                lanes,
+                t: zero,
+                b1: zero,
+                b2: zero,
+                one_by_one,
             };
-            if let Some((t, b1, b2)) = found {
-                tmax = t;
-                best = Some((lane, t, b1, b2));
-            }
         }
-        best
+        let inv = f32x8::ONE / det;
+        Hits8 {
+            mask,
+            lanes,
+            t: t_scaled * inv,
+            b1: v * inv,
+            b2: w * inv,
+            one_by_one,
+        }
     }
 }
 
@@ -336,6 +513,115 @@ mod tests {
             hits += u32::from(got.is_some());
         }
         assert!(hits > 3000, "only {hits} hits");
+    }
+
+    /// Eight rays against four triangles: each lane of [`RayShear8::triangle`] (and of its
+    /// one-ray view, `triangles4`) is bit for bit that ray's own test; lanes it leaves to
+    /// the one-ray test are exactly those on an edge; mixed axis permutations give `None`.
+    #[test]
+    fn eight_rays_give_each_rays_result_bit_for_bit() {
+        let mut seed = 11u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let bits = |h: Option<(f32, f32, f32)>| h.map(|(t, b1, b2)| [t, b1, b2].map(f32::to_bits));
+        let (mut hits, mut edges, mut mixed) = (0, 0, 0);
+        for case in 0..4_000 {
+            let mut corner = || {
+                Vec3A::new(
+                    (rnd() * 3.0).round(),
+                    (rnd() * 3.0).round(),
+                    -2.0 - (rnd() * 2.0).round(),
+                )
+            };
+            let tris: [[Vec3A; 3]; 4] = std::array::from_fn(|_| [corner(), corner(), corner()]);
+            let mut c = [Vec4::ZERO; 9];
+            for (lane, t) in tris.iter().enumerate() {
+                for j in 0..3 {
+                    for axis in 0..3 {
+                        c[3 * j + axis][lane] = t[j][axis];
+                    }
+                }
+            }
+            let shared = Vec3A::new(rnd(), rnd(), 1.0 + rnd());
+            let n = 1 + case % 8;
+            let rays: Vec<(Vec3A, Vec3A)> = (0..n)
+                .map(|l| {
+                    let origin = if case % 2 == 0 {
+                        shared
+                    } else {
+                        Vec3A::new(rnd(), rnd(), 1.0 + rnd())
+                    };
+                    // Some rays aim exactly at a corner; every tenth case has one ray
+                    // along x, so its permutation differs.
+                    let target = if (case + l) % 3 == 0 {
+                        tris[l % 4][l % 3]
+                    } else {
+                        Vec3A::new(rnd() * 3.0, rnd() * 3.0, -3.0)
+                    };
+                    let dir = if case % 10 == 9 && l == n - 1 && n > 1 {
+                        Vec3A::new(1.0, 0.1, 0.2)
+                    } else {
+                        target - origin
+                    };
+                    (origin, dir)
+                })
+                .collect();
+            let shears: Vec<RayShear<f32, Vec3A>> =
+                rays.iter().map(|&(o, d)| RayShear::new(o, d)).collect();
+            let Some(wide) = RayShear8::new(&rays) else {
+                assert!(shears.iter().any(|s| s.k != shears[0].k), "case {case}");
+                mixed += 1;
+                continue;
+            };
+            assert!(shears.iter().all(|s| s.k == shears[0].k), "case {case}");
+            let tmax: [f32; 8] =
+                std::array::from_fn(|l| if l % 3 == 0 { 3.0 } else { f32::INFINITY });
+            let active_bits = ((case as u32 * 37) % 256) & ((1 << n) - 1);
+            let active = f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
+                f32::from_bits(if active_bits & (1 << l) != 0 {
+                    u32::MAX
+                } else {
+                    0
+                })
+            }));
+            for (lane, tri) in tris.iter().enumerate() {
+                let got = wide.triangle(&c, lane, f32x8::from(tmax), active);
+                assert_eq!(got.one_by_one & !active_bits, 0);
+                assert_eq!(got.lanes & !active_bits, 0);
+                for l in 0..n {
+                    let expect = shears[l].triangle(tri, tmax[l]);
+                    if got.one_by_one & (1 << l) != 0 {
+                        edges += 1;
+                        continue;
+                    }
+                    let hit = got.lanes & (1 << l) != 0;
+                    let found = hit.then(|| {
+                        let at = |v: f32x8| v.as_array_ref()[l];
+                        (at(got.t), at(got.b1), at(got.b2))
+                    });
+                    if active_bits & (1 << l) != 0 {
+                        assert_eq!(bits(found), bits(expect), "case {case} lane {lane} ray {l}");
+                        hits += u32::from(hit);
+                    }
+                }
+            }
+            for (l, ray) in rays.iter().enumerate() {
+                let view = wide.triangles4(l, *ray, &c, 0b1111, tmax[l]);
+                let own = shears[l].triangles4(&c, 0b1111, tmax[l]);
+                let key = |h: Option<(usize, f32, f32, f32)>| {
+                    h.map(|(k, t, b1, b2)| (k, [t, b1, b2].map(f32::to_bits)))
+                };
+                assert_eq!(key(view), key(own), "case {case} ray {l}");
+            }
+        }
+        assert!(
+            hits > 1500 && edges > 20 && mixed > 100,
+            "{hits} hits, {edges} on edges, {mixed} mixed"
+        );
     }
 
     #[test]
