@@ -215,6 +215,12 @@ impl<'a> Renderer<'a> {
         let preset = preset
             .unwrap_or_else(|| BvhPreset::auto(scene.triangles.faces.len() + scene.spheres.len()));
         let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset);
+        // Depth shading takes every hit's exact point.
+        let accel = if scene.shading.mode == Mode::Depth {
+            accel.with_planes()
+        } else {
+            accel
+        };
         let bvh_time = started.elapsed();
         Renderer {
             scene,
