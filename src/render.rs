@@ -215,12 +215,6 @@ impl<'a> Renderer<'a> {
         let preset = preset
             .unwrap_or_else(|| BvhPreset::auto(scene.triangles.faces.len() + scene.spheres.len()));
         let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset);
-        // Depth shading takes every hit's exact point.
-        let accel = if scene.shading.mode == Mode::Depth {
-            accel.with_planes()
-        } else {
-            accel
-        };
         let bvh_time = started.elapsed();
         Renderer {
             scene,
@@ -256,6 +250,14 @@ impl<'a> Renderer<'a> {
     #[must_use]
     pub fn with_layers(mut self, layers: bool) -> Self {
         self.layers = layers;
+        if !layers && self.scene.shading.mode == Mode::Depth {
+            // Depth shading without layers takes little more than each hit's exact point:
+            // the triangles' planes make that cheaper (not kept with layers, whose film
+            // takes more memory: the 2M terrain's EXR of all layers stays within 1 GiB).
+            let started = Instant::now();
+            self.accel.keep_planes();
+            self.bvh_time += started.elapsed();
+        }
         self
     }
 

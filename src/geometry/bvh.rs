@@ -103,7 +103,7 @@ pub struct Accel {
     normals: Vec<Vec3>,
     /// Per leaf slot, `(b - a) x (c - a)` of a triangle's f32 corners in f64, as
     /// [`Accel::point`] needs it (NaN for spheres); empty unless asked for
-    /// ([`Accel::with_planes`]).
+    /// ([`Accel::keep_planes`]).
     planes: Vec<DVec3>,
     origin: DVec3,
     face_count: u32,
@@ -204,15 +204,13 @@ impl Accel {
     /// Keeps each triangle's plane for [`Accel::point`] (24 bytes per leaf slot), which
     /// then reads one corner instead of three and skips a cross product per call: for
     /// renders that need every hit's exact point (depth shading).
-    #[must_use]
-    pub fn with_planes(mut self) -> Self {
+    pub fn keep_planes(&mut self) {
         self.planes = (0..self.leaves.len())
             .map(|slot| match self.leaves.corners_wide(slot) {
                 Some([a, b, c]) => (b - a).cross(c - a),
                 None => DVec3::NAN,
             })
             .collect();
-        self
     }
 
     /// The world-space point that traced coordinates are relative to.
@@ -767,7 +765,8 @@ mod tests {
         let [a, b, c] = tris.positions.clone().try_into().unwrap();
         let n = (b - a).cross(c - a).normalize();
         // With the planes kept (depth shading) and without: the same points, bit for bit.
-        let (accel, planes) = (build(), build().with_planes());
+        let (accel, mut planes) = (build(), build());
+        planes.keep_planes();
         for k in 0..200 {
             let angle = (0.05 + 0.95 * k as f64 / 200.0).to_radians();
             let dir =
