@@ -6,7 +6,7 @@ use std::fmt::Debug;
 use std::ops::{Add, BitAnd, BitOr, Div, Index, Mul, Neg, Not, Sub};
 
 use glam::{BVec4, BVec4A, DVec3, DVec4, Vec3, Vec3A, Vec4};
-use wide::{f32x8, CmpGe, CmpGt};
+use wide::{f32x8, CmpEq, CmpGe, CmpGt};
 
 /// A float precision: `f32` or `f64`, with its 3-vector type from glam.
 pub trait Real: num_traits::Float + Debug + Send + Sync + 'static {
@@ -143,6 +143,8 @@ pub trait Lanes<R>:
     fn gt(self, other: Self) -> Self::Mask;
     /// `self >= other` (false for NaN).
     fn ge(self, other: Self) -> Self::Mask;
+    /// `self == other` (false for NaN).
+    fn eq(self, other: Self) -> Self::Mask;
     /// Neither infinite nor NaN.
     fn finite(self) -> Self::Mask;
     /// `yes` where `mask`, else `no`.
@@ -151,6 +153,8 @@ pub trait Lanes<R>:
     fn all(mask: Self::Mask) -> bool;
     /// Whether some lane of `mask` is set.
     fn any(mask: Self::Mask) -> bool;
+    /// The lanes of `mask` as bits, lane `i` bit `i`.
+    fn bits(mask: Self::Mask) -> u32;
     /// The sum of the lanes.
     fn sum(self) -> R;
 }
@@ -195,6 +199,10 @@ macro_rules! impl_lanes {
                 self.cmpge(other)
             }
             #[inline(always)]
+            fn eq(self, other: Self) -> $m {
+                self.cmpeq(other)
+            }
+            #[inline(always)]
             fn finite(self) -> $m {
                 self.is_finite_mask()
             }
@@ -209,6 +217,10 @@ macro_rules! impl_lanes {
             #[inline(always)]
             fn any(mask: $m) -> bool {
                 mask.any()
+            }
+            #[inline(always)]
+            fn bits(mask: $m) -> u32 {
+                mask.bitmask()
             }
             #[inline(always)]
             fn sum(self) -> $r {
@@ -295,6 +307,10 @@ macro_rules! impl_one {
                 self.0 >= other.0
             }
             #[inline(always)]
+            fn eq(self, other: Self) -> bool {
+                self.0 == other.0
+            }
+            #[inline(always)]
             fn finite(self) -> bool {
                 self.0.is_finite()
             }
@@ -313,6 +329,10 @@ macro_rules! impl_one {
             #[inline(always)]
             fn any(mask: bool) -> bool {
                 mask
+            }
+            #[inline(always)]
+            fn bits(mask: bool) -> u32 {
+                u32::from(mask)
             }
             #[inline(always)]
             fn sum(self) -> $r {
@@ -366,6 +386,10 @@ impl Lanes<f32> for f32x8 {
         self.cmp_ge(other)
     }
     #[inline(always)]
+    fn eq(self, other: Self) -> f32x8 {
+        self.cmp_eq(other)
+    }
+    #[inline(always)]
     fn finite(self) -> f32x8 {
         self.is_finite()
     }
@@ -380,6 +404,10 @@ impl Lanes<f32> for f32x8 {
     #[inline(always)]
     fn any(mask: f32x8) -> bool {
         mask.any()
+    }
+    #[inline(always)]
+    fn bits(mask: f32x8) -> u32 {
+        mask.move_mask() as u32
     }
     #[inline(always)]
     fn sum(self) -> f32 {
@@ -466,6 +494,10 @@ impl<R: Real, L: Lanes<R>> Lanes<R> for Pair<L> {
         Pair(self.0.ge(other.0), self.1.ge(other.1))
     }
     #[inline(always)]
+    fn eq(self, other: Self) -> Self::Mask {
+        Pair(self.0.eq(other.0), self.1.eq(other.1))
+    }
+    #[inline(always)]
     fn finite(self) -> Self::Mask {
         Pair(self.0.finite(), self.1.finite())
     }
@@ -483,6 +515,10 @@ impl<R: Real, L: Lanes<R>> Lanes<R> for Pair<L> {
     #[inline(always)]
     fn any(mask: Self::Mask) -> bool {
         L::any(mask.0) || L::any(mask.1)
+    }
+    #[inline(always)]
+    fn bits(mask: Self::Mask) -> u32 {
+        L::bits(mask.0) | L::bits(mask.1) << L::N
     }
     #[inline(always)]
     fn sum(self) -> R {

@@ -287,29 +287,19 @@ impl Accel {
                                 self.leaf_hits8(first, count, wide, rays, lanes, tmax, hits);
                             }
                             Some(wide) => {
-                                let tmax = tmax.as_array_mut();
-                                for l in bits(lanes) {
-                                    let four = |c: &Triangles4, active, tmax| {
-                                        wide.triangles4(l, rays[l], c, active, tmax)
-                                    };
-                                    let t = tmax[l];
-                                    tmax[l] =
-                                        self.leaf_hit(first, count, four, rays[l], t, &mut hits[l]);
-                                }
+                                let four = |l: usize, c: &Triangles4, active, tmax| {
+                                    wide.triangles4(l, rays[l], c, active, tmax)
+                                };
+                                self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
                             }
                             // Rays of different permutations (rare for camera rays: only
-                            // across a 45 degree line), their shears made at each leaf.
+                            // across a 45 degree line), their shears made as needed.
                             None => {
-                                let tmax = tmax.as_array_mut();
-                                for l in bits(lanes) {
-                                    let t = tmax[l];
-                                    let shear = RayShear::new(rays[l].0, rays[l].1);
-                                    let four = |c: &Triangles4, active, tmax| {
-                                        shear.triangles4(c, active, tmax)
-                                    };
-                                    tmax[l] =
-                                        self.leaf_hit(first, count, four, rays[l], t, &mut hits[l]);
-                                }
+                                let four = |l: usize, c: &Triangles4, active, tmax| {
+                                    let (o, d) = rays[l];
+                                    RayShear::new(o, d).triangles4(c, active, tmax)
+                                };
+                                self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
                             }
                         }
                     });
@@ -318,6 +308,28 @@ impl Accel {
                     *hit = self.closest_hit(o, d);
                 }
             }
+        }
+    }
+
+    /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight
+    /// `rays` in turn, ray `l`'s block test being `four(l, block, lanes, tmax)`: lowers
+    /// their best distances, the lanes of `tmax`, and updates their `best`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn leaf_hits(
+        &self,
+        first: u32,
+        count: u32,
+        four: impl Fn(usize, &Triangles4, u32, f32) -> Option<(usize, f32, f32, f32)>,
+        rays: &[(Vec3A, Vec3A)],
+        lanes: u32,
+        tmax: &mut f32x8,
+        best: &mut [Option<Hit<f32>>],
+    ) {
+        let tmax = tmax.as_array_mut();
+        for l in bits(lanes) {
+            let four = |c: &Triangles4, active, t| four(l, c, active, t);
+            tmax[l] = self.leaf_hit(first, count, four, rays[l], tmax[l], &mut best[l]);
         }
     }
 

@@ -1,9 +1,9 @@
 //! Ray–primitive tests: a watertight triangle test and a numerically careful sphere test.
 
 use glam::{Vec3A, Vec4};
-use wide::{f32x8, CmpEq, CmpGe, CmpGt, CmpLt};
+use wide::{f32x8, CmpGe, CmpLt};
 
-use crate::real::{Real, Vector};
+use crate::real::{Lanes, Real, Vector};
 
 /// Per-ray data of the watertight triangle test (Woop, Benthin and Wald, "Watertight
 /// Ray/Triangle Intersection", JCGT 2013): the axis permutation and shear that map the ray
@@ -170,32 +170,12 @@ fn triangles4(
     tmax: f32,
     one: impl Fn(&[Vec3A; 3], f32) -> Option<(f32, f32, f32)>,
 ) -> Option<(usize, f32, f32, f32)> {
-    let [sx, sy, sz] = s.map(Vec4::splat);
     let [ox, oy, oz] = o.map(Vec4::splat);
-    // A corner's 2-D coordinates in the ray's frame and its scaled distance; the
-    // products by the shear rows' zeros and ones in `triangle` are exact, so these
-    // are the same numbers.
-    let corner = |j: usize| {
-        let (x, y, z) = (c[3 * j + kx] - ox, c[3 * j + ky] - oy, c[3 * j + kz] - oz);
-        (x - sx * z, y - sy * z, z * sz)
-    };
-    let (ax, ay, az) = corner(0);
-    let (bx, by, bz) = corner(1);
-    let (cx, cy, cz) = corner(2);
-    let u = cx * by - cy * bx;
-    let v = ax * cy - ay * cx;
-    let w = bx * ay - by * ax;
-    let zero = Vec4::ZERO;
-    let on_edge = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
-    let outside = (u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero))
-        & (u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero));
-    let det = u + v + w;
-    let t_scaled = u * az + v * bz + w * cz;
-    let limit = Vec4::splat(tmax) * det;
-    let inside = (det.cmpgt(zero) & t_scaled.cmpgt(zero) & t_scaled.cmplt(limit))
-        | (det.cmplt(zero) & t_scaled.cmplt(zero) & t_scaled.cmpgt(limit));
-    let special = (on_edge | !t_scaled.is_finite_mask()).bitmask() & active;
-    let mut candidates = ((!outside & inside).bitmask() & active) | special;
+    let rel = |j: usize| (c[3 * j + kx] - ox, c[3 * j + ky] - oy, c[3 * j + kz] - oz);
+    let e = lanewise(rel, s.map(Vec4::splat), Vec4::splat(tmax));
+    let (v, w, det, t_scaled) = (e.v, e.w, e.det, e.t_scaled);
+    let special = Vec4::bits(e.special) & active;
+    let mut candidates = (Vec4::bits(e.hit) & active) | special;
     let mut best = None;
     let mut tmax = tmax;
     while candidates != 0 {
@@ -225,6 +205,61 @@ fn triangles4(
         }
     }
     best
+}
+
+/// The watertight test's arithmetic lane by lane, shared by four triangles against one
+/// ray ([`RayShear::triangles4`]) and one triangle against eight rays
+/// ([`RayShear8::triangle`]).
+struct Lanewise<L: Lanes<f32>> {
+    /// The scaled barycentrics of corners 1 and 2, their sum with corner 0's, and the
+    /// scaled distance: `t = t_scaled / det`, `b1 = v / det`, `b2 = w / det`.
+    v: L,
+    w: L,
+    det: L,
+    t_scaled: L,
+    /// Inside the triangle, at a distance in `(0, tmax)`.
+    hit: L::Mask,
+    /// On an edge, or with an overflowing distance: for the one-triangle test.
+    special: L::Mask,
+}
+
+/// [`Lanewise`] from each lane's corners `rel(j)` (corner `j` minus the ray's origin, on
+/// the axes `kx, ky, kz`), shear `s` and best distance `tmax`: the operations of
+/// [`RayShear::triangle`] in the same order, so each lane's numbers are the same.
+#[inline(always)]
+fn lanewise<L: Lanes<f32>>(
+    rel: impl Fn(usize) -> (L, L, L),
+    [sx, sy, sz]: [L; 3],
+    tmax: L,
+) -> Lanewise<L> {
+    // A corner's 2-D coordinates in the ray's frame and its scaled distance; the products
+    // by the shear rows' zeros and ones in `triangle` are exact, so these are the same.
+    let corner = |j: usize| {
+        let (x, y, z) = rel(j);
+        (x - sx * z, y - sy * z, z * sz)
+    };
+    let (ax, ay, az) = corner(0);
+    let (bx, by, bz) = corner(1);
+    let (cx, cy, cz) = corner(2);
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    let zero = L::splat(0.0);
+    let on_edge = Lanes::eq(u, zero) | Lanes::eq(v, zero) | Lanes::eq(w, zero);
+    let outside = (zero.gt(u) | zero.gt(v) | zero.gt(w)) & (u.gt(zero) | v.gt(zero) | w.gt(zero));
+    let det = u + v + w;
+    let t_scaled = u * az + v * bz + w * cz;
+    let limit = tmax * det;
+    let inside = (det.gt(zero) & t_scaled.gt(zero) & limit.gt(t_scaled))
+        | (zero.gt(det) & zero.gt(t_scaled) & t_scaled.gt(limit));
+    Lanewise {
+        v,
+        w,
+        det,
+        t_scaled,
+        hit: inside & !outside,
+        special: on_edge | !t_scaled.finite(),
+    }
 }
 
 /// Eight rays' [`RayShear`]s, one per lane of `wide`'s `f32x8`, for rays with the same
@@ -315,36 +350,20 @@ impl RayShear8 {
     #[must_use]
     pub fn triangle(&self, c: &Triangles4, lane: usize, tmax: f32x8, active: f32x8) -> Hits8 {
         let [kx, ky, kz] = self.k;
-        let [sx, sy, sz] = self.s;
         let [ox, oy, oz] = self.o;
         let at = |j: usize| f32x8::splat(c[j].as_ref()[lane]);
-        let corner = |j: usize| {
-            let (x, y, z) = (
+        let rel = |j: usize| {
+            (
                 at(3 * j + kx) - ox,
                 at(3 * j + ky) - oy,
                 at(3 * j + kz) - oz,
-            );
-            (x - sx * z, y - sy * z, z * sz)
+            )
         };
-        let (ax, ay, az) = corner(0);
-        let (bx, by, bz) = corner(1);
-        let (cx, cy, cz) = corner(2);
-        let u = cx * by - cy * bx;
-        let v = ax * cy - ay * cx;
-        let w = bx * ay - by * ax;
+        let e = lanewise(rel, self.s, tmax);
+        let mask = e.hit & !e.special & active;
+        let lanes = f32x8::bits(mask);
+        let one_by_one = f32x8::bits(e.special & active);
         let zero = f32x8::ZERO;
-        let on_edge = u.cmp_eq(zero) | v.cmp_eq(zero) | w.cmp_eq(zero);
-        let outside = (u.cmp_lt(zero) | v.cmp_lt(zero) | w.cmp_lt(zero))
-            & (u.cmp_gt(zero) | v.cmp_gt(zero) | w.cmp_gt(zero));
-        let det = u + v + w;
-        let t_scaled = u * az + v * bz + w * cz;
-        let limit = tmax * det;
-        let inside = (det.cmp_gt(zero) & t_scaled.cmp_gt(zero) & t_scaled.cmp_lt(limit))
-            | (det.cmp_lt(zero) & t_scaled.cmp_lt(zero) & t_scaled.cmp_gt(limit));
-        let special = on_edge | !t_scaled.is_finite();
-        let mask = inside & !outside & !special & active;
-        let lanes = mask.move_mask() as u32;
-        let one_by_one = (special & active).move_mask() as u32;
         if lanes == 0 {
             return Hits8 {
                 mask,
@@ -355,13 +374,13 @@ impl RayShear8 {
                 one_by_one,
             };
         }
-        let inv = f32x8::ONE / det;
+        let inv = f32x8::ONE / e.det;
         Hits8 {
             mask,
             lanes,
-            t: t_scaled * inv,
-            b1: v * inv,
-            b2: w * inv,
+            t: e.t_scaled * inv,
+            b1: e.v * inv,
+            b2: e.w * inv,
             one_by_one,
         }
     }
@@ -455,34 +474,44 @@ mod tests {
         assert!(r.triangle(&point, f32::INFINITY).is_none());
     }
 
-    #[test]
-    fn four_lanes_give_the_sequential_result_bit_for_bit() {
-        let mut seed = 7u64;
-        let mut rnd = move || {
+    /// Floats in `[-1, 1)` from `seed` (a linear congruential generator).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f32 {
+        move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        }
+    }
+
+    /// Four triangles, and the same as a block of lanes. Small integer-ish corners make
+    /// shared edges, vertex hits and ties common.
+    fn random_block(rnd: &mut impl FnMut() -> f32) -> ([[Vec3A; 3]; 4], Triangles4) {
+        let mut corner = || {
+            Vec3A::new(
+                (rnd() * 3.0).round(),
+                (rnd() * 3.0).round(),
+                -2.0 - (rnd() * 2.0).round(),
+            )
         };
-        let mut hits = 0;
-        for case in 0..20_000 {
-            // Small integer-ish corners make shared edges, vertex hits and ties common.
-            let mut corner = || {
-                Vec3A::new(
-                    (rnd() * 3.0).round(),
-                    (rnd() * 3.0).round(),
-                    -2.0 - (rnd() * 2.0).round(),
-                )
-            };
-            let tris: [[Vec3A; 3]; 4] = std::array::from_fn(|_| [corner(), corner(), corner()]);
-            let mut c = [Vec4::ZERO; 9];
-            for (lane, t) in tris.iter().enumerate() {
-                for j in 0..3 {
-                    for axis in 0..3 {
-                        c[3 * j + axis][lane] = t[j][axis];
-                    }
+        let tris: [[Vec3A; 3]; 4] = std::array::from_fn(|_| [corner(), corner(), corner()]);
+        let mut c = [Vec4::ZERO; 9];
+        for (lane, t) in tris.iter().enumerate() {
+            for j in 0..3 {
+                for axis in 0..3 {
+                    c[3 * j + axis][lane] = t[j][axis];
                 }
             }
+        }
+        (tris, c)
+    }
+
+    #[test]
+    fn four_lanes_give_the_sequential_result_bit_for_bit() {
+        let mut rnd = uniform(7);
+        let mut hits = 0;
+        for case in 0..20_000 {
+            let (tris, c) = random_block(&mut rnd);
             let origin =
                 Vec3A::new(rnd(), rnd(), 1.0 + rnd()) * if case % 2 == 0 { 0.0 } else { 1.0 };
             // Half the rays aim exactly at a corner.
@@ -520,32 +549,11 @@ mod tests {
     /// the one-ray test are exactly those on an edge; mixed axis permutations give `None`.
     #[test]
     fn eight_rays_give_each_rays_result_bit_for_bit() {
-        let mut seed = 11u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut rnd = uniform(11);
         let bits = |h: Option<(f32, f32, f32)>| h.map(|(t, b1, b2)| [t, b1, b2].map(f32::to_bits));
         let (mut hits, mut edges, mut mixed) = (0, 0, 0);
         for case in 0..4_000 {
-            let mut corner = || {
-                Vec3A::new(
-                    (rnd() * 3.0).round(),
-                    (rnd() * 3.0).round(),
-                    -2.0 - (rnd() * 2.0).round(),
-                )
-            };
-            let tris: [[Vec3A; 3]; 4] = std::array::from_fn(|_| [corner(), corner(), corner()]);
-            let mut c = [Vec4::ZERO; 9];
-            for (lane, t) in tris.iter().enumerate() {
-                for j in 0..3 {
-                    for axis in 0..3 {
-                        c[3 * j + axis][lane] = t[j][axis];
-                    }
-                }
-            }
+            let (tris, c) = random_block(&mut rnd);
             let shared = Vec3A::new(rnd(), rnd(), 1.0 + rnd());
             let n = 1 + case % 8;
             let rays: Vec<(Vec3A, Vec3A)> = (0..n)
