@@ -453,14 +453,6 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         "bvh         {nodes} nodes, {leaves} leaf references, built in {build:.3} s, {bytes} bytes ({:.1} B/triangle)",
         bytes as f64 / tris as f64
     );
-    if scene.shading.mode == Mode::Depth {
-        // What `Renderer::with_layers(false)` adds: an f64 plane per leaf slot.
-        let planes = leaves * std::mem::size_of::<glam::DVec3>();
-        println!(
-            "planes      {planes} bytes ({:.1} B/triangle), kept for depth renders without EXR layers",
-            planes as f64 / tris as f64
-        );
-    }
     println!(
         "mesh data   {mesh_bytes} bytes ({:.1} B/triangle)",
         mesh_bytes as f64 / tris as f64

@@ -250,14 +250,6 @@ impl<'a> Renderer<'a> {
     #[must_use]
     pub fn with_layers(mut self, layers: bool) -> Self {
         self.layers = layers;
-        if !layers && self.scene.shading.mode == Mode::Depth {
-            // Depth shading without layers takes little more than each hit's exact point:
-            // the triangles' planes make that cheaper (not kept with layers, whose film
-            // takes more memory: the 2M terrain's EXR of all layers stays within 1 GiB).
-            let started = Instant::now();
-            self.accel.keep_planes();
-            self.bvh_time += started.elapsed();
-        }
         self
     }
 
@@ -354,7 +346,7 @@ impl<'a> Renderer<'a> {
                 .zip(done.par_chunks_mut(per_band))
                 .for_each(|(mut band, tiles)| {
                     for tile in tiles {
-                        self.resolve_tile(tile, &mut band, rx0, Some(&ramp));
+                        self.resolve_tile(tile, &mut band, rx0, &ramp);
                     }
                 });
             return;
@@ -385,7 +377,9 @@ impl<'a> Renderer<'a> {
 
     /// Traces `region` band by band of tiles in precision `R` and writes each tile to
     /// `film` as it is done; each task reuses its buffers. Returns the span of depth
-    /// mode's `q` over the hits; `ramp` as in [`Renderer::resolve_tile`].
+    /// mode's `q` over the hits. `ramp` colours depth mode's samples; it is `None` only
+    /// for depth shading at one sample per pixel without layers, whose `q` then waits in
+    /// the film's `quantity` ([`Renderer::depth_tile`]).
     fn render_bands<R: Trace>(
         &self,
         region: [u32; 4],
@@ -394,6 +388,8 @@ impl<'a> Renderer<'a> {
         progress: &(dyn Fn(u64) + Sync),
     ) -> (f32, f32) {
         let [rx0, ry0, rx1, ry1] = region;
+        let image = &self.scene.image;
+        let lean = self.scene.shading.mode == Mode::Depth && !self.layers && image.samples == 1;
         film.bands(TILE as usize)
             .into_par_iter()
             .enumerate()
@@ -407,9 +403,15 @@ impl<'a> Renderer<'a> {
                             break;
                         }
                         let rect = [x0, y0, (x0 + TILE).min(rx1), (y0 + TILE).min(ry1)];
-                        self.render_tile::<R>(rect, block, tile);
-                        self.resolve_tile(tile, &mut band, rx0, ramp);
-                        span = union(span, tile.span);
+                        if lean {
+                            let tile_span = self.depth_tile::<R>(rect, block, &mut band, rx0, ramp);
+                            span = union(span, tile_span);
+                        } else {
+                            let ramp = ramp.expect("a ramp: only lean depth colours later");
+                            self.render_tile::<R>(rect, block, tile);
+                            self.resolve_tile(tile, &mut band, rx0, ramp);
+                            span = union(span, tile.span);
+                        }
                         progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
                     }
                     span
@@ -419,10 +421,8 @@ impl<'a> Renderer<'a> {
     }
 
     /// Writes `tile` (of a region starting at column `rx0`) to its rows of `band`; in
-    /// depth mode its samples are coloured by `ramp` first. Without a ramp (depth mode,
-    /// one sample per pixel, no layers) each pixel's `q` (NaN for a miss) goes to the
-    /// band's `quantity` and its colour is left for when the range is known.
-    fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: Option<&Ramp>) {
+    /// depth mode its samples are coloured by `ramp` first.
+    fn resolve_tile(&self, tile: &mut TileResult, band: &mut Band, rx0: u32, ramp: &Ramp) {
         let [x0, _, x1, _] = tile.rect;
         let tw = (x1 - x0) as usize;
         // Rows from what the tile holds (none for a tile a stop left untraced).
@@ -430,13 +430,6 @@ impl<'a> Renderer<'a> {
         // Tile row `row` and where it goes in the band.
         let (width, left) = (band.width, (x0 - rx0) as usize);
         let row = move |row: usize| (row * tw..(row + 1) * tw, row * width + left);
-        let Some(ramp) = ramp else {
-            for (ks, i) in (0..rows).map(row) {
-                band.quantity[i..i + tw].copy_from_slice(&tile.q[ks.clone()]);
-                band.depth[i..i + tw].copy_from_slice(&tile.nearest[ks]);
-            }
-            return;
-        };
         let spp = self.scene.image.samples as usize;
         if self.scene.shading.mode == Mode::Depth && self.layers {
             for (p, qs) in tile.pixels.iter_mut().zip(tile.q.chunks_exact(spp)) {
@@ -461,16 +454,12 @@ impl<'a> Renderer<'a> {
         let lean = !tile.nearest.is_empty();
         for (ks, i0) in (0..rows).map(row) {
             for (k, i) in ks.zip(i0..) {
-                (band.color[i], band.depth[i]) = if lean && spp == 1 {
-                    // What `depth_pixel` gives one sample, in fewer steps (a miss's depth is
-                    // `nearest`'s +inf).
-                    (self.depth_color(tile.q[k], ramp), tile.nearest[k])
-                } else if lean {
-                    self.depth_pixel(&tile.q[k * spp..(k + 1) * spp], tile.nearest[k], ramp)
+                if lean {
+                    let qs = &tile.q[k * spp..(k + 1) * spp];
+                    (band.color[i], band.depth[i]) = self.depth_pixel(qs, tile.nearest[k], ramp);
                 } else {
                     band.set(i, &tile.pixels[k], tile.layers.get(k));
-                    continue;
-                };
+                }
             }
         }
     }
@@ -707,6 +696,56 @@ impl<'a> Renderer<'a> {
                 }
             }
         }
+    }
+
+    /// Depth shading without layers at one sample per pixel (its centre): traces the tile
+    /// `rect` (of a region starting at column `rx0`) block by block and writes each pixel's
+    /// depth (`+inf` for a miss) straight into `band`, with its colour by `ramp`, or
+    /// without a ramp its `q` (NaN for a miss) into the band's `quantity`. No tile buffers,
+    /// no per-sample bookkeeping. Returns the span of `q` over the hits.
+    fn depth_tile<'s, R: Trace>(
+        &'s self,
+        rect: [u32; 4],
+        block: &mut Block<'s, R>,
+        band: &mut Band,
+        rx0: u32,
+        ramp: Option<&Ramp>,
+    ) -> (f32, f32) {
+        let [x0, y0, x1, y1] = rect;
+        let mut span = NO_SPAN;
+        let Block { rays, hits, at, .. } = block;
+        for by in (y0..y1).step_by(BLOCK as usize) {
+            for bx in (x0..x1).step_by(BLOCK as usize) {
+                let (xs, ys) = (bx..(bx + BLOCK).min(x1), by..(by + BLOCK).min(y1));
+                at.clear();
+                for y in ys.clone() {
+                    at.extend(xs.clone().map(|x| Vec2::new(x as f32, y as f32) + 0.5));
+                }
+                rays.clear();
+                R::rays(&self.camera, at, rays);
+                hits.resize(rays.len(), None);
+                R::hits(self, rays, hits);
+                let traced = rays.chunks(xs.len()).zip(hits.chunks(xs.len()));
+                for (y, (rays, hits)) in ys.zip(traced) {
+                    let row = (y - y0) as usize * band.width + (bx - rx0) as usize;
+                    for ((ray, hit), i) in rays.iter().zip(hits).zip(row..) {
+                        let (q, depth) = match hit {
+                            Some(hit) => self.depth_quantity(R::point(self, hit, ray)),
+                            None => (f32::NAN, f32::INFINITY),
+                        };
+                        if hit.is_some() {
+                            span = union(span, (q, q));
+                        }
+                        band.depth[i] = depth;
+                        match ramp {
+                            Some(ramp) => band.color[i] = self.depth_color(q, ramp),
+                            None => band.quantity[i] = q,
+                        }
+                    }
+                }
+            }
+        }
+        span
     }
 
     /// Depth shading without layers: each hit's quantity and depth, nothing else.

@@ -101,10 +101,6 @@ pub struct Accel {
     /// Per leaf slot, a triangle's unit geometric normal as [`Accel::surface`] computes it
     /// in f32 (zero for spheres and unused slots).
     normals: Vec<Vec3>,
-    /// Per leaf slot, `(b - a) x (c - a)` of a triangle's f32 corners in f64, as
-    /// [`Accel::point`] needs it (NaN for spheres); empty unless asked for
-    /// ([`Accel::keep_planes`]).
-    planes: Vec<DVec3>,
     origin: DVec3,
     face_count: u32,
     triangles: usize,
@@ -194,23 +190,10 @@ impl Accel {
             bvh,
             leaves,
             normals,
-            planes: Vec::new(),
             origin,
             face_count: tris.faces.len() as u32,
             triangles: triangles.len(),
         }
-    }
-
-    /// Keeps each triangle's plane for [`Accel::point`] (24 bytes per leaf slot), which
-    /// then reads one corner instead of three and skips a cross product per call: for
-    /// renders that need every hit's exact point (depth shading).
-    pub fn keep_planes(&mut self) {
-        self.planes = (0..self.leaves.len())
-            .map(|slot| match self.leaves.corners_wide(slot) {
-                Some([a, b, c]) => (b - a).cross(c - a),
-                None => DVec3::NAN,
-            })
-            .collect();
     }
 
     /// The world-space point that traced coordinates are relative to.
@@ -231,8 +214,7 @@ impl Accel {
         let bytes = self.bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
             + self.bvh4.bytes()
             + self.leaves.bytes()
-            + self.normals.len() * std::mem::size_of::<Vec3>()
-            + self.planes.len() * std::mem::size_of::<DVec3>();
+            + self.normals.len() * std::mem::size_of::<Vec3>();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
 
@@ -457,16 +439,10 @@ impl Accel {
     pub fn point(&self, hit: &Hit<f32>, origin: Vec3A, dir: Vec3A) -> DVec3 {
         let (o, d) = (origin.as_dvec3(), dir.as_dvec3());
         let along = |t: f64| o + d * t;
-        let slot = hit.leaf as usize;
-        let (a, n) = if let Some(&n) = self.planes.get(slot) {
-            // NaN for a sphere: `t` is then not finite.
-            (self.leaves.corner_wide(slot), n)
-        } else {
-            let Some([a, b, c]) = self.leaves.corners_wide(slot) else {
-                return along(f64::from(hit.t));
-            };
-            (a, (b - a).cross(c - a))
+        let Some([a, b, c]) = self.leaves.corners_wide(hit.leaf as usize) else {
+            return along(f64::from(hit.t));
         };
+        let n = (b - a).cross(c - a);
         let t = (a - o).dot(n) / d.dot(n);
         along(if t.is_finite() { t } else { f64::from(hit.t) })
     }
@@ -773,12 +749,9 @@ mod tests {
             }],
             ..Triangles::default()
         };
-        let build = || Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
+        let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
         let [a, b, c] = tris.positions.clone().try_into().unwrap();
         let n = (b - a).cross(c - a).normalize();
-        // With the planes kept (depth shading) and without: the same points, bit for bit.
-        let (accel, mut planes) = (build(), build());
-        planes.keep_planes();
         for k in 0..200 {
             let angle = (0.05 + 0.95 * k as f64 / 200.0).to_radians();
             let dir =
@@ -789,7 +762,6 @@ mod tests {
             let d = dir.as_dvec3();
             let exact = d * (a.dot(n) / d.dot(n));
             let got = accel.point(&hit, Vec3A::ZERO, dir);
-            assert_eq!(got, planes.point(&hit, Vec3A::ZERO, dir), "ray {k}");
             assert!(
                 (got - exact).length() < 2e-7 * exact.length(),
                 "ray {k}: {got} vs {exact}"

@@ -87,16 +87,9 @@ impl Leaves {
             let k = |axis: usize| f64::from(c[3 * j + axis].as_ref()[lane]);
             DVec3::new(k(0), k(1), k(2))
         };
-        (self.refs[slot] & SPHERE == 0).then(|| [at(0), at(1), at(2)])
-    }
-
-    /// Corner 0 of the triangle in `slot` (a sphere's centre), widened to f64.
-    #[inline(always)]
-    #[must_use]
-    pub fn corner_wide(&self, slot: usize) -> DVec3 {
-        let (c, lane) = (&self.blocks[slot / 4], slot % 4);
-        let k = |axis: usize| f64::from(c[axis].as_ref()[lane]);
-        DVec3::new(k(0), k(1), k(2))
+        // The block's sphere bits, not the slot's reference: the traversal has just read
+        // them (a cache miss fewer per hit in depth shading).
+        (self.spheres[slot / 4] >> lane & 1 == 0).then(|| [at(0), at(1), at(2)])
     }
 
     /// The blocks covering slots `first..first + count` (`first` a block boundary): each
