@@ -1,6 +1,7 @@
 //! The camera and the sample pattern: which ray each sample of each pixel shoots.
 
 use glam::{DVec2, DVec3, Vec2, Vec3A, Vec4};
+use wide::f64x4;
 
 /// Perspective (pinhole) or orthographic projection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -147,23 +148,23 @@ impl Camera {
     /// normalised in f32, four at a time (SIMD), instead of in f64 one by one (several times
     /// faster): each component within `3 * 2^-24` of `ray_f64`'s (relative, for origins).
     pub fn rays(&self, at: &[Vec2], mut emit: impl FnMut(Vec3A, Vec3A)) {
+        let splat = |v: DVec3| [v.x, v.y, v.z].map(f64x4::splat);
+        let (right, up, forward) = (splat(self.right), splat(self.up), splat(self.forward));
+        let (scale, half) = (self.scale.map(f64x4::splat), self.half.map(f64x4::splat));
+        let one = f64x4::ONE;
         for four in at.chunks(4) {
-            // The unnormalised direction (perspective) or the origin (orthographic), f64.
-            let ray = |i: usize| {
-                let p = four[i.min(four.len() - 1)];
-                let sx = (f64::from(p.x) * self.scale[0] - 1.0) * self.half[0];
-                let sy = (1.0 - f64::from(p.y) * self.scale[1]) * self.half[1];
-                let d = self.right * sx + self.up * sy;
-                match self.projection {
-                    Projection::Perspective => self.forward + d,
-                    Projection::Orthographic => d,
-                }
-                .as_vec3()
-            };
-            let v: [glam::Vec3; 4] = std::array::from_fn(ray);
+            // `ray_f64`'s unnormalised direction (perspective) or origin (orthographic), in
+            // f64 four lanes at a time: the same operations in the same order, so the same
+            // values as one by one (a tenth of a frame's time fewer, terrain 1080p depth).
+            let lane = |k: usize, axis: usize| f64::from(four[k.min(four.len() - 1)][axis]);
+            let [px, py] = [0, 1].map(|axis| f64x4::from(std::array::from_fn(|k| lane(k, axis))));
+            let sx = (px * scale[0] - one) * half[0];
+            let sy = (one - py * scale[1]) * half[1];
+            let d: [f64x4; 3] = std::array::from_fn(|k| right[k] * sx + up[k] * sy);
+            let narrow = |v: f64x4| Vec4::from_array(v.to_array().map(|x| x as f32));
             match self.projection {
                 Projection::Perspective => {
-                    let [x, y, z] = [0, 1, 2].map(|k| Vec4::from_array(v.map(|v| v[k])));
+                    let [x, y, z] = [0, 1, 2].map(|k| narrow(forward[k] + d[k]));
                     let inverse = Vec4::ONE / (x * x + y * y + z * z).sqrt();
                     let [x, y, z] = [x * inverse, y * inverse, z * inverse];
                     for i in 0..four.len() {
@@ -171,9 +172,10 @@ impl Camera {
                     }
                 }
                 Projection::Orthographic => {
+                    let [x, y, z] = d.map(narrow);
                     let forward = self.forward.as_vec3a();
-                    for &o in &v[..four.len()] {
-                        emit(o.into(), forward);
+                    for i in 0..four.len() {
+                        emit(Vec3A::new(x[i], y[i], z[i]), forward);
                     }
                 }
             }
