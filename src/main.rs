@@ -423,14 +423,14 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .filter(|m| m.front.specular == [0.0; 3] && m.back.specular == [0.0; 3])
         .count();
     println!(
-        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, one sample, PNG only, untextured; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
+        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, one sample, PNG only, no texture in the scene: traced straight into the film; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
         evaluated.len(),
         scene.lights.len(),
         scene.materials.len(),
         scene.shading.mode,
         match scene.shading.mode {
             Mode::Lit | Mode::Components => "",
-            Mode::Depth => " evaluates no light, and without EXR output nothing but depth or elevation per hit",
+            Mode::Depth => " evaluates no light, and without EXR output nothing but depth or elevation per hit (at one sample, traced straight into the film)",
             _ => " evaluates no light",
         }
     );

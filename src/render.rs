@@ -389,7 +389,12 @@ impl<'a> Renderer<'a> {
     ) -> (f32, f32) {
         let [rx0, ry0, rx1, ry1] = region;
         let image = &self.scene.image;
-        let lean = self.scene.shading.mode == Mode::Depth && !self.layers && image.samples == 1;
+        // One sample per pixel without layers: depth shading, and lighting without
+        // textures, write straight into the film.
+        let lean = !self.layers && image.samples == 1;
+        let untextured = self.scene.materials.iter().all(|m| m.texture.is_none());
+        let lean_depth = lean && self.scene.shading.mode == Mode::Depth;
+        let lean_lit = lean && untextured && self.scene.shading.mode == Mode::Lit;
         film.bands(TILE as usize)
             .into_par_iter()
             .enumerate()
@@ -403,9 +408,11 @@ impl<'a> Renderer<'a> {
                             break;
                         }
                         let rect = [x0, y0, (x0 + TILE).min(rx1), (y0 + TILE).min(ry1)];
-                        if lean {
+                        if lean_depth {
                             let tile_span = self.depth_tile::<R>(rect, block, &mut band, rx0, ramp);
                             span = union(span, tile_span);
+                        } else if lean_lit {
+                            self.lit_tile::<R>(rect, block, &mut band, rx0);
                         } else {
                             let ramp = ramp.expect("a ramp: only lean depth colours later");
                             self.render_tile::<R>(rect, block, tile);
@@ -698,21 +705,17 @@ impl<'a> Renderer<'a> {
         }
     }
 
-    /// Depth shading without layers at one sample per pixel (its centre): traces the tile
-    /// `rect` (of a region starting at column `rx0`) block by block and writes each pixel's
-    /// depth (`+inf` for a miss) straight into `band`, with its colour by `ramp`, or
-    /// without a ramp its `q` (NaN for a miss) into the band's `quantity`. No tile buffers,
-    /// no per-sample bookkeeping. Returns the span of `q` over the hits.
-    fn depth_tile<'s, R: Trace>(
+    /// Traces the tile `rect` at one sample per pixel (its centre), block by block, and
+    /// gives `row` each row of a block: its rays, their hits and the index in `band` of
+    /// its first pixel (`band`'s rows start at `rect`'s top, its columns at `rx0`).
+    fn trace_centres<'s, R: Trace>(
         &'s self,
         rect: [u32; 4],
         block: &mut Block<'s, R>,
-        band: &mut Band,
-        rx0: u32,
-        ramp: Option<&Ramp>,
-    ) -> (f32, f32) {
+        (width, rx0): (usize, u32),
+        mut row: impl FnMut(&[R::Ray], &[Option<Hit<R>>], usize),
+    ) {
         let [x0, y0, x1, y1] = rect;
-        let mut span = NO_SPAN;
         let Block { rays, hits, at, .. } = block;
         for by in (y0..y1).step_by(BLOCK as usize) {
             for bx in (x0..x1).step_by(BLOCK as usize) {
@@ -727,25 +730,116 @@ impl<'a> Renderer<'a> {
                 R::hits(self, rays, hits);
                 let traced = rays.chunks(xs.len()).zip(hits.chunks(xs.len()));
                 for (y, (rays, hits)) in ys.zip(traced) {
-                    let row = (y - y0) as usize * band.width + (bx - rx0) as usize;
-                    for ((ray, hit), i) in rays.iter().zip(hits).zip(row..) {
-                        let (q, depth) = match hit {
-                            Some(hit) => self.depth_quantity(R::point(self, hit, ray)),
-                            None => (f32::NAN, f32::INFINITY),
-                        };
-                        if hit.is_some() {
-                            span = union(span, (q, q));
-                        }
-                        band.depth[i] = depth;
-                        match ramp {
-                            Some(ramp) => band.color[i] = self.depth_color(q, ramp),
-                            None => band.quantity[i] = q,
-                        }
-                    }
+                    row(rays, hits, (y - y0) as usize * width + (bx - rx0) as usize);
                 }
             }
         }
+    }
+
+    /// Depth shading without layers at one sample per pixel: traces the tile `rect` ([`Renderer::trace_centres`]) and writes each pixel's
+    /// depth (`+inf` for a miss) straight into `band`, with its colour by `ramp`, or
+    /// without a ramp its `q` (NaN for a miss) into the band's `quantity`. No tile buffers,
+    /// no per-sample bookkeeping. Returns the span of `q` over the hits.
+    fn depth_tile<'s, R: Trace>(
+        &'s self,
+        rect: [u32; 4],
+        block: &mut Block<'s, R>,
+        band: &mut Band,
+        rx0: u32,
+        ramp: Option<&Ramp>,
+    ) -> (f32, f32) {
+        let mut span = NO_SPAN;
+        self.trace_centres(rect, block, (band.width, rx0), |rays, hits, row| {
+            for ((ray, hit), i) in rays.iter().zip(hits).zip(row..) {
+                let (q, depth) = match hit {
+                    Some(hit) => self.depth_quantity(R::point(self, hit, ray)),
+                    None => (f32::NAN, f32::INFINITY),
+                };
+                if hit.is_some() {
+                    span = union(span, (q, q));
+                }
+                band.depth[i] = depth;
+                match ramp {
+                    Some(ramp) => band.color[i] = self.depth_color(q, ramp),
+                    None => band.quantity[i] = q,
+                }
+            }
+        });
         span
+    }
+
+    /// `lit` at one sample per pixel without layers or textures: traces the tile `rect`
+    /// ([`Renderer::trace_centres`]), lights its hits eight at a time
+    /// ([`Lights::shade_eight_total`], the colour alone) and writes each pixel's colour and
+    /// depth straight into `band`: what [`Renderer::sample`] resolves to, bit for bit,
+    /// without the terms apart, tile buffers or per-sample bookkeeping.
+    fn lit_tile<'s, R: Trace>(
+        &'s self,
+        rect: [u32; 4],
+        block: &mut Block<'s, R>,
+        band: &mut Band,
+        rx0: u32,
+    ) {
+        let background = Sample {
+            color: self.scene.image.background,
+            hit: None,
+        }
+        .resolve();
+        let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+        let mut eight = Eight::<R>::default();
+        self.trace_centres(rect, block, (band.width, rx0), |rays, hits, row| {
+            for ((ray, hit), i) in rays.iter().zip(hits).zip(row..) {
+                let Some(hit) = hit else {
+                    (band.color[i], band.depth[i]) = background;
+                    continue;
+                };
+                let (org, dir) = R::ends(ray);
+                let sp = self.accel.surface(hit, org, dir, tris, spheres);
+                let (n, material) = self.lighting_input(&sp);
+                let k = eight.len;
+                (eight.p[k], eight.n[k], eight.pixel[k]) = (sp.p, n, i);
+                eight.materials[k] = material;
+                eight.len += 1;
+                if eight.len == 8 {
+                    self.light_eight(&mut eight, band);
+                }
+            }
+        });
+        if eight.len > 0 {
+            self.light_eight(&mut eight, band);
+        }
+    }
+
+    /// Lights the hits waiting in `eight` (one to eight; lanes beyond them repeat the last)
+    /// and writes each one's colour and depth to its pixel of `band`; empties `eight`.
+    #[inline(never)]
+    fn light_eight<R: Trace>(&self, eight: &mut Eight<R>, band: &mut Band) {
+        let prepared = R::shading(self);
+        let k = eight.len;
+        for l in k..8 {
+            (eight.p[l], eight.n[l]) = (eight.p[k - 1], eight.n[k - 1]);
+            eight.materials[l] = eight.materials[k - 1];
+        }
+        let m = &eight.materials;
+        let materials = [&m[0], &m[1], &m[2], &m[3], &m[4], &m[5], &m[6], &m[7]];
+        let lights = &prepared.lights;
+        let total = lights.shade_eight_total(eight.p, eight.n, materials, &prepared.model);
+        let forward = R::V3::of(self.camera.forward.to_array());
+        let lanes = m.iter().zip(eight.p).zip(eight.pixel).take(k);
+        for (l, ((material, p), i)) in lanes.enumerate() {
+            let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
+            let depth = p.dot(forward).abs().wide();
+            let rgb = self.depth_cue(f32s::<R>(rgb), || p.length().wide(), depth);
+            let s = Sample {
+                color: [rgb.x, rgb.y, rgb.z, material.alpha.wide() as f32],
+                hit: Some(SampleHit {
+                    depth: depth as f32,
+                    ..SampleHit::default()
+                }),
+            };
+            (band.color[i], band.depth[i]) = s.resolve();
+        }
+        eight.len = 0;
     }
 
     /// Depth shading without layers: each hit's quantity and depth, nothing else.
@@ -824,16 +918,13 @@ impl<'a> Renderer<'a> {
         traced: impl Iterator<Item = (TracedRay<'t, R>, (&'t SampleAt<'t>, &'t Vec2))>,
         mut sums: Sums,
     ) {
-        // Eight at a time where only the colour is kept (`light_colors`), else four.
-        let colors_only = !sums.resolved.is_empty() && self.scene.shading.mode == Mode::Lit;
-        let size = if colors_only { 8 } else { 4 };
-        let mut waiting: [Option<Waiting<R>>; 8] = [None; 8];
+        let mut waiting: [Option<Waiting<R>>; 4] = [None; 4];
         let mut k = 0;
         let one_sample = self.scene.image.samples == 1;
         for ((ray, hit), (&([i, _], quadrant, view), &at)) in traced {
             let next_pixel = waiting[0].as_ref().is_some_and(|w| w.pixel != i as usize);
             if k > 0 && !one_sample && next_pixel {
-                self.light_waiting(&waiting[..k], colors_only, &mut sums);
+                self.light_four(&waiting[..k], &mut sums);
                 k = 0;
             }
             let Some(hit) = hit else {
@@ -849,77 +940,13 @@ impl<'a> Renderer<'a> {
                 seen: (at, quadrant, view),
             });
             k += 1;
-            if k == size {
-                self.light_waiting(&waiting[..k], colors_only, &mut sums);
+            if k == 4 {
+                self.light_four(&waiting[..k], &mut sums);
                 k = 0;
             }
         }
         if k > 0 {
-            self.light_waiting(&waiting[..k], colors_only, &mut sums);
-        }
-    }
-
-    /// Lights the `waiting` hits (one to eight) together and adds each to its pixel: only
-    /// their colours ([`Renderer::light_colors`]) where `colors_only` (`lit` mode, one
-    /// sample per pixel, no layers) and no texture is seen, else four at a time
-    /// ([`Renderer::light_four`]).
-    fn light_waiting<R: Trace>(
-        &self,
-        waiting: &[Option<Waiting<R>>],
-        colors_only: bool,
-        sums: &mut Sums,
-    ) {
-        let texture = |h: &Waiting<R>| self.scene.materials[h.sp.material as usize].texture;
-        let untextured = || {
-            let mut hits = waiting.iter().flatten();
-            hits.all(|h| h.sp.uv.is_none() || texture(h).is_none())
-        };
-        if colors_only && untextured() {
-            return self.light_colors(waiting, sums);
-        }
-        for four in waiting.chunks(4) {
-            self.light_four(four, sums);
-        }
-    }
-
-    /// The colours of one to eight `waiting` hits, lit together, each resolved into its
-    /// pixel: what [`Renderer::sample`] would resolve to, without the terms apart.
-    fn light_colors<R: Trace>(&self, waiting: &[Option<Waiting<R>>], sums: &mut Sums) {
-        let prepared = R::shading(self);
-        let sp = |i: usize| lane_surface(waiting, i);
-        // Written out: arrays made by `map` or `from_fn` here stayed calls.
-        let input = |i: usize| self.lighting_input(sp(i));
-        let inputs = [
-            input(0),
-            input(1),
-            input(2),
-            input(3),
-            input(4),
-            input(5),
-            input(6),
-            input(7),
-        ];
-        let p = |i: usize| sp(i).p;
-        let p = [p(0), p(1), p(2), p(3), p(4), p(5), p(6), p(7)];
-        let n = |i: usize| inputs[i].0;
-        let n = [n(0), n(1), n(2), n(3), n(4), n(5), n(6), n(7)];
-        let m = |i: usize| &inputs[i].1;
-        let materials = [m(0), m(1), m(2), m(3), m(4), m(5), m(6), m(7)];
-        let lights = &prepared.lights;
-        let total = lights.shade_eight_total(p, n, materials, &prepared.model);
-        let forward = R::V3::of(self.camera.forward.to_array());
-        for ((l, h), m) in waiting.iter().flatten().enumerate().zip(materials) {
-            let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
-            let depth = h.sp.p.dot(forward).abs().wide();
-            let rgb = self.depth_cue(f32s::<R>(rgb), || h.sp.p.length().wide(), depth);
-            let s = Sample {
-                color: [rgb.x, rgb.y, rgb.z, m.alpha.wide() as f32],
-                hit: Some(SampleHit {
-                    depth: depth as f32,
-                    ..SampleHit::default()
-                }),
-            };
-            sums.resolved[h.pixel] = s.resolve();
+            self.light_four(&waiting[..k], &mut sums);
         }
     }
 
@@ -1210,6 +1237,37 @@ struct Waiting<'a, R: Real> {
     sp: SurfacePoint<R>,
     ends: (R::V3, R::V3),
     seen: (Vec2, usize, &'a Camera),
+}
+
+/// Up to eight hits waiting to be lit together in [`Renderer::lit_tile`]: each one's point,
+/// normal of the side seen, material (vertex colours applied) and pixel in the band.
+struct Eight<R: Real> {
+    p: [R::V3; 8],
+    n: [R::V3; 8],
+    materials: [Material<R>; 8],
+    pixel: [usize; 8],
+    len: usize,
+}
+
+impl<R: Real> Default for Eight<R> {
+    fn default() -> Self {
+        let (zero, none) = (R::V3::ZERO, R::zero());
+        let material = Material {
+            emission: zero,
+            ambient: zero,
+            diffuse: zero,
+            alpha: none,
+            specular: zero,
+            shininess: none,
+        };
+        Eight {
+            p: [zero; 8],
+            n: [zero; 8],
+            materials: [material; 8],
+            pixel: [0; 8],
+            len: 0,
+        }
+    }
 }
 
 /// A traced sample: its ray and closest hit.
