@@ -389,12 +389,14 @@ impl<'a> Renderer<'a> {
     ) -> (f32, f32) {
         let [rx0, ry0, rx1, ry1] = region;
         let image = &self.scene.image;
-        // One sample per pixel without layers: depth shading, and lighting without
-        // textures, write straight into the film.
+        // One sample per pixel without layers: every mode but textured lighting and the
+        // components writes straight into the film.
         let lean = !self.layers && image.samples == 1;
         let untextured = self.scene.materials.iter().all(|m| m.texture.is_none());
-        let lean_depth = lean && self.scene.shading.mode == Mode::Depth;
-        let lean_lit = lean && untextured && self.scene.shading.mode == Mode::Lit;
+        let mode = self.scene.shading.mode;
+        let lean_depth = lean && mode == Mode::Depth;
+        let lean_lit = lean && untextured && mode == Mode::Lit;
+        let lean_other = lean && !matches!(mode, Mode::Depth | Mode::Lit | Mode::Components);
         film.bands(TILE as usize)
             .into_par_iter()
             .enumerate()
@@ -413,6 +415,8 @@ impl<'a> Renderer<'a> {
                             span = union(span, tile_span);
                         } else if lean_lit {
                             self.lit_tile::<R>(rect, block, &mut band, rx0);
+                        } else if lean_other {
+                            self.sample_tile::<R>(rect, block, &mut band, rx0);
                         } else {
                             let ramp = ramp.expect("a ramp: only lean depth colours later");
                             self.render_tile::<R>(rect, block, tile);
@@ -706,14 +710,15 @@ impl<'a> Renderer<'a> {
     }
 
     /// Traces the tile `rect` at one sample per pixel (its centre), block by block, and
-    /// gives `row` each row of a block: its rays, their hits and the index in `band` of
-    /// its first pixel (`band`'s rows start at `rect`'s top, its columns at `rx0`).
+    /// gives `row` each row of a block: its rays, their hits, their image positions and
+    /// the index in `band` of its first pixel (`band`'s rows start at `rect`'s top, its
+    /// columns at `rx0`).
     fn trace_centres<'s, R: Trace>(
         &'s self,
         rect: [u32; 4],
         block: &mut Block<'s, R>,
         (width, rx0): (usize, u32),
-        mut row: impl FnMut(&[R::Ray], &[Option<Hit<R>>], usize),
+        mut row: impl FnMut(&[R::Ray], &[Option<Hit<R>>], &[Vec2], usize),
     ) {
         let [x0, y0, x1, y1] = rect;
         let Block { rays, hits, at, .. } = block;
@@ -728,9 +733,18 @@ impl<'a> Renderer<'a> {
                 R::rays(&self.camera, at, rays);
                 hits.resize(rays.len(), None);
                 R::hits(self, rays, hits);
-                let traced = rays.chunks(xs.len()).zip(hits.chunks(xs.len()));
-                for (y, (rays, hits)) in ys.zip(traced) {
-                    row(rays, hits, (y - y0) as usize * width + (bx - rx0) as usize);
+                let cols = xs.len();
+                let traced = rays
+                    .chunks(cols)
+                    .zip(hits.chunks(cols))
+                    .zip(at.chunks(cols));
+                for (y, ((rays, hits), at)) in ys.zip(traced) {
+                    row(
+                        rays,
+                        hits,
+                        at,
+                        (y - y0) as usize * width + (bx - rx0) as usize,
+                    );
                 }
             }
         }
@@ -749,7 +763,7 @@ impl<'a> Renderer<'a> {
         ramp: Option<&Ramp>,
     ) -> (f32, f32) {
         let mut span = NO_SPAN;
-        self.trace_centres(rect, block, (band.width, rx0), |rays, hits, row| {
+        self.trace_centres(rect, block, (band.width, rx0), |rays, hits, _, row| {
             for ((ray, hit), i) in rays.iter().zip(hits).zip(row..) {
                 let (q, depth) = match hit {
                     Some(hit) => self.depth_quantity(R::point(self, hit, ray)),
@@ -787,7 +801,7 @@ impl<'a> Renderer<'a> {
         .resolve();
         let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
         let mut eight = Eight::<R>::default();
-        self.trace_centres(rect, block, (band.width, rx0), |rays, hits, row| {
+        self.trace_centres(rect, block, (band.width, rx0), |rays, hits, _, row| {
             for ((ray, hit), i) in rays.iter().zip(hits).zip(row..) {
                 let Some(hit) = hit else {
                     (band.color[i], band.depth[i]) = background;
@@ -808,6 +822,37 @@ impl<'a> Renderer<'a> {
         if eight.len > 0 {
             self.light_eight(&mut eight, band);
         }
+    }
+
+    /// `unlit`, `normals`, `primid` and `wireframe` at one sample per pixel without layers:
+    /// traces the tile `rect` ([`Renderer::trace_centres`]) and writes each pixel's colour
+    /// and depth ([`Renderer::sample`], resolved) straight into `band`.
+    fn sample_tile<'s, R: Trace>(
+        &'s self,
+        rect: [u32; 4],
+        block: &mut Block<'s, R>,
+        band: &mut Band,
+        rx0: u32,
+    ) {
+        let background = Sample {
+            color: self.scene.image.background,
+            hit: None,
+        }
+        .resolve();
+        let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+        self.trace_centres(rect, block, (band.width, rx0), |rays, hits, at, row| {
+            for (((ray, hit), &at), i) in rays.iter().zip(hits).zip(at).zip(row..) {
+                (band.color[i], band.depth[i]) = match hit {
+                    None => background,
+                    Some(hit) => {
+                        let (org, dir) = R::ends(ray);
+                        let sp = self.accel.surface(hit, org, dir, tris, spheres);
+                        let seen = (at, 3, &self.camera);
+                        self.sample(&sp, org, dir, seen, None).resolve()
+                    }
+                };
+            }
+        });
     }
 
     /// Lights the hits waiting in `eight` (one to eight; lanes beyond them repeat the last)
