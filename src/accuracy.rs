@@ -2,7 +2,7 @@
 //! met a different primitive in the two precisions (a ray within rounding of an edge or a
 //! silhouette) told apart from the others.
 
-use crate::camera::sample_offset;
+use crate::camera::SamplePattern;
 use crate::compare::compare;
 use crate::render::{Precision, Renderer};
 use crate::scene::Scene;
@@ -49,9 +49,10 @@ pub fn f32_against_f64(scene: &Scene, tol: f64) -> PrecisionError {
         .find(|l| l.layer == "RGBA")
         .expect("compare measures RGBA");
     let (w, spp) = (scene.image.width, scene.image.samples);
+    let pattern = SamplePattern::new(spp);
     let same_prims = |x: u32, y: u32| {
         (0..spp).all(|k| {
-            let o = sample_offset(x, y, k, spp);
+            let o = pattern.offset(x, y, k);
             let prim = |r: &Renderer| r.surface_at(x, y, o).map(|s| s.prim_id);
             prim(&r32) == prim(&r64)
         })

@@ -183,43 +183,121 @@ impl Camera {
     }
 }
 
-/// Sample `k` of `n` in pixel `(i, j)`: an offset in `[0, 1)^2` within the pixel. One sample
-/// is the centre; more follow correlated multi-jittered sampling (Kensler, "Correlated
-/// Multi-Jittered Sampling", Pixar 2013), stratified in 2-D and in each axis, seeded by the
-/// pixel, so every run and every thread count gives the same pattern.
-#[inline]
-#[must_use]
-pub fn sample_offset(i: u32, j: u32, k: u32, n: u32) -> Vec2 {
-    if n == 1 {
-        Vec2::splat(0.5)
-    } else {
-        jittered(i, j, k, n)
+/// The sample pattern of `n` samples per pixel: sample `k` of pixel `(i, j)` is an offset
+/// in `[0, 1)^2` within the pixel. One sample is the centre; more follow correlated
+/// multi-jittered sampling (Kensler, "Correlated Multi-Jittered Sampling", Pixar 2013),
+/// stratified in 2-D and in each axis, seeded by the pixel, so every run and every thread
+/// count gives the same pattern. What depends on `n` alone is computed once.
+#[derive(Clone, Copy, Debug)]
+pub struct SamplePattern {
+    /// Samples, columns `floor(sqrt(n))` and rows `ceil(n / columns)`, each with the mask
+    /// of its bit length that the permutation walks within.
+    n: Side,
+    m: Side,
+    rows: Side,
+}
+
+/// A length `l >= 1` and `next_power_of_two(l) - 1`.
+#[derive(Clone, Copy, Debug)]
+struct Side {
+    l: u32,
+    w: u32,
+}
+
+impl Side {
+    fn new(l: u32) -> Side {
+        Side {
+            l,
+            w: l.next_power_of_two() - 1,
+        }
     }
 }
 
-/// [`sample_offset`] for `n > 1`.
-fn jittered(i: u32, j: u32, k: u32, n: u32) -> Vec2 {
-    let seed = i.wrapping_mul(0x9e37_79b9) ^ j.wrapping_mul(0x85eb_ca6b) ^ 0x27d4_eb2d;
-    let m = ((n as f32).sqrt() as u32).max(1); // columns
-    let rows = n.div_ceil(m);
-    let s = permute(k, n, seed.wrapping_mul(0x51633e2d));
-    let sx = permute(s % m, m, seed.wrapping_mul(0x68bc21eb));
-    let sy = permute(s / m, rows, seed.wrapping_mul(0x02e5be93));
-    let jx = rand_float(s, seed.wrapping_mul(0x967a889b));
-    let jy = rand_float(s, seed.wrapping_mul(0x368cc8b7));
-    let x = (sx as f32 + (sy as f32 + jx) / rows as f32) / m as f32;
-    let y = (s as f32 / m as f32).floor() + (sx as f32 + jy) / m as f32;
-    Vec2::new(x.min(0.999_999_9), (y / rows as f32).min(0.999_999_9))
+/// Most columns or rows of a pattern (4096 samples per pixel at most: 64 columns of 64).
+const MAX_SIDE: usize = 66;
+
+impl SamplePattern {
+    /// The pattern of `n` samples per pixel, `1 <= n <= 4096`.
+    #[must_use]
+    pub fn new(n: u32) -> SamplePattern {
+        let m = ((n as f32).sqrt() as u32).max(1);
+        SamplePattern {
+            n: Side::new(n),
+            m: Side::new(m),
+            rows: Side::new(n.div_ceil(m)),
+        }
+    }
+
+    /// Sample `k` (`< n`) of pixel `(i, j)`.
+    #[must_use]
+    pub fn offset(&self, i: u32, j: u32, k: u32) -> Vec2 {
+        if self.n.l == 1 {
+            return Vec2::splat(0.5);
+        }
+        let seed = seed(i, j);
+        let s = permute(k, self.n, seed.wrapping_mul(0x51633e2d));
+        let (column, row) = self.stratum(s);
+        let sx = permute(column, self.m, seed.wrapping_mul(0x68bc21eb));
+        let sy = permute(row, self.rows, seed.wrapping_mul(0x02e5be93));
+        self.place(s, sx, sy, seed)
+    }
+
+    /// Every sample of pixel `(i, j)`, `k = 0..n` in turn, given to `emit`: each
+    /// [`SamplePattern::offset`], with the permutations of the columns and of the rows
+    /// computed once per pixel instead of once per sample.
+    #[inline]
+    pub fn pixel(&self, i: u32, j: u32, mut emit: impl FnMut(Vec2)) {
+        if self.n.l == 1 {
+            return emit(Vec2::splat(0.5));
+        }
+        let seed = seed(i, j);
+        let (mut columns, mut rows) = ([0; MAX_SIDE], [0; MAX_SIDE]);
+        for (c, x) in (0..self.m.l).zip(&mut columns) {
+            *x = permute(c, self.m, seed.wrapping_mul(0x68bc21eb));
+        }
+        for (r, y) in (0..self.rows.l).zip(&mut rows) {
+            *y = permute(r, self.rows, seed.wrapping_mul(0x02e5be93));
+        }
+        for k in 0..self.n.l {
+            let s = permute(k, self.n, seed.wrapping_mul(0x51633e2d));
+            let (column, row) = self.stratum(s);
+            emit(self.place(s, columns[column as usize], rows[row as usize], seed));
+        }
+    }
+
+    /// The column and row of stratum `s`.
+    #[inline(always)]
+    fn stratum(&self, s: u32) -> (u32, u32) {
+        let m = self.m.l;
+        if m.is_power_of_two() {
+            (s & (m - 1), s >> m.trailing_zeros())
+        } else {
+            (s % m, s / m)
+        }
+    }
+
+    /// The offset of stratum `s`, permuted to column `sx` and row `sy`, jittered.
+    #[inline(always)]
+    fn place(&self, s: u32, sx: u32, sy: u32, seed: u32) -> Vec2 {
+        let jx = rand_float(s, seed.wrapping_mul(0x967a889b));
+        let jy = rand_float(s, seed.wrapping_mul(0x368cc8b7));
+        let (m, rows) = (self.m.l as f32, self.rows.l as f32);
+        let x = (sx as f32 + (sy as f32 + jx) / rows) / m;
+        let y = (s as f32 / m).floor() + (sx as f32 + jy) / m;
+        Vec2::new(x.min(0.999_999_9), (y / rows).min(0.999_999_9))
+    }
 }
 
-/// Kensler's hash permutation of `0..l`.
-fn permute(mut i: u32, l: u32, p: u32) -> u32 {
-    let mut w = l.wrapping_sub(1);
-    w |= w >> 1;
-    w |= w >> 2;
-    w |= w >> 4;
-    w |= w >> 8;
-    w |= w >> 16;
+/// The hash seed of pixel `(i, j)`.
+#[inline(always)]
+fn seed(i: u32, j: u32) -> u32 {
+    i.wrapping_mul(0x9e37_79b9) ^ j.wrapping_mul(0x85eb_ca6b) ^ 0x27d4_eb2d
+}
+
+/// Kensler's hash permutation of `0..l` (`side.l`; `side.w` its mask).
+#[inline(always)]
+fn permute(mut i: u32, side: Side, p: u32) -> u32 {
+    let (l, w) = (side.l, side.w);
     loop {
         i ^= p;
         i = i.wrapping_mul(0xe170893d);
@@ -243,7 +321,14 @@ fn permute(mut i: u32, l: u32, p: u32) -> u32 {
             break;
         }
     }
-    (i.wrapping_add(p)) % l
+    // A power of two's remainder by its mask: the same value without a division (the
+    // sample counts users pick, 4, 16, 64, are powers of two, and so are their sides).
+    let i = i.wrapping_add(p);
+    if l.is_power_of_two() {
+        i & w
+    } else {
+        i % l
+    }
 }
 
 /// Kensler's hash to a float in `[0, 1)`.
@@ -270,14 +355,29 @@ mod tests {
         for n in [2, 4, 9, 16, 64] {
             let mut xs = vec![0; n as usize];
             let mut ys = vec![0; n as usize];
+            let pattern = SamplePattern::new(n);
             for k in 0..n {
-                let o = sample_offset(3, 7, k, n);
+                let o = pattern.offset(3, 7, k);
                 assert!((0.0..1.0).contains(&o.x) && (0.0..1.0).contains(&o.y));
                 xs[(o.x * n as f32) as usize] += 1;
                 ys[(o.y * n as f32) as usize] += 1;
             }
             assert!(xs.iter().all(|&c| c == 1), "n={n}: x strata {xs:?}");
             assert!(ys.iter().all(|&c| c == 1), "n={n}: y strata {ys:?}");
+        }
+    }
+
+    /// A pixel's samples made together are its samples made one by one, bit for bit.
+    #[test]
+    fn a_pixels_samples_together_are_its_samples_one_by_one() {
+        for n in [1, 2, 3, 4, 5, 9, 16, 17, 64, 100, 4095, 4096] {
+            let pattern = SamplePattern::new(n);
+            for (i, j) in [(0, 0), (3, 7), (1919, 1079), (u32::MAX, 12345)] {
+                let mut got = Vec::new();
+                pattern.pixel(i, j, |o| got.push(o));
+                let want: Vec<Vec2> = (0..n).map(|k| pattern.offset(i, j, k)).collect();
+                assert_eq!(got, want, "n={n}, pixel ({i}, {j})");
+            }
         }
     }
 

@@ -8,7 +8,7 @@ use glam::{DVec2, DVec3, Vec2, Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use crate::camera::{sample_offset, Camera, Projection};
+use crate::camera::{Camera, Projection, SamplePattern};
 use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::{Accel, BvhPreset, Hit, SurfacePoint};
 use crate::modes::{DepthQuantity, FogDistance, Ramp};
@@ -522,7 +522,7 @@ impl<'a> Renderer<'a> {
     }
 
     /// The surface point (world space) that the ray through `offset` (in `[0, 1)^2`, e.g.
-    /// a [`sample_offset`]) within pixel `(x, y)` meets, traced in this renderer's
+    /// a [`SamplePattern::offset`]) within pixel `(x, y)` meets, traced in this renderer's
     /// precision. `None` for a miss.
     #[must_use]
     pub fn surface_at(&self, x: u32, y: u32, offset: Vec2) -> Option<SurfacePoint<f64>> {
@@ -643,6 +643,7 @@ impl<'a> Renderer<'a> {
             hits,
             at,
         } = block;
+        let pattern = SamplePattern::new(spp as u32);
         for by in (y0..y1).step_by(BLOCK as usize) {
             for bx in (x0..x1).step_by(BLOCK as usize) {
                 // Every sample of a block of pixels, traced together, then shaded.
@@ -657,7 +658,7 @@ impl<'a> Renderer<'a> {
                         // per sample: 10 instructions per sample fewer, callgrind, 960x540
                         // terrain depth).
                         let (view, quadrant, ..) = self.view_of(bx, y);
-                        let sample = |x| Vec2::new(x as f32, y as f32) + sample_offset(x, y, 0, 1);
+                        let sample = |x| Vec2::new(x as f32, y as f32) + pattern.offset(x, y, 0);
                         at.extend(xs.clone().map(sample));
                         samples.extend(xs.map(|x| ([i(x) as u32; 2], quadrant, view)));
                         continue;
@@ -665,10 +666,12 @@ impl<'a> Renderer<'a> {
                     for x in xs {
                         let (view, quadrant, px, py) = self.view_of(x, y);
                         let (i, corner) = (i(x), Vec2::new(px as f32, py as f32));
-                        for k in 0..spp {
-                            at.push(corner + sample_offset(x, y, k as u32, spp as u32));
+                        let mut k = 0;
+                        pattern.pixel(x, y, |offset| {
+                            at.push(corner + offset);
                             samples.push(([i, i * spp + k].map(|n| n as u32), quadrant, view));
-                        }
+                            k += 1;
+                        });
                     }
                 }
                 if mode == Mode::Components {
