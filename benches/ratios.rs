@@ -1,0 +1,150 @@
+//! The speed targets as ratios measured side by side: each frame alternates with its
+//! baseline (bare traversal of the same camera rays, or another mode's frame) `ROUNDS`
+//! times, so both see the same machine at the same moments, and the fastest of each is
+//! compared (on a shared, noisy machine the minimum is the least disturbed measurement; the
+//! medians are printed beside). 1080p, one sample per pixel, no EXR layers, into a reused
+//! film, all threads unless stated; the scenes are those of the `frame` bench.
+//!
+//! `cargo bench --bench ratios` (`RAYLIT_BENCH_QUICK=1`: 480x270, 3 rounds).
+
+use std::time::Instant;
+
+use raylit::{Precision, Renderer, Scene};
+
+mod scenes;
+// Shared with the criterion benches, whose settings (`config`) this one does not use.
+#[allow(dead_code)]
+mod support;
+use scenes::{bunny, name, size, sphere, terrain, traversal};
+use support::quick;
+
+/// A frame of `renderer` into a reused film.
+fn frame<'a>(renderer: &'a Renderer) -> impl FnMut() + 'a {
+    let mut film = renderer.render(&|_| {});
+    move || renderer.render_into(&mut film, &|_| {})
+}
+
+/// Bare traversal of `scene`'s camera rays on `renderer`'s BVH.
+fn bare<'a>(renderer: &'a Renderer, scene: &'a Scene) -> impl FnMut() + 'a {
+    let size = (scene.image.width, scene.image.height);
+    move || {
+        std::hint::black_box(traversal(renderer, scene, size));
+    }
+}
+
+/// Seconds of each run of `f`, `rounds` of them, alternating with `g`'s.
+fn side_by_side(rounds: usize, mut f: impl FnMut(), mut g: impl FnMut()) -> [Vec<f64>; 2] {
+    let time = |h: &mut dyn FnMut()| {
+        let started = Instant::now();
+        h();
+        started.elapsed().as_secs_f64()
+    };
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..rounds {
+        a.push(time(&mut f));
+        b.push(time(&mut g));
+    }
+    [a, b]
+}
+
+/// The renderer for PNG output: no EXR layers.
+fn lean(scene: &Scene) -> Renderer<'_> {
+    Renderer::new(scene, None, Precision::F32).with_layers(false)
+}
+
+fn min(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// One row: `what` over `over`, both timed side by side, against the issue's `target` for
+/// the ratio of the minima, if it sets one.
+fn row(what: &str, over: &str, target: Option<f64>, [a, b]: &[Vec<f64>; 2]) {
+    let ratio = min(a) / min(b);
+    let (target, verdict) = match target {
+        // The targets are for 1080p frames: a quick run's are not judged.
+        Some(t) if !quick() => (format!("<={t}"), if ratio <= t { "met" } else { "not met" }),
+        _ => ("-".to_string(), ""),
+    };
+    println!(
+        "{what:<34} {over:<22} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {ratio:>7.3} {:>7.3} {target:>6} {verdict}",
+        1e3 * min(a),
+        1e3 * median(a),
+        1e3 * min(b),
+        1e3 * median(b),
+        median(a) / median(b),
+    );
+}
+
+fn main() {
+    let size = size();
+    let rounds = if quick() { 3 } else { 15 };
+    println!(
+        "ratios {}x{}, {rounds} rounds side by side, {} threads; ms: min, median of each",
+        size.0,
+        size.1,
+        rayon::current_num_threads()
+    );
+    println!(
+        "{:<34} {:<22} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>6}",
+        "frame", "over", "min", "median", "min", "median", "ratio", "median", "target"
+    );
+
+    if let Some(scene) = terrain(size) {
+        let r = lean(&scene);
+        let t = side_by_side(rounds, frame(&r), bare(&r, &scene));
+        row("terrain depth", "traversal", Some(1.1), &t);
+    }
+
+    let depth = bunny("depth", size, 0);
+    let depth_r = lean(&depth);
+    for extra in [0, 28] {
+        let scene = bunny("lit", size, extra);
+        let r = lean(&scene);
+        let lit = format!("bunny {}", name("lit", &scene));
+        if extra == 0 {
+            let t = side_by_side(rounds, frame(&r), frame(&depth_r));
+            row(&lit, "bunny depth", Some(1.25), &t);
+        } else {
+            let t = side_by_side(rounds, frame(&r), bare(&depth_r, &depth));
+            row(&lit, "traversal", Some(2.0), &t);
+        }
+    }
+    let t = side_by_side(rounds, frame(&depth_r), bare(&depth_r, &depth));
+    row("bunny depth", "traversal", None, &t);
+    let unlit = bunny("unlit", size, 0);
+    let unlit_r = lean(&unlit);
+    let t = side_by_side(rounds, frame(&unlit_r), bare(&unlit_r, &unlit));
+    row("bunny unlit", "traversal", None, &t);
+
+    // The sphere on 2 threads: frames per second against the 25 of the target (a frame
+    // of at most 40 ms), over its traversal for the overhead.
+    let scene = sphere(size);
+    let r = lean(&scene);
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a thread pool");
+    let t = two.install(|| side_by_side(rounds, frame(&r), bare(&r, &scene)));
+    row(
+        "sphere80k lit (4 lights), 2 thr.",
+        "traversal, 2 threads",
+        None,
+        &t,
+    );
+    let fps = 1.0 / min(&t[0]);
+    println!(
+        "sphere80k lit (4 lights), 2 threads: {fps:.1} frames/s (median {:.1}){}",
+        1.0 / median(&t[0]),
+        match (quick(), fps >= 25.0) {
+            (true, _) => "",
+            (false, true) => "; target >= 25: met",
+            (false, false) => "; target >= 25: not met",
+        }
+    );
+}
