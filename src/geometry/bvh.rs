@@ -101,6 +101,9 @@ pub struct Accel {
     /// Per leaf slot, a triangle's unit geometric normal as [`Accel::surface`] computes it
     /// in f32 (zero for spheres and unused slots).
     normals: Vec<Vec3>,
+    /// The mesh's vertex normals rounded to f32, as [`Accel::surface`] reads them in f32
+    /// (half the bytes of the f64 ones, no conversion per hit).
+    vertex_normals: Vec<Vec3>,
     origin: DVec3,
     face_count: u32,
     triangles: usize,
@@ -190,6 +193,7 @@ impl Accel {
             bvh,
             leaves,
             normals,
+            vertex_normals: tris.normals.iter().map(|n| n.as_vec3()).collect(),
             origin,
             face_count: tris.faces.len() as u32,
             triangles: triangles.len(),
@@ -214,7 +218,7 @@ impl Accel {
         let bytes = self.bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
             + self.bvh4.bytes()
             + self.leaves.bytes()
-            + self.normals.len() * std::mem::size_of::<Vec3>();
+            + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
 
@@ -570,8 +574,16 @@ impl Accel {
                 let p = a * b0 + b * b1 + c * b2;
                 let w = [b0, b1, b2];
                 let n = if face.n[0] != NONE {
+                    let corner = |k: usize| {
+                        let i = face.n[k] as usize;
+                        if R::LEAF_PRECISION {
+                            R::V3::of(self.vertex_normals[i].to_array().map(f64::from))
+                        } else {
+                            R::V3::of(tris.normals[i].to_array())
+                        }
+                    };
                     let n = (0..3)
-                        .map(|k| R::V3::of(tris.normals[face.n[k] as usize].to_array()) * w[k])
+                        .map(|k| corner(k) * w[k])
                         .fold(R::V3::ZERO, |s, x| s + x);
                     let len = n.length();
                     if len > zero && len.is_finite() {
