@@ -415,6 +415,8 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .iter()
         .filter(|l| l.kind == raylit::scene::LightType::Spot && l.cutoff == 180.0)
         .count();
+    let no_ambient = evaluated.iter().filter(|l| l.ambient == [0.0; 3]).count();
+    let no_light_specular = evaluated.iter().filter(|l| l.specular == [0.0; 3]).count();
     let halves = renderer.lights().precomputed_halves();
     let (groups, alone) = renderer.lights().groups();
     let no_specular = scene
@@ -423,7 +425,7 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .filter(|m| m.front.specular == [0.0; 3] && m.back.specular == [0.0; 3])
         .count();
     println!(
-        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, one sample, PNG only, no texture in the scene: traced straight into the film; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
+        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {no_ambient} without an ambient and {no_light_specular} without a specular colour (those terms skipped), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, one sample, PNG only, no texture in the scene: traced straight into the film; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
         evaluated.len(),
         scene.lights.len(),
         scene.materials.len(),

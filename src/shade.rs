@@ -203,6 +203,11 @@ struct Group<R: Real, L: Lanes<R>> {
     ambient: [L; 3],
     diffuse: [L; 3],
     specular: [L; 3],
+    /// Whether some light of the group has an ambient or a specular colour: a term whose
+    /// colour is zero in every lane adds exactly zero (factors are finite and >= 0), so
+    /// it is skipped.
+    has_ambient: bool,
+    has_specular: bool,
     /// `kc`, `kl`, `kq`.
     attenuation: [L; 3],
     /// Whether some light of the group has `kl` or `kq` non-zero (else `att = 1 / kc`).
@@ -638,6 +643,8 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
             ambient: vector(&|l| l.ambient),
             diffuse: vector(&|l| l.diffuse),
             specular: vector(&|l| l.specular),
+            has_ambient: !specialise || lights.iter().any(|l| colored::<R>(l.ambient)),
+            has_specular: !specialise || lights.iter().any(|l| colored::<R>(l.specular)),
             attenuation: [0, 1, 2].map(|k| scalar(&|l| attenuation(l)[k])),
             distance_terms,
             ambient_at_light: scalar(&|l| {
@@ -721,7 +728,9 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
             None => scale,
         };
         let n_dot_l = dot(x.n, l);
-        accumulate(&mut sums[0], self.ambient, ambient_scale);
+        if self.has_ambient {
+            accumulate(&mut sums[0], self.ambient, ambient_scale);
+        }
         let lit = match at_light {
             Some(at) => n_dot_l.gt(zero) & !at,
             None => n_dot_l.gt(zero),
@@ -732,7 +741,7 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
         }
         let diffuse = L::select(lit, n_dot_l * scale, zero);
         accumulate(&mut sums[1], self.diffuse, diffuse);
-        let Some((model, shininess)) = x.specular else {
+        let Some((model, shininess)) = x.specular.filter(|_| self.has_specular) else {
             return;
         };
         let base = match model {
@@ -755,6 +764,11 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
         let spec = L::select(lit, spec * scale, zero);
         accumulate(&mut sums[2], self.specular, spec);
     }
+}
+
+/// Whether some channel of colour `c` is not zero.
+fn colored<R: Real>(c: R::V3) -> bool {
+    c.to_array().iter().any(|&x| x != R::zero())
 }
 
 /// `sum += color * factor`, per channel and lane.

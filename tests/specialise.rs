@@ -233,3 +233,116 @@ fn only_textured_materials_keep_texture_coordinates() {
         .iter()
         .all(|f| f.uv == [raylit::geometry::NONE; 3]));
 }
+
+/// A light without an ambient or a specular colour skips that term (its factors are finite
+/// and non-negative, so the term would add exactly zero): `Lights::new` shades bit for bit
+/// as `Lights::general`, which evaluates every term, one point at a time, four and eight
+/// at a time. Against an independent value: a light's diffuse alone where the others are
+/// dark.
+#[test]
+fn lights_without_ambient_or_specular_colour_shade_exactly_like_the_general_path() {
+    use glam::Vec3;
+    use raylit::shade::{Emitter, Light, LightModel, Lights, Material, SpecularModel, Viewer};
+    let light = |emitter, ambient: f32, specular: f32| Light {
+        emitter,
+        ambient: Vec3::splat(ambient),
+        diffuse: Vec3::new(0.6, 0.5, 0.4),
+        specular: Vec3::splat(specular),
+        attenuation: [1.0, 0.1, 0.05],
+    };
+    let point = Emitter::Point {
+        position: Vec3::new(1.0, 2.0, 1.5),
+    };
+    let spot = Emitter::Spot {
+        position: Vec3::new(-1.0, 1.0, 2.0),
+        axis: Vec3::new(0.3, -0.3, -1.0).normalize(),
+        cos_cutoff: 40f32.to_radians().cos(),
+        exponent: 4.0,
+    };
+    let directional = Emitter::Directional {
+        to_light: Vec3::new(0.2, 0.5, 1.0).normalize(),
+    };
+    let lights = [
+        light(point, 0.0, 0.0),
+        light(spot, 0.0, 0.7),
+        light(directional, 0.1, 0.0),
+        light(point, 0.0, 0.3),
+        light(directional, 0.0, 0.0),
+    ];
+    let material = |shininess: f32| Material {
+        emission: Vec3::ZERO,
+        ambient: Vec3::splat(0.2),
+        diffuse: Vec3::new(0.6, 0.4, 0.3),
+        alpha: 1.0,
+        specular: Vec3::splat(0.7),
+        shininess,
+    };
+    for specular_model in [SpecularModel::Blinn, SpecularModel::Phong] {
+        let model = LightModel {
+            ambient: Vec3::splat(0.1),
+            viewer: Viewer::Local(Vec3::ZERO),
+            specular_model,
+        };
+        let (general, special) = (
+            Lights::general(&lights, &model),
+            Lights::new(&lights, &model),
+        );
+        let at = |i: usize| {
+            let a = i as f32 * 0.37;
+            let n = Vec3::new(a.sin(), (1.3 * a).cos(), (0.7 * a).sin() + 0.4).normalize();
+            (Vec3::new(a.cos(), 0.5 * a.sin(), -2.0), n)
+        };
+        let mut lit = 0;
+        for i in (0..2000).step_by(8) {
+            let m = material([1.0, 16.0, 50.0, 128.0][(i / 8) % 4]);
+            let (p, n): (Vec<Vec3>, Vec<Vec3>) = (i..i + 8).map(at).unzip();
+            for k in 0..8 {
+                let g = general.shade(p[k], n[k], &m, &model);
+                assert_eq!(g, special.shade(p[k], n[k], &m, &model), "point {}", i + k);
+                lit += usize::from(g.specular != Vec3::ZERO);
+            }
+            let four = |l: &Lights<f32>, o: usize| {
+                let p: [Vec3; 4] = std::array::from_fn(|k| p[o + k]);
+                let n: [Vec3; 4] = std::array::from_fn(|k| n[o + k]);
+                l.shade_four(p, n, [&m; 4], &model)
+            };
+            assert_eq!(four(&general, 0), four(&special, 0), "points {i}..");
+            assert_eq!(four(&general, 4), four(&special, 4), "points {}..", i + 4);
+            let eight = |l: &Lights<f32>| {
+                let p: [Vec3; 8] = std::array::from_fn(|k| p[k]);
+                let n: [Vec3; 8] = std::array::from_fn(|k| n[k]);
+                l.shade_eight_total(p, n, [&m; 8], &model)
+            };
+            let (g, s) = (eight(&general), eight(&special));
+            for c in 0..3 {
+                assert_eq!(
+                    g[c].to_array(),
+                    s[c].to_array(),
+                    "points {i}.., channel {c}"
+                );
+            }
+        }
+        assert!(lit > 100, "only {lit} points with a highlight");
+    }
+    // The directional light alone, with no ambient or specular colour: its diffuse term is
+    // max(N.L, 0) d_cl d_cm, computed here in f64.
+    let only = [light(directional, 0.0, 0.0)];
+    let model = LightModel {
+        ambient: Vec3::ZERO,
+        viewer: Viewer::Local(Vec3::ZERO),
+        specular_model: SpecularModel::Blinn,
+    };
+    let n = Vec3::new(0.1, 0.3, 1.0).normalize();
+    let c = Lights::new(&only, &model).shade(Vec3::new(0.0, 0.0, -2.0), n, &material(16.0), &model);
+    let l = Vec3::new(0.2, 0.5, 1.0).normalize().as_dvec3();
+    let factor = n.as_dvec3().dot(l).max(0.0);
+    let want = [0.6 * 0.6, 0.5 * 0.4, 0.4 * 0.3].map(|x| x * factor);
+    for (k, w) in want.iter().enumerate() {
+        assert!(
+            (f64::from(c.diffuse[k]) - w).abs() < 1e-6,
+            "{} vs {w}",
+            c.diffuse[k]
+        );
+    }
+    assert_eq!((c.ambient, c.specular), (Vec3::ZERO, Vec3::ZERO));
+}
