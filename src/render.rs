@@ -843,13 +843,19 @@ impl<'a> Renderer<'a> {
         }
         .resolve();
         let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+        // Without layers only `normals` shows the shading normal.
+        let shaded = self.scene.shading.mode == Mode::Normals;
         self.trace_centres(rect, block, (band.width, rx0), |rays, hits, at, row| {
             for (((ray, hit), &at), i) in rays.iter().zip(hits).zip(at).zip(row..) {
                 (band.color[i], band.depth[i]) = match hit {
                     None => background,
                     Some(hit) => {
                         let (org, dir) = R::ends(ray);
-                        let sp = self.accel.surface(hit, org, dir, tris, spheres);
+                        let sp = if shaded {
+                            self.accel.surface(hit, org, dir, tris, spheres)
+                        } else {
+                            self.accel.surface_unshaded(hit, org, dir, tris, spheres)
+                        };
                         let seen = (at, 3, &self.camera);
                         self.sample(&sp, org, dir, seen, None).resolve()
                     }

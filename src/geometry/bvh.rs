@@ -553,6 +553,34 @@ impl Accel {
         tris: &Triangles,
         spheres: &[Sphere],
     ) -> SurfacePoint<R> {
+        self.surface_in::<R, true>(hit, origin, dir, tris, spheres)
+    }
+
+    /// [`Accel::surface`] for a renderer that does not use the shading normal (`unlit`,
+    /// `primid`, `wireframe` without EXR layers): a triangle's vertex normals are not
+    /// interpolated, `n` is the geometric normal.
+    #[must_use]
+    pub fn surface_unshaded<R: Real>(
+        &self,
+        hit: &Hit<R>,
+        origin: R::V3,
+        dir: R::V3,
+        tris: &Triangles,
+        spheres: &[Sphere],
+    ) -> SurfacePoint<R> {
+        self.surface_in::<R, false>(hit, origin, dir, tris, spheres)
+    }
+
+    /// [`Accel::surface`], interpolating the vertex normals only with `NORMAL`.
+    #[inline(always)]
+    fn surface_in<R: Real, const NORMAL: bool>(
+        &self,
+        hit: &Hit<R>,
+        origin: R::V3,
+        dir: R::V3,
+        tris: &Triangles,
+        spheres: &[Sphere],
+    ) -> SurfacePoint<R> {
         let (shape, index) = self.leaves.get(hit.leaf as usize);
         let local = |p: DVec3| R::V3::of((p - self.origin).to_array());
         let zero = R::zero();
@@ -573,7 +601,7 @@ impl Accel {
                 };
                 let p = a * b0 + b * b1 + c * b2;
                 let w = [b0, b1, b2];
-                let n = if face.n[0] != NONE {
+                let n = if NORMAL && face.n[0] != NONE {
                     let corner = |k: usize| {
                         let i = face.n[k] as usize;
                         if R::LEAF_PRECISION {
