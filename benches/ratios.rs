@@ -81,49 +81,101 @@ fn row(what: &str, over: &str, target: Option<f64>, [a, b]: &[Vec<f64>; 2]) {
     );
 }
 
+/// The cases, each run in a process of its own (`--case N`): measured one after another in
+/// one process, a later case ran up to 15 % slower, its bare traversal too (the heap the
+/// earlier ones left behind), so each starts from a fresh one.
+const CASES: usize = 6;
+
 fn main() {
-    let size = size();
-    let rounds = if quick() { 3 } else { 15 };
-    println!(
-        "ratios {}x{}, {rounds} rounds side by side, {} threads; ms: min, median of each",
-        size.0,
-        size.1,
-        rayon::current_num_threads()
-    );
-    println!(
-        "{:<34} {:<22} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>6}",
-        "frame", "over", "min", "median", "min", "median", "ratio", "median", "target"
-    );
-
-    if let Some(scene) = terrain(size) {
-        let r = lean(&scene);
-        let t = side_by_side(rounds, frame(&r), bare(&r, &scene));
-        row("terrain depth", "traversal", Some(1.1), &t);
-    }
-
-    let depth = bunny("depth", size, 0);
-    let depth_r = lean(&depth);
-    for extra in [0, 28] {
-        let scene = bunny("lit", size, extra);
-        let r = lean(&scene);
-        let lit = format!("bunny {}", name("lit", &scene));
-        if extra == 0 {
-            let t = side_by_side(rounds, frame(&r), frame(&depth_r));
-            row(&lit, "bunny depth", Some(1.25), &t);
-        } else {
-            let t = side_by_side(rounds, frame(&r), bare(&depth_r, &depth));
-            row(&lit, "traversal", Some(2.0), &t);
+    let case = std::env::args()
+        .skip_while(|a| a != "--case")
+        .nth(1)
+        .and_then(|n| n.parse::<usize>().ok());
+    let Some(case) = case else {
+        println!(
+            "ratios {}x{}, {} rounds side by side, {} threads; ms: min, median of each",
+            size().0,
+            size().1,
+            rounds(),
+            rayon::current_num_threads()
+        );
+        println!(
+            "{:<34} {:<22} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>6}",
+            "frame", "over", "min", "median", "min", "median", "ratio", "median", "target"
+        );
+        let exe = std::env::current_exe().expect("the bench's own path");
+        for case in 0..CASES {
+            let status = std::process::Command::new(&exe)
+                .args(["--case", &case.to_string()])
+                .status()
+                .expect("the bench runs itself");
+            assert!(status.success(), "case {case} failed");
         }
-    }
-    let t = side_by_side(rounds, frame(&depth_r), bare(&depth_r, &depth));
-    row("bunny depth", "traversal", None, &t);
-    let unlit = bunny("unlit", size, 0);
-    let unlit_r = lean(&unlit);
-    let t = side_by_side(rounds, frame(&unlit_r), bare(&unlit_r, &unlit));
-    row("bunny unlit", "traversal", None, &t);
+        return;
+    };
+    run(case);
+}
 
-    // The sphere on 2 threads: frames per second against the 25 of the target (a frame
-    // of at most 40 ms), over its traversal for the overhead.
+fn rounds() -> usize {
+    if quick() {
+        3
+    } else {
+        15
+    }
+}
+
+/// Case `case` of [`CASES`].
+fn run(case: usize) {
+    let (size, rounds) = (size(), rounds());
+    match case {
+        0 => {
+            if let Some(scene) = terrain(size) {
+                let r = lean(&scene);
+                let t = side_by_side(rounds, frame(&r), bare(&r, &scene));
+                row("terrain depth", "traversal", Some(1.1), &t);
+            }
+        }
+        1 => {
+            let (lit, depth) = (bunny("lit", size, 0), bunny("depth", size, 0));
+            let (r, depth_r) = (lean(&lit), lean(&depth));
+            let t = side_by_side(rounds, frame(&r), frame(&depth_r));
+            row(
+                &format!("bunny {}", name("lit", &lit)),
+                "bunny depth",
+                Some(1.25),
+                &t,
+            );
+        }
+        2 => {
+            let lit = bunny("lit", size, 28);
+            let r = lean(&lit);
+            let t = side_by_side(rounds, frame(&r), bare(&r, &lit));
+            row(
+                &format!("bunny {}", name("lit", &lit)),
+                "traversal",
+                Some(2.0),
+                &t,
+            );
+        }
+        3 => {
+            let depth = bunny("depth", size, 0);
+            let r = lean(&depth);
+            let t = side_by_side(rounds, frame(&r), bare(&r, &depth));
+            row("bunny depth", "traversal", None, &t);
+        }
+        4 => {
+            let unlit = bunny("unlit", size, 0);
+            let r = lean(&unlit);
+            let t = side_by_side(rounds, frame(&r), bare(&r, &unlit));
+            row("bunny unlit", "traversal", None, &t);
+        }
+        _ => sphere_case(size, rounds),
+    }
+}
+
+/// The sphere on 2 threads: frames per second against the 25 of the target (a frame of at
+/// most 40 ms), over its traversal for the overhead.
+fn sphere_case(size: (u32, u32), rounds: usize) {
     let scene = sphere(size);
     let r = lean(&scene);
     let two = rayon::ThreadPoolBuilder::new()
