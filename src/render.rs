@@ -696,10 +696,7 @@ impl<'a> Renderer<'a> {
                     self.depth_block::<R>(traced.zip(samples.iter()), q, nearest, span);
                 } else {
                     let traced = traced.zip(samples.iter().zip(at.iter()));
-                    let background = Sample {
-                        color: self.scene.image.background,
-                        hit: None,
-                    };
+                    let background = self.miss();
                     let sums = Sums {
                         pixels,
                         layers,
@@ -797,11 +794,7 @@ impl<'a> Renderer<'a> {
         band: &mut Band,
         rx0: u32,
     ) {
-        let background = Sample {
-            color: self.scene.image.background,
-            hit: None,
-        }
-        .resolve();
+        let background = self.miss().resolve();
         let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
         let mut eight = Eight::<R>::default();
         self.trace_centres(rect, block, (band.width, rx0), |rays, hits, _, row| {
@@ -837,11 +830,7 @@ impl<'a> Renderer<'a> {
         band: &mut Band,
         rx0: u32,
     ) {
-        let background = Sample {
-            color: self.scene.image.background,
-            hit: None,
-        }
-        .resolve();
+        let background = self.miss().resolve();
         let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
         // Without layers only `normals` shows the shading normal.
         let shaded = self.scene.shading.mode == Mode::Normals;
@@ -1197,6 +1186,14 @@ impl<'a> Renderer<'a> {
             }
         }
         p.resolve()
+    }
+
+    /// The sample of a ray that hits nothing: the background.
+    fn miss(&self) -> Sample {
+        Sample {
+            color: self.scene.image.background,
+            hit: None,
+        }
     }
 
     /// The colour of a sample of quantity `q` (NaN for a miss: the background).
