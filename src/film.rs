@@ -158,6 +158,22 @@ pub(crate) struct Band<'a> {
 }
 
 impl Band<'_> {
+    /// Stores the band's pixel index `i` from its one sample `s` (and its layers, if the
+    /// film has them): what [`Band::set`] stores from the sums of that sample alone, bit
+    /// for bit (added to zero, divided by one), without the sums.
+    #[inline]
+    pub(crate) fn set_sample(&mut self, i: usize, s: &Sample) {
+        (self.color[i], self.depth[i]) = s.resolve();
+        if let Some(normal) = self.normal.get_mut(i) {
+            let hit = s.hit.as_ref();
+            *normal = hit.map_or(Vec3::ZERO, |h| (Vec3::ZERO + h.normal).normalize_or_zero());
+            let components = hit.map_or([Vec3::ZERO; 4], |h| h.components);
+            for (layer, c) in self.components.iter_mut().zip(components) {
+                layer[i] = Vec3::ZERO + c;
+            }
+        }
+    }
+
     /// Stores the band's pixel index `i` from its accumulated samples (and layers, if the
     /// film has them).
     #[inline]

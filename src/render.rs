@@ -321,7 +321,7 @@ impl<'a> Renderer<'a> {
             && self.scene.depth_shading.range.is_none()
             && region == [0, 0, image.width, image.height]
         {
-            if image.samples == 1 && !self.layers {
+            if image.samples == 1 {
                 // One sample per pixel: each pixel's `q` waits in the film's `quantity`
                 // until the range is known, then one pass colours the film.
                 film.quantity.resize(film.color.len(), f32::NAN);
@@ -390,11 +390,11 @@ impl<'a> Renderer<'a> {
         let [rx0, ry0, rx1, ry1] = region;
         let image = &self.scene.image;
         // One sample per pixel without layers: every mode but textured lighting and the
-        // components writes straight into the film.
+        // components writes straight into the film; depth shading with layers too.
         let lean = !self.layers && image.samples == 1;
         let untextured = self.scene.materials.iter().all(|m| m.texture.is_none());
         let mode = self.scene.shading.mode;
-        let lean_depth = lean && mode == Mode::Depth;
+        let lean_depth = image.samples == 1 && mode == Mode::Depth;
         let lean_lit = lean && untextured && mode == Mode::Lit;
         let lean_other = lean && !matches!(mode, Mode::Depth | Mode::Lit | Mode::Components);
         film.bands(TILE as usize)
@@ -750,10 +750,12 @@ impl<'a> Renderer<'a> {
         }
     }
 
-    /// Depth shading without layers at one sample per pixel: traces the tile `rect` ([`Renderer::trace_centres`]) and writes each pixel's
-    /// depth (`+inf` for a miss) straight into `band`, with its colour by `ramp`, or
-    /// without a ramp its `q` (NaN for a miss) into the band's `quantity`. No tile buffers,
-    /// no per-sample bookkeeping. Returns the span of `q` over the hits.
+    /// Depth shading at one sample per pixel: traces the tile `rect`
+    /// ([`Renderer::trace_centres`]) and writes each pixel's depth (`+inf` for a miss)
+    /// straight into `band`, with its colour by `ramp`, or without a ramp its `q` (NaN for
+    /// a miss) into the band's `quantity`; with layers also its normal (and components,
+    /// zero), as [`Renderer::sample`] gives them. No tile buffers, no per-sample
+    /// bookkeeping. Returns the span of `q` over the hits.
     fn depth_tile<'s, R: Trace>(
         &'s self,
         rect: [u32; 4],
@@ -772,6 +774,9 @@ impl<'a> Renderer<'a> {
                 if hit.is_some() {
                     span = union(span, (q, q));
                 }
+                if self.layers {
+                    self.depth_layers::<R>((ray, hit), depth, band, i);
+                }
                 band.depth[i] = depth;
                 match ramp {
                     Some(ramp) => band.color[i] = self.depth_color(q, ramp),
@@ -780,6 +785,35 @@ impl<'a> Renderer<'a> {
             }
         });
         span
+    }
+
+    /// [`Renderer::depth_tile`]'s layers of pixel `i` of `band`: the sample's normal (and
+    /// zero components) at the traced `hit` of `ray`, of planar `depth`.
+    #[inline(never)]
+    fn depth_layers<R: Trace>(
+        &self,
+        (ray, hit): TracedRay<R>,
+        depth: f32,
+        band: &mut Band,
+        i: usize,
+    ) {
+        let s = match hit {
+            None => self.miss(),
+            Some(hit) => {
+                let (org, dir) = R::ends(ray);
+                let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+                let sp = self.accel.surface(hit, org, dir, tris, spheres);
+                Sample {
+                    color: [0.0; 4],
+                    hit: Some(SampleHit {
+                        depth,
+                        normal: f32s::<R>(self.lighting_input(&sp).0),
+                        ..SampleHit::default()
+                    }),
+                }
+            }
+        };
+        band.set_sample(i, &s);
     }
 
     /// `lit` at one sample per pixel without layers or textures: traces the tile `rect`
