@@ -213,11 +213,12 @@ impl Side {
     }
 }
 
-/// Most columns or rows of a pattern (4096 samples per pixel at most: 64 columns of 64).
+/// Most columns or rows whose permutations [`SamplePattern::pixel`] keeps per pixel (a
+/// scene file allows 4096 samples per pixel: 64 columns of 64).
 const MAX_SIDE: usize = 66;
 
 impl SamplePattern {
-    /// The pattern of `n` samples per pixel, `1 <= n <= 4096`.
+    /// The pattern of `n >= 1` samples per pixel.
     #[must_use]
     pub fn new(n: u32) -> SamplePattern {
         let m = ((n as f32).sqrt() as u32).max(1);
@@ -249,6 +250,10 @@ impl SamplePattern {
     pub fn pixel(&self, i: u32, j: u32, mut emit: impl FnMut(Vec2)) {
         if self.n.l == 1 {
             return emit(Vec2::splat(0.5));
+        }
+        if self.m.l as usize > MAX_SIDE || self.rows.l as usize > MAX_SIDE {
+            // More samples than a scene file allows (a scene built in code): one by one.
+            return (0..self.n.l).for_each(|k| emit(self.offset(i, j, k)));
         }
         let seed = seed(i, j);
         let (mut columns, mut rows) = ([0; MAX_SIDE], [0; MAX_SIDE]);
@@ -370,7 +375,7 @@ mod tests {
     /// A pixel's samples made together are its samples made one by one, bit for bit.
     #[test]
     fn a_pixels_samples_together_are_its_samples_one_by_one() {
-        for n in [1, 2, 3, 4, 5, 9, 16, 17, 64, 100, 4095, 4096] {
+        for n in [1, 2, 3, 4, 5, 9, 16, 17, 64, 100, 4095, 4096, 5000] {
             let pattern = SamplePattern::new(n);
             for (i, j) in [(0, 0), (3, 7), (1919, 1079), (u32::MAX, 12345)] {
                 let mut got = Vec::new();
