@@ -372,16 +372,66 @@ mod tests {
         }
     }
 
-    /// A pixel's samples made together are its samples made one by one, bit for bit.
+    /// Kensler's `cmj` as his paper writes it (per call: the mask by smearing bits, `%` and
+    /// `/` by the side, divisions by the counts): the reference for [`SamplePattern`].
+    fn kensler(i: u32, j: u32, k: u32, n: u32) -> Vec2 {
+        fn permute(mut i: u32, l: u32, p: u32) -> u32 {
+            let mut w = l - 1;
+            for shift in [1, 2, 4, 8, 16] {
+                w |= w >> shift;
+            }
+            loop {
+                i ^= p;
+                i = i.wrapping_mul(0xe170893d);
+                i ^= p >> 16;
+                i ^= (i & w) >> 4;
+                i ^= p >> 8;
+                i = i.wrapping_mul(0x0929eb3f);
+                i ^= p >> 23;
+                i ^= (i & w) >> 1;
+                i = i.wrapping_mul(1 | p >> 27);
+                i = i.wrapping_mul(0x6935fa69);
+                i ^= (i & w) >> 11;
+                i = i.wrapping_mul(0x74dcb303);
+                i ^= (i & w) >> 2;
+                i = i.wrapping_mul(0x9e501cc3);
+                i ^= (i & w) >> 2;
+                i = i.wrapping_mul(0xc860a3df);
+                i &= w;
+                i ^= i >> 5;
+                if i < l {
+                    return i.wrapping_add(p) % l;
+                }
+            }
+        }
+        if n == 1 {
+            return Vec2::splat(0.5);
+        }
+        let seed = i.wrapping_mul(0x9e37_79b9) ^ j.wrapping_mul(0x85eb_ca6b) ^ 0x27d4_eb2d;
+        let m = ((n as f32).sqrt() as u32).max(1);
+        let rows = n.div_ceil(m);
+        let s = permute(k, n, seed.wrapping_mul(0x51633e2d));
+        let sx = permute(s % m, m, seed.wrapping_mul(0x68bc21eb));
+        let sy = permute(s / m, rows, seed.wrapping_mul(0x02e5be93));
+        let jx = rand_float(s, seed.wrapping_mul(0x967a889b));
+        let jy = rand_float(s, seed.wrapping_mul(0x368cc8b7));
+        let x = (sx as f32 + (sy as f32 + jx) / rows as f32) / m as f32;
+        let y = (s as f32 / m as f32).floor() + (sx as f32 + jy) / m as f32;
+        Vec2::new(x.min(0.999_999_9), (y / rows as f32).min(0.999_999_9))
+    }
+
+    /// A pixel's samples, made one by one and all together, are Kensler's, bit for bit.
     #[test]
-    fn a_pixels_samples_together_are_its_samples_one_by_one() {
+    fn the_pattern_is_kenslers_one_by_one_and_a_pixel_at_a_time() {
         for n in [1, 2, 3, 4, 5, 9, 16, 17, 64, 100, 4095, 4096, 5000] {
             let pattern = SamplePattern::new(n);
             for (i, j) in [(0, 0), (3, 7), (1919, 1079), (u32::MAX, 12345)] {
-                let mut got = Vec::new();
-                pattern.pixel(i, j, |o| got.push(o));
-                let want: Vec<Vec2> = (0..n).map(|k| pattern.offset(i, j, k)).collect();
-                assert_eq!(got, want, "n={n}, pixel ({i}, {j})");
+                let want: Vec<Vec2> = (0..n).map(|k| kensler(i, j, k, n)).collect();
+                let one_by_one: Vec<Vec2> = (0..n).map(|k| pattern.offset(i, j, k)).collect();
+                let mut together = Vec::new();
+                pattern.pixel(i, j, |o| together.push(o));
+                assert_eq!(one_by_one, want, "n={n}, pixel ({i}, {j}), one by one");
+                assert_eq!(together, want, "n={n}, pixel ({i}, {j}), together");
             }
         }
     }

@@ -452,7 +452,7 @@ impl<R: Real> Lights<R> {
 /// Whether `material` has a specular colour: without one, no V, R or H is needed.
 #[inline(always)]
 fn has_specular<R: Real>(material: &Material<R>) -> bool {
-    material.specular.to_array() != [R::zero(); 3]
+    colored::<R>(material.specular)
 }
 
 /// The unit direction from `p` to the eye (`lighting.md`'s V), per lane; zero where no
