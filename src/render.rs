@@ -396,6 +396,7 @@ impl<'a> Renderer<'a> {
         let mode = self.scene.shading.mode;
         let lean_depth = image.samples == 1 && mode == Mode::Depth;
         let lean_lit = lean && untextured && mode == Mode::Lit;
+        let lean_lit_samples = !self.layers && image.samples > 1 && untextured && mode == Mode::Lit;
         let lean_other = lean && !matches!(mode, Mode::Depth | Mode::Lit | Mode::Components);
         film.bands(TILE as usize)
             .into_par_iter()
@@ -415,6 +416,8 @@ impl<'a> Renderer<'a> {
                             span = union(span, tile_span);
                         } else if lean_lit {
                             self.lit_tile::<R>(rect, block, &mut band, rx0);
+                        } else if lean_lit_samples {
+                            self.lit_samples_tile::<R>(rect, block, &mut band, rx0);
                         } else if lean_other {
                             self.sample_tile::<R>(rect, block, &mut band, rx0);
                         } else {
@@ -642,6 +645,7 @@ impl<'a> Renderer<'a> {
             samples,
             hits,
             at,
+            ..
         } = block;
         let pattern = SamplePattern::new(spp as u32);
         for by in (y0..y1).step_by(BLOCK as usize) {
@@ -663,15 +667,16 @@ impl<'a> Renderer<'a> {
                         samples.extend(xs.map(|x| ([i(x) as u32; 2], quadrant, view)));
                         continue;
                     }
-                    for x in xs {
+                    let first = at.len();
+                    at.resize(first + xs.len() * spp, Vec2::ZERO);
+                    pattern.row(bx, y, &mut at[first..]);
+                    for (x, offsets) in xs.zip(at[first..].chunks_mut(spp)) {
                         let (view, quadrant, px, py) = self.view_of(x, y);
                         let (i, corner) = (i(x), Vec2::new(px as f32, py as f32));
-                        let mut k = 0;
-                        pattern.pixel(x, y, |offset| {
-                            at.push(corner + offset);
+                        for (k, o) in offsets.iter_mut().enumerate() {
+                            *o = corner + *o;
                             samples.push(([i, i * spp + k].map(|n| n as u32), quadrant, view));
-                            k += 1;
-                        });
+                        }
                     }
                 }
                 if mode == Mode::Components {
@@ -845,12 +850,95 @@ impl<'a> Renderer<'a> {
                 eight.materials[k] = material;
                 eight.len += 1;
                 if eight.len == 8 {
-                    self.light_eight(&mut eight, band);
+                    self.light_eight(&mut eight, |i, s| {
+                        (band.color[i], band.depth[i]) = s.resolve()
+                    });
                 }
             }
         });
         if eight.len > 0 {
-            self.light_eight(&mut eight, band);
+            self.light_eight(&mut eight, |i, s| {
+                (band.color[i], band.depth[i]) = s.resolve()
+            });
+        }
+    }
+
+    /// `lit` at several samples per pixel without layers or textures: traces the samples of
+    /// each block of pixels of the tile `rect` together, lights their hits eight at a time
+    /// ([`Renderer::light_eight`]) into the block's `shaded`, then adds each pixel's samples
+    /// in their order and writes what they resolve to into `band` (rows from `rect`'s
+    /// top, columns from `rx0`). A pixel's sum depends on its own samples alone, so a crop
+    /// is exactly the whole image's window.
+    fn lit_samples_tile<'s, R: Trace>(
+        &'s self,
+        rect: [u32; 4],
+        block: &mut Block<'s, R>,
+        band: &mut Band,
+        rx0: u32,
+    ) {
+        let [x0, y0, x1, y1] = rect;
+        let spp = self.scene.image.samples as usize;
+        let pattern = SamplePattern::new(spp as u32);
+        let miss = self.miss();
+        let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+        let mut eight = Eight::<R>::default();
+        let Block {
+            rays,
+            hits,
+            at,
+            shaded,
+            ..
+        } = block;
+        for by in (y0..y1).step_by(BLOCK as usize) {
+            for bx in (x0..x1).step_by(BLOCK as usize) {
+                let (xs, ys) = (bx..(bx + BLOCK).min(x1), by..(by + BLOCK).min(y1));
+                let cols = xs.len();
+                refill(at, cols * ys.len() * spp, Vec2::ZERO);
+                for (y, row) in ys.clone().zip(at.chunks_mut(cols * spp)) {
+                    pattern.row(bx, y, row);
+                    for (x, samples) in xs.clone().zip(row.chunks_mut(spp)) {
+                        let corner = Vec2::new(x as f32, y as f32);
+                        samples.iter_mut().for_each(|o| *o = corner + *o);
+                    }
+                }
+                rays.clear();
+                R::rays(&self.camera, at, rays);
+                hits.resize(rays.len(), None);
+                R::hits(self, rays, hits);
+                // A miss's colour, and NaN for its depth: no hit.
+                refill(shaded, rays.len(), (miss.color, f32::NAN));
+                for (k, (ray, hit)) in rays.iter().zip(hits.iter()).enumerate() {
+                    let Some(hit) = hit else { continue };
+                    let (org, dir) = R::ends(ray);
+                    let sp = self.accel.surface(hit, org, dir, tris, spheres);
+                    let (n, material) = self.lighting_input(&sp);
+                    let l = eight.len;
+                    (eight.p[l], eight.n[l], eight.pixel[l]) = (sp.p, n, k);
+                    eight.materials[l] = material;
+                    eight.len += 1;
+                    if eight.len == 8 {
+                        self.light_eight(&mut eight, |k, s| shaded[k] = lit_sample(&s));
+                    }
+                }
+                if eight.len > 0 {
+                    self.light_eight(&mut eight, |k, s| shaded[k] = lit_sample(&s));
+                }
+                for (y, row) in ys.zip(shaded.chunks(cols * spp)) {
+                    let first = (y - y0) as usize * band.width + (bx - rx0) as usize;
+                    for (i, samples) in (first..).zip(row.chunks(spp)) {
+                        let mut p = PixelSum::default();
+                        for &(color, depth) in samples {
+                            p.add_color(color);
+                            if depth.is_nan() {
+                                p.add_miss();
+                            } else {
+                                p.add_depth(depth);
+                            }
+                        }
+                        (band.color[i], band.depth[i]) = p.resolve();
+                    }
+                }
+            }
         }
     }
 
@@ -888,9 +976,9 @@ impl<'a> Renderer<'a> {
     }
 
     /// Lights the hits waiting in `eight` (one to eight; lanes beyond them repeat the last)
-    /// and writes each one's colour and depth to its pixel of `band`; empties `eight`.
+    /// and gives `put` each one's index (its `pixel`) and sample; empties `eight`.
     #[inline(never)]
-    fn light_eight<R: Trace>(&self, eight: &mut Eight<R>, band: &mut Band) {
+    fn light_eight<R: Trace>(&self, eight: &mut Eight<R>, mut put: impl FnMut(usize, Sample)) {
         let prepared = R::shading(self);
         let k = eight.len;
         for l in k..8 {
@@ -914,7 +1002,7 @@ impl<'a> Renderer<'a> {
                     ..SampleHit::default()
                 }),
             };
-            (band.color[i], band.depth[i]) = s.resolve();
+            put(i, s);
         }
         eight.len = 0;
     }
@@ -987,8 +1075,9 @@ impl<'a> Renderer<'a> {
 
     /// [`Renderer::shade_block`] in `lit` and `components` modes: the hits are lit four at
     /// a time ([`Lights::shade_four`]), each added to its pixel once its four are lit. With
-    /// several samples per pixel a four never spans pixels, so each pixel adds its samples
-    /// in an order of its own (a crop is exactly the whole image's window).
+    /// several samples per pixel a four never spans pixels and a miss waits for the hits
+    /// before it, so each pixel adds its samples in their order (a crop is exactly the whole
+    /// image's window, and [`Renderer::lit_samples_tile`] the same sums).
     #[inline(never)]
     fn light_block<'t, R: Trace>(
         &self,
@@ -1005,6 +1094,12 @@ impl<'a> Renderer<'a> {
                 k = 0;
             }
             let Some(hit) = hit else {
+                // With several samples per pixel the waiting hits are this pixel's: they
+                // are added first, so that a pixel adds its samples in their order.
+                if k > 0 && !one_sample {
+                    self.light_four(&waiting[..k], &mut sums);
+                    k = 0;
+                }
                 sums.add_miss(i as usize);
                 continue;
             };
@@ -1301,6 +1396,9 @@ struct Block<'a, R: Trace> {
     hits: Vec<Option<Hit<R>>>,
     /// Image positions, pixels: the camera makes the rays of a run of them at once.
     at: Vec<Vec2>,
+    /// Each sample's colour and depth (NaN for a miss) once lit
+    /// ([`Renderer::lit_samples_tile`]).
+    shaded: Vec<([f32; 4], f32)>,
 }
 
 impl<R: Trace> Default for Block<'_, R> {
@@ -1310,6 +1408,7 @@ impl<R: Trace> Default for Block<'_, R> {
             samples: Vec::new(),
             hits: Vec::new(),
             at: Vec::new(),
+            shaded: Vec::new(),
         }
     }
 }
@@ -1426,6 +1525,11 @@ fn lane_surface<'w, R: Trace>(waiting: &'w [Option<Waiting<R>>], i: usize) -> &'
         .as_ref()
         .expect("a waiting hit")
         .sp
+}
+
+/// A lit hit's colour and depth, as [`Renderer::lit_samples_tile`] keeps them.
+fn lit_sample(s: &Sample) -> ([f32; 4], f32) {
+    (s.color, s.hit.as_ref().map_or(f32::NAN, |h| h.depth))
 }
 
 /// Makes `v` hold `n` copies of `value`, keeping its allocation.

@@ -1,8 +1,8 @@
 //! A render without layers (PNG only) takes shortcuts: depth shading keeps only each
 //! sample's quantity and its pixel's nearest depth (with one sample per pixel and a fitted
 //! range, `q` waits in the film until the range is known); with one sample per pixel,
-//! the other modes resolve each pixel from its sample at once, without sums (and `lit`,
-//! where no texture is seen, keeps only each hit's colour, not its terms). Its colour
+//! the other modes resolve each pixel from its sample at once, without sums; `lit`, where
+//! no texture is seen, keeps only each hit's colour, not its terms, at any sample count. Its colour
 //! and depth must be exactly those of the render with every layer, which
 //! `tests/modes.rs` checks against the definitions.
 
@@ -32,13 +32,17 @@ fn same_without_layers(scene: &Scene, case: &str) -> Film {
             .render(&|_| {})
     };
     let (full, lean) = (render(true), render(false));
-    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    assert_eq!(
-        bits(&lean.color.concat()),
-        bits(&full.color.concat()),
-        "{case}"
-    );
-    assert_eq!(bits(&lean.depth), bits(&full.depth), "{case}");
+    // The first pixel whose colour or depth differs in any bit, if one does.
+    let differs = (0..full.depth.len()).find(|&i| {
+        let bits = |f: &Film| (f.color[i].map(f32::to_bits), f.depth[i].to_bits());
+        bits(&lean) != bits(&full)
+    });
+    if let Some(i) = differs {
+        panic!(
+            "{case}: pixel {i} without layers {:?} depth {}, with {:?} depth {}",
+            lean.color[i], lean.depth[i], full.color[i], full.depth[i]
+        );
+    }
     let hits = full.depth.iter().filter(|d| d.is_finite()).count();
     assert!(hits > 200 && hits < full.depth.len(), "{case}: {hits} hits");
     let colors: std::collections::HashSet<_> =
@@ -71,9 +75,11 @@ fn every_mode_without_layers_gives_the_colour_and_depth_of_a_render_with_layers(
 
 #[test]
 fn lit_colour_alone_is_the_colour_of_a_render_with_layers() {
-    // Untextured, one sample: only the colour of each hit is computed. Materials that
-    // differ in shininess side by side (lights-spot, unlit.toml's four lit), translucent
-    // and two-sided, depth cueing, spot lights.
+    // Untextured: only the colour of each hit is computed, at one sample per pixel or
+    // several (summed per pixel in their order, misses among them at the silhouettes; 4
+    // and 16 take the pattern's eight-pixel path, 5 its pixel-by-pixel one). Materials
+    // that differ in shininess side by side (lights-spot, unlit.toml's four lit),
+    // translucent and two-sided, depth cueing, spot lights.
     let lit = ("shading.mode", "\"lit\"");
     let translucent = ("material.0.diffuse", "[0.8, 0.33, 0.07, 0.5]");
     let back = ("material.0.back", "{ diffuse = [0.1, 0.2, 0.9] }");
@@ -88,9 +94,12 @@ fn lit_colour_alone_is_the_colour_of_a_render_with_layers() {
         ("depth-cue.toml", vec![]),
         ("depth-cue.toml", vec![("depth_cue.distance", "\"planar\"")]),
     ] {
-        let mut all = vec![("image.samples", "1"), lit];
-        all.extend_from_slice(&overrides);
-        same_without_layers(&load(scene, &all), &format!("{scene} {overrides:?}"));
+        for samples in ["1", "4", "5", "16"] {
+            let mut all = vec![("image.samples", samples), lit];
+            all.extend_from_slice(&overrides);
+            let case = format!("{scene} {overrides:?}, {samples} samples");
+            same_without_layers(&load(scene, &all), &case);
+        }
     }
 }
 
