@@ -174,7 +174,9 @@ fn traversal(c: &mut Criterion) {
         };
         let camera = Camera::new(&scene.camera, w, h);
         let faces = scene.triangles.faces.len();
-        let preset = BvhPreset::auto(faces);
+        // The tree for tracing a great many rays: what a caller rendering frame after
+        // frame gets by asking for it.
+        let preset = BvhPreset::auto(faces, u64::MAX);
         let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset);
         let rays = rays(&scene);
         let blocks = blocked(&rays, (w, h));

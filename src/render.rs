@@ -204,7 +204,7 @@ const TILE: u32 = 16;
 const BLOCK: u32 = 8;
 
 impl<'a> Renderer<'a> {
-    /// Builds the BVH (with `preset`, or [`BvhPreset::auto`]) and prepares lights and
+    /// Builds the BVH (with `preset`, or [`BvhPreset::auto`] for one render of the scene) and prepares lights and
     /// materials for tracing and shading in `precision`. Everything is shifted so that the
     /// eye is the origin.
     #[must_use]
@@ -212,8 +212,11 @@ impl<'a> Renderer<'a> {
         let image = &scene.image;
         let camera = Camera::new(&scene.camera, image.width, image.height);
         let started = Instant::now();
-        let preset = preset
-            .unwrap_or_else(|| BvhPreset::auto(scene.triangles.faces.len() + scene.spheres.len()));
+        // The rays of one render of the scene (a caller rendering many frames may pick a
+        // preset for them).
+        let rays = u64::from(image.width) * u64::from(image.height) * u64::from(image.samples);
+        let primitives = scene.triangles.faces.len() + scene.spheres.len();
+        let preset = preset.unwrap_or_else(|| BvhPreset::auto(primitives, rays));
         let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset);
         let bvh_time = started.elapsed();
         Renderer {

@@ -52,11 +52,16 @@ impl BvhPreset {
         BvhPreset::VerySlow,
     ];
 
-    /// The preset raylit picks for `primitives` primitives: the best tree while its build
-    /// stays under about a second on two cores, else `medium`.
+    /// The preset raylit picks for `primitives` primitives and `rays` to trace with the tree:
+    /// `very_slow` when its build stays under about a second on two cores (300k primitives)
+    /// and pays for itself, else `medium`. Its tree traces at most a few per cent faster
+    /// (bunny 1080p: 32.6 against 33.3 ms; sphere80k none) for about 1.4 µs more build per
+    /// primitive (bunny: 126 against 33 ms), so it pays from about 4096 rays per primitive
+    /// (the bunny at 1080p and 140 samples per pixel); a one-off render of a bundled scene
+    /// builds `medium` (bunny 640x640, 4 samples: 0.20 -> 0.12 s in all).
     #[must_use]
-    pub fn auto(primitives: usize) -> BvhPreset {
-        if primitives <= 300_000 {
+    pub fn auto(primitives: usize, rays: u64) -> BvhPreset {
+        if primitives <= 300_000 && rays / 4096 >= primitives as u64 {
             BvhPreset::VerySlow
         } else {
             BvhPreset::Medium
