@@ -15,6 +15,7 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::splits::split_aabbs_preset;
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
+use rayon::prelude::*;
 use wide::{f32x8, i32x8, CmpEq};
 
 use super::bvh4::{Bvh4, PACKET, WIDTH};
@@ -136,7 +137,7 @@ impl Accel {
             }
         }
         let params = preset.params();
-        let mut aabbs: Vec<Aabb> = triangles.iter().map(Boundable::aabb).collect();
+        let mut aabbs: Vec<Aabb> = triangles.par_iter().map(Boundable::aabb).collect();
         let mut indices: Vec<u32> = (0..aabbs.len() as u32).collect();
         if params.pre_split && !triangles.is_empty() {
             let halves: Vec<f32> = aabbs.iter().map(Aabb::half_area).collect();
@@ -176,22 +177,23 @@ impl Accel {
         let mut leaf_nodes: Vec<usize> = (0..bvh.nodes.len())
             .filter(|&n| bvh.nodes[n].is_leaf())
             .collect();
-        leaf_nodes.sort_by_key(|&n| bvh.nodes[n].first_index);
-        let mut leaves = Leaves::default();
-        let mut normals = Vec::new();
-        for n in leaf_nodes {
-            let node = &mut bvh.nodes[n];
-            let range = node.first_index as usize..(node.first_index + node.prim_count) as usize;
-            let prims = &bvh.primitive_indices[range];
-            node.first_index = leaves.push_leaf(prims.iter().map(|&i| shape(i)));
-            normals.extend(prims.iter().map(|&i| match shape(i) {
-                (Shape::Triangle(_), face) => {
-                    let [a, b, c] = tris.corners(&tris.faces[face as usize]);
-                    geometric_normal::<f32>(a, b, c)
-                }
-                (Shape::Sphere { .. }, _) => Vec3::ZERO,
-            }));
-            normals.resize(leaves.len(), Vec3::ZERO);
+        leaf_nodes.par_sort_unstable_by_key(|&n| bvh.nodes[n].first_index);
+        let prims: Vec<&[u32]> = (leaf_nodes.iter())
+            .map(|&n| {
+                let node = &bvh.nodes[n];
+                let first = node.first_index as usize;
+                &bvh.primitive_indices[first..first + node.prim_count as usize]
+            })
+            .collect();
+        let (leaves, normals, firsts) = Leaves::build(&prims, |i| match shape(i) {
+            (shape @ Shape::Triangle(_), face) => {
+                let [a, b, c] = tris.corners(&tris.faces[face as usize]);
+                (shape, face, geometric_normal::<f32>(a, b, c))
+            }
+            (shape @ Shape::Sphere { .. }, index) => (shape, index, Vec3::ZERO),
+        });
+        for (&n, first) in leaf_nodes.iter().zip(firsts) {
+            bvh.nodes[n].first_index = first;
         }
         Accel {
             bvh4: Bvh4::from_bvh2(&bvh),

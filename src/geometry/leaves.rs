@@ -2,6 +2,7 @@
 //! block, so one four-lane watertight test covers up to four of its triangles.
 
 use glam::{DVec3, Vec3A, Vec4};
+use rayon::prelude::*;
 
 use super::intersect::Triangles4;
 
@@ -29,32 +30,68 @@ pub struct Leaves {
 }
 
 impl Leaves {
-    /// Appends one leaf's primitives from a new block boundary; returns its first slot.
-    pub fn push_leaf(&mut self, prims: impl IntoIterator<Item = (Shape, u32)>) -> u32 {
-        let first = self.refs.len();
-        for (shape, index) in prims {
-            let slot = self.refs.len();
-            let (block, lane) = (slot / 4, slot % 4);
-            if lane == 0 {
-                self.blocks.push([Vec4::ZERO; 9]);
-                self.spheres.push(0);
-            }
-            let (corners, r) = match shape {
-                Shape::Triangle(v) => (v, index),
-                Shape::Sphere { center, radius } => {
-                    self.spheres[block] |= 1 << lane;
-                    ([center, Vec3A::splat(radius), Vec3A::ZERO], SPHERE | index)
-                }
-            };
-            for (j, v) in corners.iter().enumerate() {
-                for axis in 0..3 {
-                    self.blocks[block][3 * j + axis][lane] = v[axis];
-                }
-            }
-            self.refs.push(r);
+    /// The leaves `leaves` (each its primitives, in tree order), each from a new block
+    /// boundary, filled in parallel (groups of leaves per task): `shape` gives each
+    /// primitive's shape, its index among the faces or spheres, and a per-slot value kept
+    /// beside it (`T::default()` in unused slots). Returns the leaves, those values and
+    /// each leaf's first slot.
+    pub fn build<T: Default + Clone + Send>(
+        leaves: &[&[u32]],
+        shape: impl Fn(u32) -> (Shape, u32, T) + Sync,
+    ) -> (Leaves, Vec<T>, Vec<u32>) {
+        let slots = |leaf: &[u32]| leaf.len().next_multiple_of(4);
+        let mut firsts = Vec::with_capacity(leaves.len());
+        let mut total = 0;
+        for leaf in leaves {
+            firsts.push(total as u32);
+            total += slots(leaf);
         }
-        self.refs.resize(self.refs.len().next_multiple_of(4), 0);
-        first as u32
+        let mut all = Leaves {
+            blocks: vec![[Vec4::ZERO; 9]; total / 4],
+            refs: vec![0; total],
+            spheres: vec![0; total / 4],
+        };
+        let mut values = vec![T::default(); total];
+        // Disjoint parts of the arrays, one per group of leaves.
+        const GROUP: usize = 2048;
+        let mut parts = Vec::with_capacity(leaves.len().div_ceil(GROUP));
+        let (mut blocks, mut refs) = (&mut all.blocks[..], &mut all.refs[..]);
+        let (mut spheres, mut rest) = (&mut all.spheres[..], &mut values[..]);
+        for group in leaves.chunks(GROUP) {
+            let n: usize = group.iter().map(|leaf| slots(leaf)).sum();
+            let (b, r, s, v);
+            (b, blocks) = std::mem::take(&mut blocks).split_at_mut(n / 4);
+            (r, refs) = std::mem::take(&mut refs).split_at_mut(n);
+            (s, spheres) = std::mem::take(&mut spheres).split_at_mut(n / 4);
+            (v, rest) = std::mem::take(&mut rest).split_at_mut(n);
+            parts.push((group, b, r, s, v));
+        }
+        parts
+            .into_par_iter()
+            .for_each(|(group, blocks, refs, spheres, values)| {
+                let mut first = 0;
+                for leaf in group {
+                    for (slot, &prim) in (first..).zip(leaf.iter()) {
+                        let (block, lane) = (slot / 4, slot % 4);
+                        let (shape, index, value) = shape(prim);
+                        let (corners, r) = match shape {
+                            Shape::Triangle(v) => (v, index),
+                            Shape::Sphere { center, radius } => {
+                                spheres[block] |= 1 << lane;
+                                ([center, Vec3A::splat(radius), Vec3A::ZERO], SPHERE | index)
+                            }
+                        };
+                        for (j, v) in corners.iter().enumerate() {
+                            for axis in 0..3 {
+                                blocks[block][3 * j + axis][lane] = v[axis];
+                            }
+                        }
+                        (refs[slot], values[slot]) = (r, value);
+                    }
+                    first += slots(leaf);
+                }
+            });
+        (all, values, firsts)
     }
 
     /// The primitive in `slot` and its index among the faces or spheres.
