@@ -399,8 +399,10 @@ impl<'a> Renderer<'a> {
         let mode = self.scene.shading.mode;
         let lean_depth = image.samples == 1 && mode == Mode::Depth;
         let lean_lit = lean && untextured && mode == Mode::Lit;
-        let lean_lit_samples = !self.layers && image.samples > 1 && untextured && mode == Mode::Lit;
-        let lean_other = lean && !matches!(mode, Mode::Depth | Mode::Lit | Mode::Components);
+        let lean_other = !matches!(mode, Mode::Depth | Mode::Lit | Mode::Components);
+        let lean_samples =
+            !self.layers && image.samples > 1 && ((untextured && mode == Mode::Lit) || lean_other);
+        let lean_other = lean && lean_other;
         film.bands(TILE as usize)
             .into_par_iter()
             .enumerate()
@@ -419,8 +421,8 @@ impl<'a> Renderer<'a> {
                             span = union(span, tile_span);
                         } else if lean_lit {
                             self.lit_tile::<R>(rect, block, &mut band, rx0);
-                        } else if lean_lit_samples {
-                            self.lit_samples_tile::<R>(rect, block, &mut band, rx0);
+                        } else if lean_samples {
+                            self.samples_tile::<R>(rect, block, &mut band, rx0);
                         } else if lean_other {
                             self.sample_tile::<R>(rect, block, &mut band, rx0);
                         } else {
@@ -866,13 +868,15 @@ impl<'a> Renderer<'a> {
         }
     }
 
-    /// `lit` at several samples per pixel without layers or textures: traces the samples of
-    /// each block of pixels of the tile `rect` together, lights their hits eight at a time
-    /// ([`Renderer::light_eight`]) into the block's `shaded`, then adds each pixel's samples
-    /// in their order and writes what they resolve to into `band` (rows from `rect`'s
-    /// top, columns from `rx0`). A pixel's sum depends on its own samples alone, so a crop
+    /// Several samples per pixel without layers, in `lit` without textures and in the modes
+    /// of [`Renderer::sample_tile`]: traces the samples of each block of pixels of the tile
+    /// `rect` together, shades them into the block's `shaded` (`lit` eight hits at a time,
+    /// [`Renderer::light_eight`]; the others one by one, [`Renderer::sample`]), then adds
+    /// each pixel's samples in their order and writes what they resolve to into `band`
+    /// (rows from `rect`'s top, columns from `rx0`): what the sums of the general path
+    /// resolve to, bit for bit. A pixel's sum depends on its own samples alone, so a crop
     /// is exactly the whole image's window.
-    fn lit_samples_tile<'s, R: Trace>(
+    fn samples_tile<'s, R: Trace>(
         &'s self,
         rect: [u32; 4],
         block: &mut Block<'s, R>,
@@ -884,6 +888,9 @@ impl<'a> Renderer<'a> {
         let pattern = SamplePattern::new(spp as u32);
         let miss = self.miss();
         let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+        let lit = self.scene.shading.mode == Mode::Lit;
+        // Without layers only `normals` shows the shading normal.
+        let shaded_normal = self.scene.shading.mode == Mode::Normals;
         let mut eight = Eight::<R>::default();
         let Block {
             rays,
@@ -913,6 +920,16 @@ impl<'a> Renderer<'a> {
                 for (k, (ray, hit)) in rays.iter().zip(hits.iter()).enumerate() {
                     let Some(hit) = hit else { continue };
                     let (org, dir) = R::ends(ray);
+                    if !lit {
+                        let sp = if shaded_normal {
+                            self.accel.surface(hit, org, dir, tris, spheres)
+                        } else {
+                            self.accel.surface_unshaded(hit, org, dir, tris, spheres)
+                        };
+                        let seen = (at[k], 3, &self.camera);
+                        shaded[k] = sample_kept(&self.sample(&sp, org, dir, seen, None));
+                        continue;
+                    }
                     let sp = self.accel.surface(hit, org, dir, tris, spheres);
                     let (n, material) = self.lighting_input(&sp);
                     let l = eight.len;
@@ -920,11 +937,11 @@ impl<'a> Renderer<'a> {
                     eight.materials[l] = material;
                     eight.len += 1;
                     if eight.len == 8 {
-                        self.light_eight(&mut eight, |k, s| shaded[k] = lit_sample(&s));
+                        self.light_eight(&mut eight, |k, s| shaded[k] = sample_kept(&s));
                     }
                 }
                 if eight.len > 0 {
-                    self.light_eight(&mut eight, |k, s| shaded[k] = lit_sample(&s));
+                    self.light_eight(&mut eight, |k, s| shaded[k] = sample_kept(&s));
                 }
                 for (y, row) in ys.zip(shaded.chunks(cols * spp)) {
                     let first = (y - y0) as usize * band.width + (bx - rx0) as usize;
@@ -1080,7 +1097,7 @@ impl<'a> Renderer<'a> {
     /// a time ([`Lights::shade_four`]), each added to its pixel once its four are lit. With
     /// several samples per pixel a four never spans pixels and a miss waits for the hits
     /// before it, so each pixel adds its samples in their order (a crop is exactly the whole
-    /// image's window, and [`Renderer::lit_samples_tile`] the same sums).
+    /// image's window, and [`Renderer::samples_tile`] the same sums).
     #[inline(never)]
     fn light_block<'t, R: Trace>(
         &self,
@@ -1399,8 +1416,8 @@ struct Block<'a, R: Trace> {
     hits: Vec<Option<Hit<R>>>,
     /// Image positions, pixels: the camera makes the rays of a run of them at once.
     at: Vec<Vec2>,
-    /// Each sample's colour and depth (NaN for a miss) once lit
-    /// ([`Renderer::lit_samples_tile`]).
+    /// Each sample's colour and depth (NaN for a miss) once shaded
+    /// ([`Renderer::samples_tile`]).
     shaded: Vec<([f32; 4], f32)>,
 }
 
@@ -1530,8 +1547,9 @@ fn lane_surface<'w, R: Trace>(waiting: &'w [Option<Waiting<R>>], i: usize) -> &'
         .sp
 }
 
-/// A lit hit's colour and depth, as [`Renderer::lit_samples_tile`] keeps them.
-fn lit_sample(s: &Sample) -> ([f32; 4], f32) {
+/// A shaded sample's colour and depth (NaN for a miss), as [`Renderer::samples_tile`] keeps
+/// them.
+fn sample_kept(s: &Sample) -> ([f32; 4], f32) {
     (s.color, s.hit.as_ref().map_or(f32::NAN, |h| h.depth))
 }
 

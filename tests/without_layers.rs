@@ -1,8 +1,9 @@
 //! A render without layers (PNG only) takes shortcuts: depth shading keeps only each
 //! sample's quantity and its pixel's nearest depth (with one sample per pixel and a fitted
 //! range, `q` waits in the film until the range is known); with one sample per pixel,
-//! the other modes resolve each pixel from its sample at once, without sums; `lit`, where
-//! no texture is seen, keeps only each hit's colour, not its terms, at any sample count. Its colour
+//! the other modes resolve each pixel from its sample at once, without sums, and with
+//! several samples sum a block's samples pixel by pixel; `lit`, where no texture is seen,
+//! keeps only each hit's colour, not its terms, at any sample count. Its colour
 //! and depth must be exactly those of the render with every layer, which
 //! `tests/modes.rs` checks against the definitions.
 
@@ -61,7 +62,7 @@ fn every_mode_without_layers_gives_the_colour_and_depth_of_a_render_with_layers(
         "wireframe",
         "components",
     ] {
-        for samples in ["1", "3"] {
+        for samples in ["1", "3", "4"] {
             let m = format!("\"{mode}\"");
             // The cow: a texture with lit and unlit, misses around it.
             let scene = load(
