@@ -850,11 +850,7 @@ impl<'a> Renderer<'a> {
                 let (org, dir) = R::ends(ray);
                 let sp = self.accel.surface(hit, org, dir, tris, spheres);
                 let (n, material) = self.lighting_input(&sp);
-                let k = eight.len;
-                (eight.p[k], eight.n[k], eight.pixel[k]) = (sp.p, n, i);
-                eight.materials[k] = material;
-                eight.len += 1;
-                if eight.len == 8 {
+                if eight.push(sp.p, n, material, i) {
                     self.light_eight(&mut eight, |i, s| {
                         (band.color[i], band.depth[i]) = s.resolve()
                     });
@@ -932,11 +928,7 @@ impl<'a> Renderer<'a> {
                     }
                     let sp = self.accel.surface(hit, org, dir, tris, spheres);
                     let (n, material) = self.lighting_input(&sp);
-                    let l = eight.len;
-                    (eight.p[l], eight.n[l], eight.pixel[l]) = (sp.p, n, k);
-                    eight.materials[l] = material;
-                    eight.len += 1;
-                    if eight.len == 8 {
+                    if eight.push(sp.p, n, material, k) {
                         self.light_eight(&mut eight, |k, s| shaded[k] = sample_kept(&s));
                     }
                 }
@@ -1443,14 +1435,28 @@ struct Waiting<'a, R: Real> {
     seen: (Vec2, usize, &'a Camera),
 }
 
-/// Up to eight hits waiting to be lit together in [`Renderer::lit_tile`]: each one's point,
-/// normal of the side seen, material (vertex colours applied) and pixel in the band.
+/// Up to eight hits waiting to be lit together ([`Renderer::lit_tile`],
+/// [`Renderer::samples_tile`]): each one's point, normal of the side seen, material (vertex
+/// colours applied) and pixel in the band (or sample in the block).
 struct Eight<R: Real> {
     p: [R::V3; 8],
     n: [R::V3; 8],
     materials: [Material<R>; 8],
     pixel: [usize; 8],
     len: usize,
+}
+
+impl<R: Real> Eight<R> {
+    /// Adds a hit at `p`, of normal `n` and `material`, for pixel (or sample) `index`;
+    /// whether the eight are now full.
+    #[inline]
+    fn push(&mut self, p: R::V3, n: R::V3, material: Material<R>, index: usize) -> bool {
+        let k = self.len;
+        (self.p[k], self.n[k], self.pixel[k]) = (p, n, index);
+        self.materials[k] = material;
+        self.len += 1;
+        self.len == 8
+    }
 }
 
 impl<R: Real> Default for Eight<R> {
