@@ -938,16 +938,7 @@ impl<'a> Renderer<'a> {
                 for (y, row) in ys.zip(shaded.chunks(cols * spp)) {
                     let first = (y - y0) as usize * band.width + (bx - rx0) as usize;
                     for (i, samples) in (first..).zip(row.chunks(spp)) {
-                        let mut p = PixelSum::default();
-                        for &(color, depth) in samples {
-                            p.add_color(color);
-                            if depth.is_nan() {
-                                p.add_miss();
-                            } else {
-                                p.add_depth(depth);
-                            }
-                        }
-                        (band.color[i], band.depth[i]) = p.resolve();
+                        (band.color[i], band.depth[i]) = resolve_kept(samples);
                     }
                 }
             }
@@ -1557,6 +1548,21 @@ fn lane_surface<'w, R: Trace>(waiting: &'w [Option<Waiting<R>>], i: usize) -> &'
 /// them.
 fn sample_kept(s: &Sample) -> ([f32; 4], f32) {
     (s.color, s.hit.as_ref().map_or(f32::NAN, |h| h.depth))
+}
+
+/// What a pixel of the kept samples `samples` ([`sample_kept`]) resolves to: their
+/// [`PixelSum`], added in their order.
+fn resolve_kept(samples: &[([f32; 4], f32)]) -> ([f32; 4], f32) {
+    let mut p = PixelSum::default();
+    for &(color, depth) in samples {
+        p.add_color(color);
+        if depth.is_nan() {
+            p.add_miss();
+        } else {
+            p.add_depth(depth);
+        }
+    }
+    p.resolve()
 }
 
 /// Makes `v` hold `n` copies of `value`, keeping its allocation.
