@@ -885,8 +885,6 @@ impl<'a> Renderer<'a> {
         let miss = self.miss();
         let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
         let lit = self.scene.shading.mode == Mode::Lit;
-        // Without layers only `normals` shows the shading normal.
-        let shaded_normal = self.scene.shading.mode == Mode::Normals;
         let mut eight = Eight::<R>::default();
         let Block {
             rays,
@@ -916,17 +914,14 @@ impl<'a> Renderer<'a> {
                 for (k, (ray, hit)) in rays.iter().zip(hits.iter()).enumerate() {
                     let Some(hit) = hit else { continue };
                     let (org, dir) = R::ends(ray);
+                    // (Not `surface_unshaded` where the normal is not shown: that stays
+                    // inlined into `sample_tile`, its one caller, 5 % of an unlit frame.)
+                    let sp = self.accel.surface(hit, org, dir, tris, spheres);
                     if !lit {
-                        let sp = if shaded_normal {
-                            self.accel.surface(hit, org, dir, tris, spheres)
-                        } else {
-                            self.accel.surface_unshaded(hit, org, dir, tris, spheres)
-                        };
                         let seen = (at[k], 3, &self.camera);
                         shaded[k] = sample_kept(&self.sample(&sp, org, dir, seen, None));
                         continue;
                     }
-                    let sp = self.accel.surface(hit, org, dir, tris, spheres);
                     let (n, material) = self.lighting_input(&sp);
                     if eight.push(sp.p, n, material, k) {
                         self.light_eight(&mut eight, |k, s| shaded[k] = sample_kept(&s));
