@@ -127,22 +127,31 @@ fn a_crop_without_layers_is_the_window_of_the_full_film() {
         .replace("ATT", "[1, 0.1, 0]")
         .replace("SPEC", "0.5")
         .replace("EXTRA", "");
-    let scene = Scene::from_str(&text, Path::new("specialise.toml"), &[]).unwrap();
-    let renderer = Renderer::new(&scene, None, Precision::F32).with_layers(false);
-    let full = renderer.render(&|_| {});
-    let [x0, y0, x1, y1] = [5u32, 19, 50, 47];
-    let crop = renderer.render_region([x0, y0, x1, y1], &|_| {});
-    let mut compared = 0;
-    for y in y0..y1 {
-        for x in x0..x1 {
-            let i = (y * 64 + x) as usize;
-            let j = ((y - y0) * (x1 - x0) + (x - x0)) as usize;
-            assert_eq!(full.color[i], crop.color[j], "pixel ({x}, {y})");
-            assert_eq!(full.depth[i], crop.depth[j]);
-            compared += (full.depth[i].is_finite()) as u32;
+    // One sample per pixel, and several: the crop's blocks of pixels start at its own
+    // corner, not the image's, yet every pixel adds the same samples in the same order.
+    for (samples, mode) in [("1", "lit"), ("4", "lit"), ("5", "lit"), ("4", "unlit")] {
+        let overrides = [
+            ("image.samples".to_string(), samples.to_string()),
+            ("shading.mode".to_string(), format!("\"{mode}\"")),
+        ];
+        let scene = Scene::from_str(&text, Path::new("specialise.toml"), &overrides).unwrap();
+        let renderer = Renderer::new(&scene, None, Precision::F32).with_layers(false);
+        let full = renderer.render(&|_| {});
+        let [x0, y0, x1, y1] = [5u32, 19, 50, 47];
+        let crop = renderer.render_region([x0, y0, x1, y1], &|_| {});
+        let mut compared = 0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = (y * 64 + x) as usize;
+                let j = ((y - y0) * (x1 - x0) + (x - x0)) as usize;
+                let case = format!("{samples} samples, {mode}, pixel ({x}, {y})");
+                assert_eq!(full.color[i], crop.color[j], "{case}");
+                assert_eq!(full.depth[i], crop.depth[j], "{case}");
+                compared += (full.depth[i].is_finite()) as u32;
+            }
         }
+        assert!(compared > 200, "{samples} samples, {mode}");
     }
-    assert!(compared > 200);
 }
 
 /// With a viewer at infinity and Blinn's model, `Lights::new` computes a directional
