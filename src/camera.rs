@@ -104,6 +104,26 @@ impl Camera {
         }
     }
 
+    /// The image positions (pixels) of the edges `v[k] v[k + 1]` of the triangle `v`
+    /// (eye-relative), each as [`Camera::project_segment`] gives it: when no edge needs
+    /// clipping, from the three corners projected once each (the same values; wireframe
+    /// projects every hit triangle).
+    #[must_use]
+    pub fn project_edges(&self, v: [DVec3; 3]) -> [Option<(DVec2, DVec2)>; 3] {
+        let z = v.map(|p| p.dot(self.forward));
+        // At most each edge's own `near` of `project_segment`: no edge is clipped.
+        let near = 1e-6 * z.iter().fold(0.0, |m: f64, z| m.max(z.abs()));
+        let unclipped = match self.projection {
+            Projection::Orthographic => true,
+            Projection::Perspective => z.iter().all(|&z| z > near),
+        };
+        if unclipped {
+            let p = v.map(|p| self.project(p));
+            return [0, 1, 2].map(|k| Some((p[k], p[(k + 1) % 3])));
+        }
+        [0, 1, 2].map(|k| self.project_segment(v[k], v[(k + 1) % 3]))
+    }
+
     /// The image positions (pixels) of the segment `a b` (eye-relative), clipped to the part
     /// in front of the eye; `None` if it is wholly behind.
     #[must_use]
@@ -522,6 +542,51 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A triangle's edges projected together are each edge's `project_segment`, bit for
+    /// bit: in front of the eye, straddling it (clipped) and behind it, both projections.
+    #[test]
+    fn edges_projected_together_are_the_segments_projected_one_by_one() {
+        let (mut clipped, mut behind) = (0, 0);
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let desc = CameraDesc {
+                projection,
+                position: [0.3, 0.2, 5.0],
+                look_at: [0.0, 0.0, 0.0],
+                up: [0.0, 1.0, 0.0],
+                fov: 50.0,
+                height: 3.0,
+            };
+            let cam = Camera::new(&desc, 640, 480);
+            let z = |k: u32| [-3.0, -0.5, 1e-7, 0.5, 2.0][k as usize % 5];
+            for k in 0..125u32 {
+                // Eye-relative corners at depths `z` along the view axis: behind the eye,
+                // at it and in front, every combination.
+                let v = [0, 1, 2].map(|j| {
+                    let side = cam.right * (0.3 * j as f64 - 0.2) + cam.up * (0.1 * k as f64 % 0.7);
+                    cam.forward * z(k / 5u32.pow(j)) + side
+                });
+                let want = [0, 1, 2].map(|j| cam.project_segment(v[j], v[(j + 1) % 3]));
+                behind += want.iter().filter(|s| s.is_none()).count();
+                let depths = v.map(|p| p.dot(cam.forward));
+                clipped += usize::from(
+                    depths.iter().any(|&d| d <= 1e-6) && depths.iter().any(|&d| d > 1.0),
+                );
+                let bits = |e: [Option<(DVec2, DVec2)>; 3]| {
+                    e.map(|s| s.map(|(a, b)| [a.x, a.y, b.x, b.y].map(f64::to_bits)))
+                };
+                assert_eq!(
+                    bits(cam.project_edges(v)),
+                    bits(want),
+                    "{projection:?}, {v:?}"
+                );
+            }
+        }
+        assert!(
+            behind > 20 && clipped > 20,
+            "{behind} edges behind, {clipped} triangles clipped"
+        );
     }
 
     #[test]

@@ -1354,8 +1354,7 @@ impl<'a> Renderer<'a> {
         } else {
             let f = &self.scene.triangles.faces[prim_id as usize];
             let v = self.scene.triangles.corners(f).map(|p| wide(local(p)));
-            let d = (0..3)
-                .filter_map(|k| view.project_segment(v[k], v[(k + 1) % 3]))
+            let d = (view.project_edges(v).into_iter().flatten())
                 .map(|(a, b)| segment_distance(at.as_dvec2(), a, b))
                 .fold(f64::INFINITY, f64::min);
             1.0 - d
