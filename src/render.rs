@@ -1354,24 +1354,26 @@ impl<'a> Renderer<'a> {
         } else {
             let f = &self.scene.triangles.faces[prim_id as usize];
             let v = self.scene.triangles.corners(f).map(|p| wide(local(p)));
-            let d = (view.project_edges(v).into_iter().flatten())
-                .map(|(a, b)| segment_distance(at.as_dvec2(), a, b))
+            // The least squared distance, then its root: the root of each is monotonic
+            // (correctly rounded), so the same value, with one root instead of three.
+            let d2 = (view.project_edges(v).into_iter().flatten())
+                .map(|(a, b)| segment_distance_squared(at.as_dvec2(), a, b))
                 .fold(f64::INFINITY, f64::min);
-            1.0 - d
+            1.0 - d2.sqrt()
         };
         coverage.clamp(0.0, 1.0)
     }
 }
 
-/// Distance from `p` to the segment `a b` (2-D).
-fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+/// Squared distance from `p` to the segment `a b` (2-D).
+fn segment_distance_squared(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
     let s = if ab == DVec2::ZERO {
         0.0
     } else {
         ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
     };
-    (p - (a + ab * s)).length()
+    (p - (a + ab * s)).length_squared()
 }
 
 /// A traced ray: its hit and surface point, and where it came from.
