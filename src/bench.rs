@@ -208,21 +208,6 @@ fn precision_name(p: Precision) -> &'static str {
 }
 
 /// `VeryFast` → `very_fast`.
-fn preset_name(p: BvhPreset) -> String {
-    let mut s = String::new();
-    for (i, c) in format!("{p:?}").chars().enumerate() {
-        if c.is_ascii_uppercase() {
-            if i > 0 {
-                s.push('_');
-            }
-            s.push(c.to_ascii_lowercase());
-        } else {
-            s.push(c);
-        }
-    }
-    s
-}
-
 #[allow(clippy::too_many_arguments)]
 fn row(
     scene: &str,
@@ -356,7 +341,7 @@ fn bench_scene(
         );
         rows.push(row(
             &name,
-            format!("bvh-{}", preset_name(preset)),
+            format!("bvh-{}", preset.name()),
             Precision::F32,
             1,
             n,

@@ -425,7 +425,7 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .filter(|m| m.front.specular == [0.0; 3] && m.back.specular == [0.0; 3])
         .count();
     println!(
-        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {no_ambient} without an ambient and {no_light_specular} without a specular colour (those terms skipped), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, one sample, PNG only, no texture in the scene: traced straight into the film; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
+        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {no_ambient} without an ambient and {no_light_specular} without a specular colour (those terms skipped), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, PNG only, no texture in the scene; at one sample traced straight into the film; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
         evaluated.len(),
         scene.lights.len(),
         scene.materials.len(),
@@ -451,8 +451,22 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         });
         println!("  {:?}{tex}", m.name);
     }
+    let (preset, automatic) = renderer.preset;
+    let image = &scene.image;
+    let rays = u64::from(image.width) * u64::from(image.height) * u64::from(image.samples);
+    let primitives = (scene.triangles.faces.len() + scene.spheres.len()).max(1) as u64;
+    let chosen = if automatic {
+        format!(
+            "automatic: one render traces {} rays per primitive, very_slow from {} up to 300000 primitives",
+            rays / primitives,
+            BvhPreset::VERY_SLOW_RAYS_PER_PRIMITIVE
+        )
+    } else {
+        "--bvh".to_string()
+    };
     println!(
-        "bvh         {nodes} nodes, {leaves} leaf references, built in {build:.3} s, {bytes} bytes ({:.1} B/triangle)",
+        "bvh         {} ({chosen}), {nodes} nodes, {leaves} leaf references, built in {build:.3} s, {bytes} bytes ({:.1} B/triangle)",
+        preset.name(),
         bytes as f64 / tris as f64
     );
     println!(

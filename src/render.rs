@@ -196,6 +196,8 @@ pub struct Renderer<'a> {
     quadrants: [Camera; 4],
     /// Wall time of the BVH build.
     pub bvh_time: Duration,
+    /// The BVH's build preset, and whether it was the automatic one.
+    pub preset: (BvhPreset, bool),
 }
 
 /// Side length of a square tile, in pixels.
@@ -216,8 +218,11 @@ impl<'a> Renderer<'a> {
         // preset for them).
         let rays = u64::from(image.width) * u64::from(image.height) * u64::from(image.samples);
         let primitives = scene.triangles.faces.len() + scene.spheres.len();
-        let preset = preset.unwrap_or_else(|| BvhPreset::auto(primitives, rays));
-        let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset);
+        let preset = (
+            preset.unwrap_or_else(|| BvhPreset::auto(primitives, rays)),
+            preset.is_none(),
+        );
+        let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset.0);
         let bvh_time = started.elapsed();
         Renderer {
             scene,
@@ -236,6 +241,7 @@ impl<'a> Renderer<'a> {
                     .map(|(qw, qh)| Camera::new(&scene.camera, qw.max(1), qh.max(1)))
             },
             bvh_time,
+            preset,
         }
     }
 

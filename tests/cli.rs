@@ -395,6 +395,15 @@ fn info_reports_triangles_and_lights() {
         "no triangle count 8 in:\n{text}"
     );
     assert!(line_with("lights", "3"), "no light count 3 in:\n{text}");
+    // The preset the BVH was built with, and why.
+    let bvh = text
+        .lines()
+        .find(|l| l.starts_with("bvh"))
+        .expect("a bvh line");
+    let named = ["medium", "very_slow"]
+        .iter()
+        .any(|p| bvh.contains(&format!(" {p} (automatic: ")));
+    assert!(named, "no automatic preset in: {bvh}");
 }
 
 // ----- bad scenes ---------------------------------------------------------------------

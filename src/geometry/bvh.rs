@@ -53,6 +53,22 @@ impl BvhPreset {
         BvhPreset::VerySlow,
     ];
 
+    /// obvhs's name of the preset, without `_build`: `fastest` … `very_slow`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            BvhPreset::Fastest => "fastest",
+            BvhPreset::VeryFast => "very_fast",
+            BvhPreset::Fast => "fast",
+            BvhPreset::Medium => "medium",
+            BvhPreset::Slow => "slow",
+            BvhPreset::VerySlow => "very_slow",
+        }
+    }
+
+    /// Rays per primitive from which [`BvhPreset::auto`] picks `very_slow`.
+    pub const VERY_SLOW_RAYS_PER_PRIMITIVE: u64 = 4096;
+
     /// The preset raylit picks for `primitives` primitives and `rays` to trace with the tree:
     /// `very_slow` when its build stays under about a second on two cores (300k primitives)
     /// and pays for itself, else `medium`. Its tree traces at most a few per cent faster
@@ -62,7 +78,7 @@ impl BvhPreset {
     /// builds `medium` (bunny 640x640, 4 samples: 0.20 -> 0.12 s in all).
     #[must_use]
     pub fn auto(primitives: usize, rays: u64) -> BvhPreset {
-        if primitives <= 300_000 && rays / 4096 >= primitives as u64 {
+        if primitives <= 300_000 && rays / Self::VERY_SLOW_RAYS_PER_PRIMITIVE >= primitives as u64 {
             BvhPreset::VerySlow
         } else {
             BvhPreset::Medium
@@ -775,6 +791,29 @@ mod tests {
             }
             assert!(hits > 1000, "only {hits} hits");
         }
+    }
+
+    #[test]
+    fn the_automatic_preset_builds_very_slow_only_where_it_pays() {
+        let per = BvhPreset::VERY_SLOW_RAYS_PER_PRIMITIVE;
+        // The bunny: 1080p at 4 samples is 119 rays per primitive; at 140 samples 4180.
+        let bunny = 69_451;
+        assert_eq!(BvhPreset::auto(bunny, 1920 * 1080 * 4), BvhPreset::Medium);
+        assert_eq!(
+            BvhPreset::auto(bunny, 1920 * 1080 * 140),
+            BvhPreset::VerySlow
+        );
+        assert_eq!(
+            BvhPreset::auto(bunny, bunny as u64 * per),
+            BvhPreset::VerySlow
+        );
+        assert_eq!(
+            BvhPreset::auto(bunny, bunny as u64 * per - 1),
+            BvhPreset::Medium
+        );
+        // Above 300k primitives the build would take over a second: never.
+        assert_eq!(BvhPreset::auto(300_001, u64::MAX), BvhPreset::Medium);
+        assert_eq!(BvhPreset::auto(300_000, u64::MAX), BvhPreset::VerySlow);
     }
 
     #[test]
