@@ -399,7 +399,9 @@ impl<'a> Renderer<'a> {
         let [rx0, ry0, rx1, ry1] = region;
         let image = &self.scene.image;
         // One sample per pixel without layers: every mode but textured lighting and the
-        // components writes straight into the film; depth shading with layers too.
+        // components writes straight into the film; depth shading with layers too. Several
+        // samples without layers: the same modes but depth sum a block's samples per pixel
+        // (`samples_tile`); depth keeps only each sample's quantity (`render_tile`).
         let lean = !self.layers && image.samples == 1;
         let untextured = self.scene.materials.iter().all(|m| m.texture.is_none());
         let mode = self.scene.shading.mode;
