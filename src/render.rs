@@ -405,12 +405,13 @@ impl<'a> Renderer<'a> {
         let lean = !self.layers && image.samples == 1;
         let untextured = self.scene.materials.iter().all(|m| m.texture.is_none());
         let mode = self.scene.shading.mode;
+        // The modes whose hits `Renderer::sample` shades one by one, from one camera.
+        let sampled = !matches!(mode, Mode::Depth | Mode::Lit | Mode::Components);
         let lean_depth = image.samples == 1 && mode == Mode::Depth;
         let lean_lit = lean && untextured && mode == Mode::Lit;
-        let lean_other = !matches!(mode, Mode::Depth | Mode::Lit | Mode::Components);
+        let lean_other = lean && sampled;
         let lean_samples =
-            !self.layers && image.samples > 1 && ((untextured && mode == Mode::Lit) || lean_other);
-        let lean_other = lean && lean_other;
+            !self.layers && image.samples > 1 && ((untextured && mode == Mode::Lit) || sampled);
         film.bands(TILE as usize)
             .into_par_iter()
             .enumerate()

@@ -6,6 +6,19 @@ use std::path::Path;
 
 use raylit::{Precision, Renderer, Scene};
 
+/// The shading tests' material: grey ambient, warm diffuse, white specular of `shininess`.
+fn material(shininess: f32) -> raylit::shade::Material<f32> {
+    use glam::Vec3;
+    raylit::shade::Material {
+        emission: Vec3::ZERO,
+        ambient: Vec3::splat(0.2),
+        diffuse: Vec3::new(0.6, 0.4, 0.3),
+        alpha: 1.0,
+        specular: Vec3::splat(0.7),
+        shininess,
+    }
+}
+
 const BASE: &str = r#"
 [image]
 width = 64
@@ -159,7 +172,7 @@ fn a_crop_without_layers_is_the_window_of_the_full_film() {
 #[test]
 fn a_precomputed_half_vector_shades_exactly_like_the_general_path() {
     use glam::Vec3;
-    use raylit::shade::{Emitter, Light, LightModel, Lights, Material, SpecularModel, Viewer};
+    use raylit::shade::{Emitter, Light, LightModel, Lights, SpecularModel, Viewer};
     let light = |to: Vec3, c: f32| Light {
         emitter: Emitter::Directional {
             to_light: to.normalize(),
@@ -174,14 +187,6 @@ fn a_precomputed_half_vector_shades_exactly_like_the_general_path() {
         light(Vec3::new(-0.6, 0.2, 0.9), 0.4),
         light(Vec3::new(0.0, -1.0, 0.1), 0.9),
     ];
-    let material = |shininess: f32| Material {
-        emission: Vec3::ZERO,
-        ambient: Vec3::splat(0.2),
-        diffuse: Vec3::new(0.6, 0.4, 0.3),
-        alpha: 1.0,
-        specular: Vec3::splat(0.7),
-        shininess,
-    };
     let model = |viewer, specular_model| LightModel {
         ambient: Vec3::splat(0.1),
         viewer,
@@ -251,7 +256,7 @@ fn only_textured_materials_keep_texture_coordinates() {
 #[test]
 fn lights_without_ambient_or_specular_colour_shade_exactly_like_the_general_path() {
     use glam::Vec3;
-    use raylit::shade::{Emitter, Light, LightModel, Lights, Material, SpecularModel, Viewer};
+    use raylit::shade::{Emitter, Light, LightModel, Lights, SpecularModel, Viewer};
     let light = |emitter, ambient: f32, specular: f32| Light {
         emitter,
         ambient: Vec3::splat(ambient),
@@ -278,14 +283,6 @@ fn lights_without_ambient_or_specular_colour_shade_exactly_like_the_general_path
         light(point, 0.0, 0.3),
         light(directional, 0.0, 0.0),
     ];
-    let material = |shininess: f32| Material {
-        emission: Vec3::ZERO,
-        ambient: Vec3::splat(0.2),
-        diffuse: Vec3::new(0.6, 0.4, 0.3),
-        alpha: 1.0,
-        specular: Vec3::splat(0.7),
-        shininess,
-    };
     for specular_model in [SpecularModel::Blinn, SpecularModel::Phong] {
         let model = LightModel {
             ambient: Vec3::splat(0.1),
