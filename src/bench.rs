@@ -70,7 +70,8 @@ impl Settings {
 pub struct Row {
     /// The scene file's stem.
     pub scene: String,
-    /// `f32`, `f64`, `f32-png`, `f32-1thread`, `f32-single-ray`, `spp4`, …, `bvh-<preset>`.
+    /// `f32`, `f64`, `f32-png`, `f32-1thread`, `f32-single-ray`, `spp4`, `spp4-png`, …,
+    /// `bvh-<preset>`.
     pub variant: String,
     /// `f32` or `f64`.
     pub precision: String,
@@ -319,16 +320,20 @@ fn bench_scene(
     };
     for spp in [4, 16, 64] {
         let scene = load(path, s.spp_size, spp)?;
-        let t = time_renders(&scene, (None, true, true), Precision::F32, s.repeats, all);
-        rows.push(row(
-            &name,
-            format!("spp{spp}"),
-            Precision::F32,
-            spp,
-            n,
-            &t,
-            &reference_spp,
-        ));
+        // With EXR layers (the general path), then as for PNG output (the samples of a
+        // block traced together and shaded without their terms apart): the same colours.
+        for (layers, suffix) in [(true, ""), (false, "-png")] {
+            let t = time_renders(&scene, (None, true, layers), Precision::F32, s.repeats, all);
+            rows.push(row(
+                &name,
+                format!("spp{spp}{suffix}"),
+                Precision::F32,
+                spp,
+                n,
+                &t,
+                &reference_spp,
+            ));
+        }
     }
 
     for preset in BvhPreset::ALL {

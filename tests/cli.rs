@@ -632,7 +632,8 @@ fn interrupt_stops_promptly_and_keeps_the_old_output() {
 /// `raylit bench --quick` on a bundled scene: the CSV has the design's eleven columns and
 /// one row per variant; the f64 row is the reference, the f32 rows (packets, one ray at a
 /// time, one thread) all make the same image within 1e-4 of it, more samples per pixel
-/// come closer to the 256-sample reference, and the JSON and the plot are written.
+/// come closer to the 256-sample reference (without layers to the same colours), and the
+/// JSON and the plot are written.
 #[test]
 fn bench_quick_writes_the_table_json_and_plot() {
     let dir = tempfile::tempdir().unwrap();
@@ -669,6 +670,10 @@ fn bench_quick_writes_the_table_json_and_plot() {
     assert_eq!(max_abs("f32-png"), f32);
     let spp = [4, 16, 64].map(|n| max_abs(&format!("spp{n}")));
     assert!(spp[0] > spp[1] && spp[1] > spp[2], "{spp:?}");
+    // Several samples as for PNG output: the same colours as with layers.
+    for (n, with_layers) in [4, 16, 64].into_iter().zip(spp) {
+        assert_eq!(max_abs(&format!("spp{n}-png")), with_layers, "spp{n}");
+    }
     for preset in [
         "fastest",
         "very_fast",
@@ -679,7 +684,7 @@ fn bench_quick_writes_the_table_json_and_plot() {
     ] {
         assert_eq!(max_abs(&format!("bvh-{preset}")), f32, "{preset}");
     }
-    assert_eq!(rows.len(), 14);
+    assert_eq!(rows.len(), 17);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("bench.json")).unwrap())
             .unwrap();
