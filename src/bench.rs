@@ -138,11 +138,19 @@ pub fn run(
     Ok(())
 }
 
-/// A rayon pool of `threads` workers (all cores when `None`); `--threads 0` is refused.
+/// The most worker threads `--threads` starts: far beyond any core count, and below the
+/// thousands whose start alone took seconds (5000: 15.8 s).
+pub const MAX_THREADS: usize = 1024;
+
+/// A rayon pool of `threads` workers (all cores when `None`); `--threads` outside
+/// `1..=MAX_THREADS` is refused.
 pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
-        anyhow::ensure!(n > 0, "--threads must be at least 1");
+        anyhow::ensure!(
+            (1..=MAX_THREADS).contains(&n),
+            "--threads {n}: expected 1 to {MAX_THREADS}"
+        );
         builder = builder.num_threads(n);
     }
     builder.build().context("cannot start the worker threads")

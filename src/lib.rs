@@ -4,7 +4,7 @@
 //! ([`Scene::load`]), a BVH is built over it and one primary ray per sample finds the
 //! nearest hit ([`Renderer`]), which is shaded with OpenGL's fixed-function lighting
 //! ([`shade()`]); samples land in a [`Film`] with its layers, written as EXR or PNG
-//! ([`output::write`]).
+//! ([`output::write_all`]).
 //!
 //! ```
 //! let scene = raylit::Scene::load("scenes/components.toml").unwrap();

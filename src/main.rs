@@ -247,13 +247,11 @@ fn render(args: &RenderArgs) -> Result<()> {
         }
         (renderer, film, seconds)
     });
-    for path in &outputs {
-        anyhow::ensure!(
-            !STOP.load(Ordering::Relaxed),
-            "interrupted: nothing more was written"
-        );
-        output::write(&film, path, scene.output.tonemap, scene.output.exposure)?;
-    }
+    anyhow::ensure!(
+        !STOP.load(Ordering::Relaxed),
+        "interrupted: nothing was written"
+    );
+    output::write_all(&film, &outputs, scene.output.tonemap, scene.output.exposure)?;
     if !args.quiet {
         let lights = scene.lights.iter().filter(|l| l.enabled).count();
         eprintln!(

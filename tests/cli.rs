@@ -224,6 +224,27 @@ fn several_samples_average_to_the_flat_colour() {
     }
 }
 
+/// `--threads` beyond 1024 is refused before any thread starts (100000 ran over 20 s).
+#[test]
+fn too_many_threads_are_refused() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/lit.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = raylit()
+        .arg("render")
+        .arg(&scene)
+        .args(["--threads", "100000", "-o"])
+        .arg(dir.path().join("x.png"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--threads 100000: expected 1 to 1024"),
+        "{err}"
+    );
+    assert!(!dir.path().join("x.png").exists());
+}
+
 #[test]
 fn thread_count_and_reruns_do_not_change_the_image() {
     let scene = lit_objects();

@@ -75,18 +75,48 @@ pub fn check_writable(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Writes `film` to `path` in the format its extension names; PNG uses `exposure` (stops)
-/// and `tonemap`.
-pub fn write(film: &Film, path: &Path, tonemap: Tonemap, exposure: f64) -> Result<()> {
-    let bytes = match Format::of(path)? {
-        Format::Exr => exr::encode(film),
-        Format::Png => png::encode(film, tonemap, exposure),
+/// Writes `film` to each of `paths` in the format its extension names (PNG with
+/// `exposure`, stops, and `tonemap`), all or none: every file is written and synced beside
+/// its path first, and only then are they renamed into place, so a failure (a full disk
+/// at the second file) leaves every existing output as it was. A path given twice is
+/// written once.
+pub fn write_all(film: &Film, paths: &[PathBuf], tonemap: Tonemap, exposure: f64) -> Result<()> {
+    let mut written: Vec<(&Path, PathBuf)> = Vec::with_capacity(paths.len());
+    let result = (|| {
+        for (k, path) in paths.iter().enumerate() {
+            if paths[..k].contains(path) {
+                continue;
+            }
+            let bytes = match Format::of(path)? {
+                Format::Exr => exr::encode(film),
+                Format::Png => png::encode(film, tonemap, exposure),
+            }
+            .map_err(|message| Error::Output {
+                path: path.clone(),
+                message,
+            })?;
+            let tmp = temp_name(path);
+            // Listed before it is written, so a half-written one is removed too.
+            written.push((path, tmp.clone()));
+            write_synced(&tmp, &bytes).map_err(|source| Error::Io {
+                path: path.clone(),
+                source,
+            })?;
+        }
+        for (path, tmp) in &written {
+            std::fs::rename(tmp, path).map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        for (_, tmp) in &written {
+            let _ = std::fs::remove_file(tmp);
+        }
     }
-    .map_err(|message| Error::Output {
-        path: path.to_path_buf(),
-        message,
-    })?;
-    write_atomically(path, &bytes)
+    result
 }
 
 fn folder(path: &Path) -> PathBuf {
@@ -113,14 +143,52 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
         path: path.to_path_buf(),
         source,
     };
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
+    let result = write_synced(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result.map_err(io)
+}
+
+/// Creates `path` holding `bytes`, synced to the disk.
+fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut f = std::fs::File::create(path)?;
+    f.write_all(bytes)?;
+    f.sync_all()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failure at the second of two outputs (its folder does not exist) leaves the first,
+    /// already encoded and written beside its path, unrenamed: the existing file keeps its
+    /// bytes and no temporary file is left.
+    #[test]
+    fn outputs_are_written_all_or_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = dir.path().join("a.png");
+        std::fs::write(&first, b"before").unwrap();
+        let second = dir.path().join("missing").join("b.exr");
+        let film = Film::new(4, 2, true);
+        let written = write_all(&film, &[first.clone(), second], Tonemap::Clamp, 0.0);
+        assert!(written.is_err());
+        assert_eq!(std::fs::read(&first).unwrap(), b"before");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["a.png"]);
+        // Both in a folder that exists: both written, the same path twice once.
+        let second = dir.path().join("b.exr");
+        write_all(
+            &film,
+            &[first.clone(), second.clone(), first.clone()],
+            Tonemap::Clamp,
+            0.0,
+        )
+        .unwrap();
+        assert_eq!(&std::fs::read(&first).unwrap()[..4], b"\x89PNG");
+        assert!(std::fs::metadata(&second).unwrap().len() > 0);
+    }
 }

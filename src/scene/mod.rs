@@ -2,6 +2,7 @@
 //! settings with every value checked and every default filled in (this module), and its
 //! meshes are read into world-space triangles (`obj`).
 
+mod coincident;
 mod diagnose;
 mod file;
 mod memory;
@@ -616,6 +617,22 @@ impl Validator<'_> {
                     format!("{}: {}", written_and_resolved(&m.file, &file), cause(&e)),
                 )
             })?;
+        }
+        let (faces, spheres) = coincident::drop_coincident(&mut scene);
+        for (n, what) in [
+            (
+                faces,
+                "faces have the same three corners as an earlier face",
+            ),
+            (
+                spheres,
+                "spheres have the same centre and radius as an earlier sphere",
+            ),
+        ] {
+            if n > 0 {
+                let path = self.path.display();
+                (scene.warnings).push(format!("{path}: {n} {what}; only the first is drawn"));
+            }
         }
         // Only textured materials read texture coordinates: the others interpolate none.
         let textured: Vec<bool> = scene
