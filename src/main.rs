@@ -343,16 +343,26 @@ fn compare(test: &Path, reference: &Path) -> Result<()> {
         b.width,
         b.height
     );
+    for (path, film, other, other_path) in [(test, &a, &b, reference), (reference, &b, &a, test)] {
+        let missing = raylit::compare::missing_channels(film, other);
+        anyhow::ensure!(
+            missing.is_empty(),
+            "{}: missing channels {}, which {} has",
+            path.display(),
+            missing.join(" "),
+            other_path.display()
+        );
+    }
     let (layers, coverage) = raylit::compare::compare(&a, &b);
     println!(
-        "{:<10} {:>12} {:>12} {:>8} {:>9}  worst at",
-        "layer", "max_abs", "rmse", "psnr", "pixels"
+        "{:<10} {:>12} {:>12} {:>8} {:>9} {:>9}  worst at",
+        "layer", "max_abs", "rmse", "psnr", "pixels", "nan"
     );
     for l in &layers {
         let (x, y) = (l.worst % a.width as usize, l.worst / a.width as usize);
         println!(
-            "{:<10} {:>12.3e} {:>12.3e} {:>8.1} {:>9}  ({x}, {y})",
-            l.layer, l.max_abs, l.rmse, l.psnr, l.pixels
+            "{:<10} {:>12.3e} {:>12.3e} {:>8.1} {:>9} {:>9}  ({x}, {y})",
+            l.layer, l.max_abs, l.rmse, l.psnr, l.pixels, l.nan
         );
     }
     println!("coverage differs at {coverage} pixels");
