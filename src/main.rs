@@ -9,7 +9,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use raylit::geometry::BvhPreset;
-use raylit::query::Shader;
+use raylit::query::{self, Shader};
 use raylit::scene::{Overrides, Scene};
 use raylit::{output, Mode, Precision, Renderer};
 
@@ -304,25 +304,27 @@ fn print_probe(renderer: &Renderer, scene: &Scene, x: u32, y: u32) {
 
 fn shade(scene: &Path, input: Option<&Path>, precision: Precision) -> Result<()> {
     let scene = load(scene, &[])?;
-    let reader: Box<dyn BufRead> = match input {
-        None => Box::new(std::io::stdin().lock()),
-        Some(p) if p == Path::new("-") => Box::new(std::io::stdin().lock()),
-        Some(p) => Box::new(std::io::BufReader::new(
-            std::fs::File::open(p).with_context(|| format!("{}: cannot open", p.display()))?,
-        )),
+    let (mut reader, name): (Box<dyn BufRead>, String) = match input {
+        Some(p) if p != Path::new("-") => (
+            Box::new(std::io::BufReader::new(
+                std::fs::File::open(p).with_context(|| format!("{}: cannot open", p.display()))?,
+            )),
+            p.display().to_string(),
+        ),
+        _ => (Box::new(std::io::stdin().lock()), "standard input".into()),
     };
     let out = std::io::stdout();
     let mut out = std::io::BufWriter::new(out.lock());
     let f32s = Shader::<f32>::new(&scene);
     let f64s = Shader::<f64>::new(&scene);
-    for line in reader.lines() {
-        let line = line.context("cannot read the input")?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let answer = match precision {
-            Precision::F32 => f32s.answer(&line),
-            Precision::F64 => f64s.answer(&line),
+    let mut line = Vec::new();
+    while let Some(text) =
+        query::next_line(&mut reader, &mut line).with_context(|| format!("{name}: cannot read"))?
+    {
+        let answer = match (text, precision) {
+            (Ok(text), Precision::F32) => f32s.answer(text),
+            (Ok(text), Precision::F64) => f64s.answer(text),
+            (Err(message), _) => query::error_line(&message),
         };
         writeln!(out, "{answer}")?;
     }

@@ -1,6 +1,8 @@
 //! The shading query: the scene's lights, light model, camera and materials evaluated at
 //! given surface points, without any ray. JSON lines in, JSON lines out.
 
+use std::io::{BufRead, Read};
+
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -8,8 +10,49 @@ use crate::camera::Camera;
 use crate::modes::FogDistance;
 use crate::real::{Real, Vector};
 use crate::render::Shading;
-use crate::scene::Scene;
+use crate::scene::{bytes_text, Scene};
 use crate::shade::{Components, Viewer};
+
+/// Longest input line read, in bytes without its `\n`: the OBJ reader's bound. A query
+/// is a few hundred bytes; holding a line of any length would be unbounded.
+pub const MAX_LINE: usize = 1 << 20;
+
+/// Reads the next line of `reader` into `line`: its text without the `\n` or `\r\n`, or the
+/// message for a line that cannot be a query (then its rest is skipped, `MAX_LINE` bytes at a
+/// time); `None` at the end of the input.
+pub fn next_line<'l>(
+    reader: &mut impl BufRead,
+    line: &'l mut Vec<u8>,
+) -> std::io::Result<Option<Result<&'l str, String>>> {
+    line.clear();
+    if reader.take(MAX_LINE as u64 + 1).read_until(b'\n', line)? == 0 {
+        return Ok(None);
+    }
+    if !line.ends_with(b"\n") && line.len() > MAX_LINE {
+        while line.last() != Some(&b'\n') {
+            line.clear();
+            if reader.take(MAX_LINE as u64).read_until(b'\n', line)? == 0 {
+                break;
+            }
+        }
+        let message = format!("the line is longer than {}", bytes_text(MAX_LINE as u64));
+        return Ok(Some(Err(message)));
+    }
+    let text = line.strip_suffix(b"\n").unwrap_or(line);
+    let text = text.strip_suffix(b"\r").unwrap_or(text);
+    Ok(Some(std::str::from_utf8(text).map_err(|e| {
+        format!(
+            "not UTF-8 text (byte {} of the line): expected a JSON object",
+            e.valid_up_to() + 1
+        )
+    })))
+}
+
+/// The output line for a line that is not answered: `{"error": message}`.
+#[must_use]
+pub fn error_line(message: &str) -> String {
+    serde_json::json!({ "error": message }).to_string()
+}
 
 /// One input line.
 #[derive(Debug, Deserialize)]
@@ -59,11 +102,14 @@ impl<'a, R: Real + Serialize> Shader<'a, R> {
     pub fn answer(&self, line: &str) -> String {
         match self.evaluate(line) {
             Ok(out) => serde_json::to_string(&out).expect("finite floats serialize"),
-            Err(message) => serde_json::json!({ "error": message }).to_string(),
+            Err(message) => error_line(&message),
         }
     }
 
     fn evaluate(&self, line: &str) -> Result<QueryOut<R>, String> {
+        if line.trim().is_empty() {
+            return Err("a blank line: expected a JSON object".into());
+        }
         let q: QueryIn = serde_json::from_str(line).map_err(|e| format!("bad query: {e}"))?;
         let finite = |v: [f64; 3]| v.iter().all(|x| x.is_finite());
         if !finite(q.position) || !finite(q.normal) {

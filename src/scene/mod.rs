@@ -9,7 +9,8 @@ mod obj;
 
 use diagnose::{explain, line_column, ParseError};
 pub use memory::available_memory;
-use memory::{bytes_text, MemoryBudget};
+pub(crate) use memory::bytes_text;
+use memory::MemoryBudget;
 
 use std::collections::HashMap;
 use std::io::Read;
