@@ -5,13 +5,14 @@ use std::path::PathBuf;
 /// What can go wrong loading a scene, rendering it or writing its outputs.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    /// A file could not be read or written. The reason is part of the message, not a
+    /// `source()` (which would print it twice in a chain of errors).
+    #[error("{}: {reason}", path.display())]
     Io {
         /// The file, as resolved.
         path: PathBuf,
         /// The operating system's reason.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The scene file is not valid TOML or JSON, or a key has the wrong type.
     #[error("{}: {message}", path.display())]
@@ -45,6 +46,14 @@ pub enum Error {
         /// The output file.
         path: PathBuf,
         /// What is wrong.
+        message: String,
+    },
+    /// An environment variable raylit reads has a value it cannot use.
+    #[error("{variable}: {message}")]
+    Environment {
+        /// The variable, e.g. `RAYLIT_MEMORY_LIMIT`.
+        variable: String,
+        /// What was expected and what was found.
         message: String,
     },
 }

@@ -25,9 +25,9 @@ impl Texture {
             path: path.to_path_buf(),
             message,
         };
-        let meta = std::fs::metadata(path).map_err(|source| Error::Io {
+        let meta = std::fs::metadata(path).map_err(|reason| Error::Io {
             path: path.to_path_buf(),
-            source,
+            reason,
         })?;
         if !meta.is_file() {
             return Err(err("not a regular file".into()));
@@ -45,7 +45,7 @@ impl Texture {
         }
         // The decoded image (up to 8 bytes a texel), its f32 RGBA copy and the texels.
         let need = w as u64 * h as u64 * (8 + 16 + 16);
-        let available = crate::scene::available_memory();
+        let available = crate::scene::available_memory()?;
         if need > available {
             return Err(err(format!(
                 "a {w}x{h} texture needs about {} MiB of memory, but only {} MiB is available",

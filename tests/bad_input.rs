@@ -89,6 +89,33 @@ position = [2, 2, 2]
 file = "m.obj"
 "#;
 
+/// A small JSON scene: a sphere lit by a point light.
+const JSON_SCENE: &str = r#"{
+  "image": {"width": 8, "height": 6},
+  "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0]},
+  "light": [{"type": "point", "position": [2, 2, 2]}],
+  "sphere": [{"center": [0, 0, 0], "radius": 1}]
+}
+"#;
+
+/// An OBJ with its material from `m.mtl` ([`RED_MTL`]).
+const RED_OBJ: &[u8] = b"mtllib m.mtl\nusemtl red\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+
+const RED_MTL: &[u8] = b"newmtl red\nKd 1 0 0\n";
+
+/// `bytes` after a UTF-8 byte-order mark.
+fn bom(bytes: &[u8]) -> Vec<u8> {
+    [b"\xef\xbb\xbf", bytes].concat()
+}
+
+/// `bytes` with CRLF line endings.
+fn crlf(bytes: &[u8]) -> Vec<u8> {
+    String::from_utf8(bytes.to_vec())
+        .unwrap()
+        .replace('\n', "\r\n")
+        .into_bytes()
+}
+
 /// The folder of a run and what came out of it.
 struct Run {
     dir: tempfile::TempDir,
@@ -104,6 +131,17 @@ impl Run {
     /// The run failed cleanly: status 1, one line of error naming the scene file and
     /// each of `needles`, no panic, and the earlier output untouched.
     fn rejected(&self, needles: &[&str]) {
+        let error = self.failed(needles);
+        let name = self.scene.file_name().unwrap().to_str().unwrap();
+        assert!(
+            error.contains(name),
+            "the error does not name {name}:\n{error}"
+        );
+    }
+
+    /// [`Run::rejected`] without the scene file named (for errors that are not about
+    /// it); returns the error line.
+    fn failed(&self, needles: &[&str]) -> String {
         let err = self.stderr();
         assert_eq!(
             self.out.status.code(),
@@ -119,11 +157,6 @@ impl Run {
         assert_eq!(errors.len(), 1, "the error is not one line:\n{err}");
         let error = errors[0];
         assert!(error.starts_with("error: "), "not an error line:\n{err}");
-        let name = self.scene.file_name().unwrap().to_str().unwrap();
-        assert!(
-            error.contains(name),
-            "the error does not name {name}:\n{err}"
-        );
         for needle in needles {
             assert!(
                 error.contains(needle),
@@ -133,6 +166,7 @@ impl Run {
         let previous = std::fs::read(self.dir.path().join("out.png")).unwrap();
         assert!(previous == PREVIOUS, "out.png was changed:\n{err}");
         self.no_temporary_files();
+        error.to_string()
     }
 
     /// The run succeeded, warned with each of `warnings`, and wrote a PNG of the scene's
@@ -167,6 +201,11 @@ impl Run {
             );
         }
         self.no_temporary_files();
+    }
+
+    /// The bytes of the `out.png` the run wrote.
+    fn png(&self) -> Vec<u8> {
+        std::fs::read(self.dir.path().join("out.png")).unwrap()
     }
 
     fn no_temporary_files(&self) {
@@ -207,9 +246,21 @@ fn run_args(
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         std::fs::write(path, bytes).unwrap();
     }
-    std::fs::write(dir.path().join("out.png"), PREVIOUS).unwrap();
     let scene_path = dir.path().join(scene_name);
     std::fs::write(&scene_path, scene).unwrap();
+    run_on(dir, scene_path, env, exr, args)
+}
+
+/// Runs `raylit render scene` in `dir` (where it writes an existing `out.png` first), as
+/// [`run_args`] does.
+fn run_on(
+    dir: tempfile::TempDir,
+    scene_path: PathBuf,
+    env: &[(&str, &str)],
+    exr: bool,
+    args: &[String],
+) -> Run {
+    std::fs::write(dir.path().join("out.png"), PREVIOUS).unwrap();
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_raylit"));
     cmd.arg("render")
         .arg(&scene_path)
@@ -335,6 +386,44 @@ fn scene_that_is_not_utf8() {
         .rejected(&["not UTF-8", &format!("line {line}, column 1")]);
 }
 
+/// Old Mac line endings: TOML has no bare `\r` (toml says nothing about it by itself).
+#[test]
+fn toml_with_bare_carriage_returns() {
+    let column = BASE.find('\n').unwrap() + 1;
+    scene(&BASE.replace('\n', "\r")).rejected(&[
+        &format!("line 1, column {column}"),
+        "a bare carriage return: lines must end with \\n or \\r\\n",
+    ]);
+}
+
+/// A control character is refused even in a comment (toml says nothing about it by itself).
+#[test]
+fn toml_control_character_in_a_comment() {
+    for (c, code) in [('\u{7f}', "U+007F"), ('\0', "U+0000")] {
+        let text = replaced("# the base", &format!("# the base{c}"));
+        scene(&text).rejected(&[
+            "line 1, column 11",
+            &format!("a control character ({code}) is not allowed in TOML"),
+        ]);
+    }
+}
+
+/// A UTF-8 byte-order mark (as some Windows editors write) is skipped, and CRLF line
+/// endings are read as LF: the scene renders as without them.
+#[test]
+fn scenes_with_a_byte_order_mark_or_crlf_render_the_same() {
+    for (name, text) in [("s.toml", BASE), ("s.json", JSON_SCENE)] {
+        let render = |bytes: &[u8]| {
+            let run = run_with(name, bytes, &[("tri.obj", TRIANGLE)], &[], true);
+            run.accepted(&[]);
+            run.png()
+        };
+        let plain = render(text.as_bytes());
+        assert!(render(&bom(text.as_bytes())) == plain, "{name} with a BOM");
+        assert!(render(&crlf(text.as_bytes())) == plain, "{name} with CRLF");
+    }
+}
+
 #[test]
 fn json_syntax_error_names_line_and_column() {
     let json = "{\n  \"camera\": {\"position\": [0, 0, 4], \"look_at\": [0, 0, 0],}\n}\n";
@@ -361,6 +450,13 @@ fn json_out_of_range_value() {
   "sphere": [{"center": [0, 0, 0], "radius": -2}]
 }"#;
     run_with("bad.json", json.as_bytes(), &[], &[], false).rejected(&["sphere[0].radius"]);
+}
+
+#[test]
+fn json_array_with_an_extra_number() {
+    let json = JSON_SCENE.replace("\"center\": [0, 0, 0]", "\"center\": [0, 0, 0, 1]");
+    run_with("bad.json", json.as_bytes(), &[], &[], false)
+        .rejected(&["line 5, column", "expected an array of 3 numbers"]);
 }
 
 // ---- unknown keys ------------------------------------------------------------------------
@@ -430,6 +526,91 @@ fn position_that_is_not_an_array() {
     scene(&text).rejected(&["invalid type", &format!("line {line}")]);
 }
 
+/// Found by a robustness sweep: TOML let serde drop what follows the third number.
+#[test]
+fn fixed_length_arrays_refuse_more_elements() {
+    let in_mesh = |key: &str| format!("file = \"tri.obj\"\n{key}");
+    let cases: [(&str, String, &str, usize); 12] = [
+        (
+            "position = [0, 0, 4]",
+            "position = [0, 0, 4, 1]".into(),
+            "camera.position",
+            3,
+        ),
+        (
+            "look_at = [0, 0, 0]",
+            "look_at = [0, 0, 0, \"x\"]".into(),
+            "camera.look_at",
+            3,
+        ),
+        ("up = [0, 1, 0]", "up = [0, 1, 0, 0]".into(), "camera.up", 3),
+        (
+            "position = [2, 2, 2]",
+            "position = [2, 2, 2, \"junk\", [1], {a=1}]".into(),
+            "light[0].position",
+            3,
+        ),
+        (
+            "attenuation = [1, 0.1, 0]",
+            "attenuation = [1, 0.1, 0, \"x\"]".into(),
+            "light[0].attenuation",
+            3,
+        ),
+        (
+            "direction = [0, -1, -1]",
+            "direction = [0, -1, -1, 0]".into(),
+            "light[1].direction",
+            3,
+        ),
+        (
+            "center = [0, 0, 0]",
+            "center = [0, 0, 0, nan]".into(),
+            "sphere[0].center",
+            3,
+        ),
+        (
+            "file = \"tri.obj\"",
+            in_mesh("translate = [0, 0, 0, 1]"),
+            "mesh[0].translate",
+            3,
+        ),
+        (
+            "file = \"tri.obj\"",
+            in_mesh("rotate = [0, 0, 0, 1]"),
+            "mesh[0].rotate",
+            3,
+        ),
+        (
+            "file = \"tri.obj\"",
+            in_mesh("scale = [1, 1, 1, 1]"),
+            "mesh[0].scale",
+            3,
+        ),
+        (
+            "[[sphere]]",
+            "[depth_shading]\naxis = [0, 1, 0, 0]\n\n[[sphere]]".into(),
+            "depth_shading.axis",
+            3,
+        ),
+        (
+            "[[sphere]]",
+            "[depth_shading]\nrange = [1, 2, 3]\n\n[[sphere]]".into(),
+            "depth_shading.range",
+            2,
+        ),
+    ];
+    for (from, to, key, n) in cases {
+        let text = replaced(from, &to);
+        let value = to.lines().find(|l| l.contains(" = [")).unwrap();
+        let line = line_of(&text, value);
+        scene(&text).rejected(&[
+            &format!("line {line}, column"),
+            key,
+            &format!("expected an array of {n} numbers"),
+        ]);
+    }
+}
+
 #[test]
 fn missing_camera() {
     let text = replaced("position = [0, 0, 4]", "").replacen("look_at = [0, 0, 0]", "", 1);
@@ -440,12 +621,14 @@ fn missing_camera() {
 
 #[test]
 fn negative_radius() {
-    scene(&replaced("radius = 1", "radius = -1")).rejected(&["sphere[0].radius", ">= 0"]);
+    scene(&replaced("radius = 1", "radius = -1"))
+        .rejected(&["sphere[0].radius", "expected a radius > 0, got -1"]);
 }
 
 #[test]
 fn zero_radius() {
-    scene(&replaced("radius = 1", "radius = 0")).rejected(&["sphere[0].radius", "> 0"]);
+    scene(&replaced("radius = 1", "radius = 0"))
+        .rejected(&["sphere[0].radius", "expected a radius > 0, got 0"]);
 }
 
 #[test]
@@ -565,6 +748,24 @@ fn image_over_the_memory_limit_is_refused() {
 }
 
 #[test]
+fn unreadable_memory_limit() {
+    for value in ["abc", "-1", "1.5G"] {
+        let run = run_with(
+            "bad.toml",
+            BASE.as_bytes(),
+            &[("tri.obj", TRIANGLE)],
+            &[("RAYLIT_MEMORY_LIMIT", value)],
+            false,
+        );
+        run.failed(&[
+            "RAYLIT_MEMORY_LIMIT",
+            "e.g. 512M or 2G",
+            &format!("got \"{value}\""),
+        ]);
+    }
+}
+
+#[test]
 fn depth_mode_counts_every_sample() {
     // 2048x2048 fits in 4 GiB with one sample, not with 4096 of them in depth mode.
     let text = replaced(
@@ -613,29 +814,15 @@ fn obj_file_larger_than_memory_is_refused_before_reading() {
 /// [`obj_file_larger_than_memory_is_refused_before_reading`]: the scene beside the
 /// sparse file.
 fn run_huge(dir: tempfile::TempDir) -> Run {
-    std::fs::write(dir.path().join("out.png"), PREVIOUS).unwrap();
     let scene_path = dir.path().join("scene.toml");
     std::fs::write(&scene_path, MESH_SCENE).unwrap();
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_raylit"));
-    cmd.arg("render")
-        .arg(&scene_path)
-        .arg("-o")
-        .arg(dir.path().join("out.png"))
-        .arg("--quiet")
-        .env_remove("RAYLIT_MEMORY_LIMIT")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
     let started = Instant::now();
-    let out = finish(cmd.spawn().unwrap());
+    let run = run_on(dir, scene_path, &[], false, &[]);
     assert!(
         started.elapsed() < Duration::from_secs(10),
         "the file was read"
     );
-    Run {
-        dir,
-        scene: scene_path,
-        out,
-    }
+    run
 }
 
 // ---- NaN and infinity --------------------------------------------------------------------
@@ -746,6 +933,18 @@ fn mesh_scaled_beyond_f32_is_left_out_with_a_warning() {
 }
 
 #[test]
+fn output_file_must_end_in_its_format() {
+    for (line, key, ending) in [
+        ("png = \"x.exr\"", "output.png", ".png, got \"x.exr\""),
+        ("png = \".\"", "output.png", ".png, got \".\""),
+        ("exr = \"out.png\"", "output.exr", ".exr, got \"out.png\""),
+    ] {
+        let text = replaced("exposure = 0", &format!("exposure = 0\n{line}"));
+        scene(&text).rejected(&[key, &format!("expected a file name ending in {ending}")]);
+    }
+}
+
+#[test]
 fn nan_exposure() {
     scene(&replaced("exposure = 0", "exposure = nan")).rejected(&["output.exposure", "finite"]);
 }
@@ -835,7 +1034,71 @@ fn camera_looking_at_itself() {
     scene(&replaced("look_at = [0, 0, 0]", "look_at = [0, 0, 4]")).rejected(&["camera.look_at"]);
 }
 
+// ---- --set -------------------------------------------------------------------------------
+
+/// [`BASE`] rendered with `--set` and `value`.
+fn set(value: &str) -> Run {
+    let args = ["--set".to_string(), value.to_string()];
+    run_args(
+        "bad.toml",
+        BASE.as_bytes(),
+        &[("tri.obj", TRIANGLE)],
+        &[],
+        false,
+        &args,
+    )
+}
+
+/// Found by a robustness sweep: what followed the value was dropped.
+#[test]
+fn set_value_with_more_after_it() {
+    for value in ["image.width=8\nbogus=1", "image.width=8\n[image]\nwidth=3"] {
+        set(value).rejected(&["--set image.width", "the value must be one TOML value"]);
+    }
+}
+
+/// Found by a robustness sweep: the key was named `light.bogus`, without its index.
+#[test]
+fn set_names_the_index_of_a_table() {
+    set("light.1.bogus=1").rejected(&["--set light.1.bogus", "unknown key in [[light]]"]);
+    set("light.1.direction=[0, 0, -1, 0]")
+        .rejected(&["--set light.1.direction", "expected an array of 3 numbers"]);
+}
+
+/// With `--set`, an error of the file itself is still shown where it is in the file.
+#[test]
+fn set_leaves_the_place_of_an_error_in_the_file() {
+    let text = replaced("width = 8", "widht = 8");
+    let line = line_of(&text, "widht");
+    let args = ["--set".to_string(), "image.height=5".to_string()];
+    run_args(
+        "bad.toml",
+        text.as_bytes(),
+        &[("tri.obj", TRIANGLE)],
+        &[],
+        false,
+        &args,
+    )
+    .rejected(&["image.widht", &format!("line {line}")]);
+}
+
 // ---- meshes: missing files ---------------------------------------------------------------
+
+/// The operating system's reason is given once (it was twice: in the message and as its
+/// source).
+#[test]
+fn missing_scene_file_says_why_once() {
+    for (folder, why) in [(false, "No such file"), (true, "Is a directory")] {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = dir.path().join("nope.toml");
+        if folder {
+            std::fs::create_dir(&scene).unwrap();
+        }
+        let run = run_on(dir, scene, &[], false, &[]);
+        run.rejected(&[why]);
+        assert_eq!(run.stderr().matches(why).count(), 1, "{}", run.stderr());
+    }
+}
 
 #[test]
 fn missing_obj_names_the_path_as_written_and_as_resolved() {
@@ -868,6 +1131,37 @@ fn obj_that_is_a_folder() {
 fn missing_mtl_warns_and_falls_back() {
     let obj = b"mtllib nope.mtl\nusemtl shiny\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
     mesh(obj, &[]).accepted(&["\"nope.mtl\"", "default material"]);
+}
+
+#[test]
+fn usemtl_of_an_undefined_material_warns() {
+    let obj = b"mtllib m.mtl\nusemtl blue\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+    mesh(obj, &[("m.mtl", RED_MTL)]).accepted(&[
+        "m.obj: line 2: `usemtl blue`",
+        "the default material is used",
+    ]);
+}
+
+/// Found by a robustness sweep: an OBJ's first line was lost after a byte-order mark, and
+/// an MTL's materials (with no warning). Both are skipped now, as are CRs before LFs.
+#[test]
+fn obj_and_mtl_with_a_byte_order_mark_or_crlf_render_the_same() {
+    let render = |obj: &[u8], mtl: &[u8]| {
+        let run = mesh(obj, &[("m.mtl", mtl)]);
+        run.accepted(&[]);
+        assert!(!run.stderr().contains("warning"), "{}", run.stderr());
+        run.png()
+    };
+    let plain = render(TRIANGLE, b"");
+    assert!(render(&bom(TRIANGLE), b"") == plain, "an OBJ with a BOM");
+    assert!(render(&crlf(TRIANGLE), b"") == plain, "an OBJ with CRLF");
+    let red = render(RED_OBJ, RED_MTL);
+    assert!(red != plain, "the MTL's material was not used");
+    assert!(render(RED_OBJ, &bom(RED_MTL)) == red, "an MTL with a BOM");
+    assert!(
+        render(&crlf(RED_OBJ), &crlf(RED_MTL)) == red,
+        "OBJ and MTL with CRLF"
+    );
 }
 
 #[test]

@@ -109,9 +109,9 @@ fn temp_name(path: &Path) -> PathBuf {
 /// Writes `bytes` to a temporary file beside `path`, syncs it, and renames it to `path`.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_name(path);
-    let io = |source| Error::Io {
+    let io = |reason| Error::Io {
         path: path.to_path_buf(),
-        source,
+        reason,
     };
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;

@@ -1,23 +1,39 @@
-//! Parse errors made readable: one line with the line and column, and for an unknown key
-//! or value the table it is in, the key meant where one is close, and the keys there are.
+//! Parse errors made readable: one line with the line and column and the key there, and
+//! for an unknown key or value the table it is in, the key meant where one is close, and
+//! the keys there are. After `--set` overrides, the override that set the key is named.
 
 use std::path::Path;
 use std::sync::OnceLock;
 
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
+use toml_edit::{Item, TableLike, Value};
 
-use super::file;
+use super::{file, Overrides};
 use crate::error::Error;
 
 /// A parser's error, with what is needed to place it.
-pub enum ParseError {
+pub enum ParseError<'a> {
     /// From parsing TOML text (has a span).
     Toml(toml::de::Error),
     /// From parsing JSON text (has a line and column).
     Json(serde_json::Error),
-    /// From reading the scene after `--set` overrides (no place in the text).
-    Overrides(toml::de::Error),
+    /// From reading the scene after these `--set` overrides (no place in the text).
+    Overrides(toml::de::Error, &'a Overrides),
+}
+
+impl ParseError<'_> {
+    /// The parser's message, without its place.
+    pub fn message(&self) -> String {
+        match self {
+            ParseError::Toml(e) | ParseError::Overrides(e, _) => e.message().to_string(),
+            ParseError::Json(e) => {
+                let full = e.to_string();
+                let suffix = format!(" at line {} column {}", e.line(), e.column());
+                full.strip_suffix(&suffix).unwrap_or(&full).to_string()
+            }
+        }
+    }
 }
 
 /// 1-based line and column (in characters) of byte `offset` of `bytes`.
@@ -39,52 +55,185 @@ pub fn line_column(bytes: &[u8], offset: usize) -> (usize, usize) {
 
 /// The error for a scene file `path` holding `text` that did not parse.
 pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
-    let (raw, place, offset) = match &e {
-        ParseError::Toml(e) => {
-            let start = e.span().map(|s| s.start);
-            (
-                e.message().to_string(),
-                start.map(|o| line_column(text.as_bytes(), o)),
-                start,
-            )
-        }
-        ParseError::Json(e) => {
-            let full = e.to_string();
-            let suffix = format!(" at line {} column {}", e.line(), e.column());
-            let message = full.strip_suffix(&suffix).unwrap_or(&full).to_string();
-            let place = (e.line() > 0).then(|| (e.line(), e.column()));
-            (message, place, None)
-        }
-        ParseError::Overrides(e) => (e.to_string(), None, None),
+    // toml's span of the document as a whole (a missing top-level key) is `0..0`.
+    let span = match &e {
+        ParseError::Toml(e) => e.span().filter(|s| *s != (0..0)),
+        _ => None,
     };
-    let overrides = matches!(e, ParseError::Overrides(_));
+    let offset = span.as_ref().map(|s| s.start);
+    let at = match &e {
+        ParseError::Toml(_) => offset.map(|o| line_column(text.as_bytes(), o)),
+        ParseError::Json(e) => (e.line() > 0).then(|| (e.line(), e.column())),
+        ParseError::Overrides(..) => None,
+    }
+    .map(|(line, column)| format!("line {line}, column {column}"));
     // One paragraph: the parser's message may span lines.
-    let message = raw
+    let mut message = e
+        .message()
         .lines()
         .map(str::trim)
         .filter(|l| !l.is_empty())
         .collect::<Vec<_>>()
         .join("; ");
-    let at = place.map(|(line, column)| format!("line {line}, column {column}"));
-    let arrays = offset.map(|o| array_counts(text, o)).unwrap_or_default();
+    if let (true, Some(o)) = (message.is_empty(), offset) {
+        message = found_at(text, o);
+    }
+    // After the overrides, toml names the key, but without indices (`light.position`).
+    let set = match &e {
+        ParseError::Overrides(e, overrides) => {
+            let full = e.to_string();
+            let key = full
+                .lines()
+                .find_map(|l| l.strip_prefix("in `")?.strip_suffix('`'))
+                .unwrap_or("")
+                .to_string();
+            Some((key, *overrides))
+        }
+        _ => None,
+    };
     if let Some(unknown) = Unknown::parse(&message) {
-        if let Some(e) = unknown.error(path, at.as_deref(), &arrays, overrides) {
+        let place = match &set {
+            None => Place::File {
+                at: at.as_deref(),
+                arrays: offset.map(|o| array_counts(text, o)).unwrap_or_default(),
+            },
+            Some((key, overrides)) => {
+                let key = match (unknown.field, key.is_empty()) {
+                    (true, false) => format!("{key}.{}", unknown.name),
+                    (true, true) => unknown.name.clone(),
+                    (false, _) => key.clone(),
+                };
+                Place::Overrides(set_key(&key, overrides))
+            }
+        };
+        if let Some(e) = unknown.error(path, place) {
             return e;
         }
     }
-    let within = offset
-        .and_then(|o| header_at(text, o))
-        .map(|h| format!(" (in {h})"))
-        .unwrap_or_default();
-    let message = match (at, overrides) {
-        (Some(at), _) => format!("{at}{within}: {message}"),
-        (None, true) => format!("after the overrides: {message}"),
-        (None, false) => message,
+    if let Some((key, overrides)) = set {
+        return match set_key(&key, overrides) {
+            Some(key) => Error::Invalid {
+                path: path.to_path_buf(),
+                key,
+                message,
+            },
+            None if key.is_empty() => Error::Syntax {
+                path: path.to_path_buf(),
+                message: format!("after the overrides: {message}"),
+            },
+            None => Error::Syntax {
+                path: path.to_path_buf(),
+                message: format!("after the overrides: {key}: {message}"),
+            },
+        };
+    }
+    // An empty span is a place between two characters, not a value with a key.
+    let key = span
+        .filter(|s| !s.is_empty())
+        .and_then(|s| key_at(text, s.start));
+    let message = match (at, key) {
+        (Some(at), Some(key)) => format!("{at}: {key}: {message}"),
+        (Some(at), None) => {
+            let within = offset
+                .and_then(|o| header_at(text, o))
+                .map(|h| format!(" (in {h})"))
+                .unwrap_or_default();
+            format!("{at}{within}: {message}")
+        }
+        (None, _) => message,
     };
     Error::Syntax {
         path: path.to_path_buf(),
         message,
     }
+}
+
+/// What is wrong at byte `offset` of `text`, for a TOML error that came without a message:
+/// the character there.
+fn found_at(text: &str, offset: usize) -> String {
+    let Some(rest) = text.get(offset..) else {
+        return "not valid TOML".into();
+    };
+    match rest.chars().next() {
+        None => "unexpected end of the file".into(),
+        Some('\r') => "a bare carriage return: lines must end with \\n or \\r\\n".into(),
+        Some(c) if c.is_control() && c != '\t' => format!(
+            "a control character (U+{:04X}) is not allowed in TOML",
+            u32::from(c)
+        ),
+        Some(c) => format!("unexpected `{c}`"),
+    }
+}
+
+/// The key an error after the overrides is at (`light.bogus`, as toml names it, without
+/// indices) as the last override that set it names it: `--set light.1.bogus`, or `--set
+/// light.1 (light.bogus)` when it set a whole table.
+fn set_key(key: &str, overrides: &Overrides) -> Option<String> {
+    let segments: Vec<&str> = key.split('.').collect();
+    overrides.iter().rev().find_map(|(set, _)| {
+        let named: Vec<&str> = set
+            .split('.')
+            .filter(|s| s.parse::<usize>().is_err())
+            .collect();
+        if named == segments {
+            Some(format!("--set {set}"))
+        } else if segments.starts_with(&named) {
+            Some(format!("--set {set} ({key})"))
+        } else {
+            None
+        }
+    })
+}
+
+/// The key (`light[0].position`) of the innermost value or table header of the TOML `text`
+/// that holds byte `offset`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let doc = toml_edit::ImDocument::parse(text).ok()?;
+    key_in(doc.as_table(), offset)
+}
+
+/// [`key_at`] within `table`.
+fn key_in(table: &dyn TableLike, offset: usize) -> Option<String> {
+    let holds = |span: Option<std::ops::Range<usize>>| span.is_some_and(|s| s.contains(&offset));
+    table.iter().find_map(|(name, item)| match item {
+        Item::ArrayOfTables(tables) => tables
+            .iter()
+            .enumerate()
+            .find_map(|(i, t)| under(format!("{name}[{i}]"), t, holds(t.span()), offset)),
+        Item::Table(t) => under(name.to_string(), t, holds(t.span()), offset),
+        Item::Value(Value::InlineTable(t)) => under(name.to_string(), t, holds(t.span()), offset),
+        Item::Value(Value::Array(a)) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| match v {
+                Value::InlineTable(t) => under(format!("{name}[{i}]"), t, holds(t.span()), offset),
+                _ => None,
+            })
+            .or_else(|| holds(a.span()).then(|| name.to_string())),
+        Item::Value(v) => holds(v.span()).then(|| name.to_string()),
+        Item::None => None,
+    })
+}
+
+/// The key under the table at `key` that holds `offset`, else `key` if the table itself
+/// does (`here`).
+fn under(key: String, table: &dyn TableLike, here: bool, offset: usize) -> Option<String> {
+    match key_in(table, offset) {
+        Some(inner) => Some(format!("{key}.{inner}")),
+        None => here.then_some(key),
+    }
+}
+
+/// Where a parse error is.
+enum Place<'a> {
+    /// In the file: the line and column where known, and how many `[[...]]` headers of
+    /// each name precede it.
+    File {
+        at: Option<&'a str>,
+        arrays: Vec<(String, usize)>,
+    },
+    /// After the overrides, in the key of the one that set it ([`set_key`]) if one did.
+    Overrides(Option<String>),
 }
 
 /// serde's "unknown field `x`, expected one of `a`, `b`" (or "unknown variant").
@@ -120,24 +269,22 @@ impl Unknown {
 
     /// The error naming the table, the key meant and the keys there are; `None` when
     /// the list of keys is not one of the scene's tables.
-    fn error(
-        &self,
-        path: &Path,
-        at: Option<&str>,
-        arrays: &[(String, usize)],
-        overrides: bool,
-    ) -> Option<Error> {
+    fn error(&self, path: &Path, place: Place) -> Option<Error> {
         let table = catalogue().iter().find(|t| t.names == self.expected)?;
-        let prefix = table.key_prefix(arrays);
+        let (arrays, place, set) = match place {
+            Place::File { at, arrays } => (
+                arrays,
+                at.map(|a| format!("{a}; ")).unwrap_or_default(),
+                None,
+            ),
+            Place::Overrides(None) => (Vec::new(), "after the overrides; ".into(), None),
+            Place::Overrides(Some(set)) => (Vec::new(), String::new(), Some(set)),
+        };
+        let prefix = table.key_prefix(&arrays);
         let list = self.expected.join(", ");
         let suggestion = closest(&self.name, &self.expected)
             .map(|s| format!("; did you mean `{s}`?"))
             .unwrap_or_default();
-        let place = match (at, overrides) {
-            (Some(a), _) => format!("{a}; "),
-            (None, true) => "set by --set; ".to_string(),
-            (None, false) => String::new(),
-        };
         let (key, message) = if self.field {
             let key = if prefix.is_empty() {
                 self.name.clone()
@@ -164,7 +311,7 @@ impl Unknown {
         };
         Some(Error::Invalid {
             path: path.to_path_buf(),
-            key,
+            key: set.unwrap_or(key),
             message,
         })
     }
@@ -455,10 +602,66 @@ mod tests {
     }
 
     #[test]
+    fn key_at_names_the_innermost_key() {
+        let text = "[image]\nwidth = 8\n[[light]]\ntype = \"point\"\n[[light]]\n\
+                    position = [1, 2]\nback = { diffuse = [1] }\n";
+        let at = |offset: usize| key_at(text, offset);
+        assert_eq!(at(text.find('8').unwrap()).as_deref(), Some("image.width"));
+        assert_eq!(
+            at(text.find("[1, 2]").unwrap() + 1).as_deref(),
+            Some("light[1].position")
+        );
+        assert_eq!(
+            at(text.find("[1]").unwrap()).as_deref(),
+            Some("light[1].back.diffuse")
+        );
+        assert_eq!(
+            at(text.rfind("[[light]]").unwrap()).as_deref(),
+            Some("light[1]")
+        );
+        assert_eq!(at(0).as_deref(), Some("image"));
+        assert_eq!(key_at("a = = 1", 4), None);
+    }
+
+    #[test]
+    fn set_key_names_the_override() {
+        let one = |key: &str| [(key.to_string(), "1".to_string())];
+        assert_eq!(
+            set_key("light.bogus", &one("light.1.bogus")).as_deref(),
+            Some("--set light.1.bogus")
+        );
+        assert_eq!(
+            set_key("light.bogus", &one("light.1")).as_deref(),
+            Some("--set light.1 (light.bogus)")
+        );
+        assert_eq!(set_key("light.bogus", &one("image.width")), None);
+    }
+
+    #[test]
+    fn found_at_names_the_character() {
+        assert_eq!(
+            found_at("a\rb", 1),
+            "a bare carriage return: lines must end with \\n or \\r\\n"
+        );
+        assert_eq!(
+            found_at("#\u{7f}", 1),
+            "a control character (U+007F) is not allowed in TOML"
+        );
+        assert_eq!(found_at("x", 1), "unexpected end of the file");
+        assert_eq!(found_at("=", 0), "unexpected `=`");
+    }
+
+    #[test]
     fn sizes() {
         assert_eq!(super::super::memory::parse_size("64K"), Some(64 << 10));
         assert_eq!(super::super::memory::parse_size("2GiB"), Some(2 << 30));
         assert_eq!(super::super::memory::parse_size("12"), Some(12));
         assert_eq!(super::super::memory::parse_size("x"), None);
+        assert_eq!(super::super::memory::parse_size("1.5G"), None);
+        assert_eq!(super::super::memory::parse_size("-1"), None);
+        assert_eq!(
+            super::super::memory::parse_size("99999999T"),
+            Some(u64::MAX)
+        );
     }
 }

@@ -3,6 +3,9 @@
 //! Every table refuses unknown keys. Defaults are OpenGL's where OpenGL has one.
 //! `super::validate` turns this into a [`super::Scene`].
 
+use std::fmt;
+
+use serde::de::{Deserializer, Error, IgnoredAny, SeqAccess, Visitor};
 use serde::Deserialize;
 
 /// The whole file.
@@ -77,10 +80,10 @@ impl Default for OutputFile {
 pub struct CameraFile {
     #[serde(rename = "type", default = "perspective")]
     pub projection: crate::camera::Projection,
-    pub position: [f64; 3],
-    pub look_at: [f64; 3],
+    pub position: Numbers<3>,
+    pub look_at: Numbers<3>,
     #[serde(default = "y_up")]
-    pub up: [f64; 3],
+    pub up: Numbers<3>,
     pub fov: Option<f64>,
     pub height: Option<f64>,
 }
@@ -89,8 +92,8 @@ fn perspective() -> crate::camera::Projection {
     crate::camera::Projection::Perspective
 }
 
-fn y_up() -> [f64; 3] {
-    [0.0, 1.0, 0.0]
+fn y_up() -> Numbers<3> {
+    Numbers([0.0, 1.0, 0.0])
 }
 
 /// `[shading]`.
@@ -138,12 +141,12 @@ pub struct LightFile {
     pub kind: LightType,
     #[serde(default = "yes")]
     pub enabled: bool,
-    pub position: Option<[f64; 3]>,
-    pub direction: Option<[f64; 3]>,
+    pub position: Option<Numbers<3>>,
+    pub direction: Option<Numbers<3>>,
     pub ambient: Option<Vec<f64>>,
     pub diffuse: Option<Vec<f64>>,
     pub specular: Option<Vec<f64>>,
-    pub attenuation: Option<[f64; 3]>,
+    pub attenuation: Option<Numbers<3>>,
     pub cutoff: Option<f64>,
     pub exponent: Option<f64>,
 }
@@ -192,11 +195,85 @@ pub enum Normals {
 }
 
 /// A scale: one factor or one per axis.
-#[derive(Clone, Copy, Debug, Deserialize)]
-#[serde(untagged)]
+#[derive(Clone, Copy, Debug)]
 pub enum Scale {
     Uniform(f64),
-    Axes([f64; 3]),
+    Axes(Numbers<3>),
+}
+
+impl<'de> Deserialize<'de> for Scale {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(ScaleVisitor)
+    }
+}
+
+struct ScaleVisitor;
+
+impl<'de> Visitor<'de> for ScaleVisitor {
+    type Value = Scale;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a number or an array of 3 numbers")
+    }
+
+    fn visit_f64<E: Error>(self, x: f64) -> Result<Scale, E> {
+        Ok(Scale::Uniform(x))
+    }
+
+    fn visit_i64<E: Error>(self, x: i64) -> Result<Scale, E> {
+        Ok(Scale::Uniform(x as f64))
+    }
+
+    fn visit_u64<E: Error>(self, x: u64) -> Result<Scale, E> {
+        Ok(Scale::Uniform(x as f64))
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Scale, A::Error> {
+        NumbersVisitor.visit_seq(seq).map(Scale::Axes)
+    }
+}
+
+/// Exactly `N` numbers (serde's `[f64; N]` lets TOML drop any elements after the `N`th).
+#[derive(Clone, Copy, Debug)]
+pub struct Numbers<const N: usize>(pub [f64; N]);
+
+impl<const N: usize> Default for Numbers<N> {
+    fn default() -> Self {
+        Numbers([0.0; N])
+    }
+}
+
+impl<'de, const N: usize> Deserialize<'de> for Numbers<N> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_seq(NumbersVisitor)
+    }
+}
+
+struct NumbersVisitor<const N: usize>;
+
+impl<'de, const N: usize> Visitor<'de> for NumbersVisitor<N> {
+    type Value = Numbers<N>;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(f, "an array of {N} numbers")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Numbers<N>, A::Error> {
+        let mut numbers = [0.0; N];
+        for (i, x) in numbers.iter_mut().enumerate() {
+            *x = seq
+                .next_element()?
+                .ok_or_else(|| A::Error::invalid_length(i, &self))?;
+        }
+        let mut len = N;
+        while seq.next_element::<IgnoredAny>()?.is_some() {
+            len += 1;
+        }
+        if len > N {
+            return Err(A::Error::invalid_length(len, &self));
+        }
+        Ok(Numbers(numbers))
+    }
 }
 
 /// One `[[mesh]]`.
@@ -208,9 +285,9 @@ pub struct MeshFile {
     #[serde(default)]
     pub normals: Normals,
     #[serde(default)]
-    pub translate: [f64; 3],
+    pub translate: Numbers<3>,
     #[serde(default)]
-    pub rotate: [f64; 3],
+    pub rotate: Numbers<3>,
     #[serde(default = "unit_scale")]
     pub scale: Scale,
 }
@@ -223,7 +300,7 @@ fn unit_scale() -> Scale {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SphereFile {
-    pub center: [f64; 3],
+    pub center: Numbers<3>,
     pub radius: f64,
     pub material: Option<String>,
 }
@@ -247,8 +324,8 @@ pub struct DepthCueFile {
 #[serde(deny_unknown_fields, default)]
 pub struct DepthShadingFile {
     pub quantity: crate::modes::DepthQuantity,
-    pub axis: [f64; 3],
-    pub range: Option<[f64; 2]>,
+    pub axis: Numbers<3>,
+    pub range: Option<Numbers<2>>,
     pub colormap: crate::modes::Colormap,
 }
 
@@ -256,7 +333,7 @@ impl Default for DepthShadingFile {
     fn default() -> Self {
         DepthShadingFile {
             quantity: crate::modes::DepthQuantity::Depth,
-            axis: [0.0, 1.0, 0.0],
+            axis: Numbers([0.0, 1.0, 0.0]),
             range: None,
             colormap: crate::modes::Colormap::Gray,
         }

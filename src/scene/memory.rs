@@ -3,20 +3,25 @@
 use std::cell::Cell;
 use std::path::Path;
 
+use crate::error::{Error, Result};
+
 /// What is assumed when neither `/proc/meminfo` nor a cgroup limit can be read.
 const FALLBACK: u64 = 16 << 30;
+
+/// The environment variable that limits the memory raylit plans to use.
+const LIMIT: &str = "RAYLIT_MEMORY_LIMIT";
 
 /// Bytes of memory the process may still allocate: the least of the kernel's
 /// `MemAvailable`, the room left under the process's cgroup (v2) memory limit, and
 /// `RAYLIT_MEMORY_LIMIT` (bytes, or with a `K`, `M`, `G` or `T` suffix, binary
-/// units); 16 GiB when none of them can be read.
-#[must_use]
-pub fn available_memory() -> u64 {
-    [meminfo(), cgroup(), from_env()]
+/// units; empty is the same as unset, anything else is an error); 16 GiB when none of
+/// them can be read.
+pub fn available_memory() -> Result<u64> {
+    Ok([meminfo(), cgroup(), from_env()?]
         .into_iter()
         .flatten()
         .min()
-        .unwrap_or(FALLBACK)
+        .unwrap_or(FALLBACK))
 }
 
 fn meminfo() -> Option<u64> {
@@ -41,15 +46,34 @@ fn cgroup() -> Option<u64> {
     Some(max.saturating_sub(read("memory.current").unwrap_or(0)))
 }
 
-fn from_env() -> Option<u64> {
-    parse_size(&std::env::var("RAYLIT_MEMORY_LIMIT").ok()?)
+fn from_env() -> Result<Option<u64>> {
+    match std::env::var_os(LIMIT) {
+        None => Ok(None),
+        Some(v) if v.is_empty() => Ok(None),
+        Some(v) => v
+            .to_str()
+            .and_then(parse_size)
+            .map(Some)
+            .ok_or_else(|| Error::Environment {
+                variable: LIMIT.into(),
+                message: format!(
+                    "expected a number of bytes, optionally with a K, M, G or T suffix \
+                     (binary units), e.g. 512M or 2G; got {v:?}"
+                ),
+            }),
+    }
 }
 
-/// `123`, `64K`, `512M`, `2G`, `1T` (also `2GiB`, `2gb`): bytes, binary units.
+/// `123`, `64K`, `512M`, `2G`, `1T` (also `2GiB`, `2gb`): bytes, binary units; beyond
+/// `u64::MAX`, `u64::MAX`.
 pub(super) fn parse_size(s: &str) -> Option<u64> {
     let s = s.trim();
     let digits = s.find(|c: char| !c.is_ascii_digit()).unwrap_or(s.len());
-    let n: u64 = s[..digits].parse().ok()?;
+    if digits == 0 {
+        return None;
+    }
+    // Digits only: parsing fails only by overflow.
+    let n: u64 = s[..digits].parse().unwrap_or(u64::MAX);
     let shift = match s[digits..].trim().to_ascii_lowercase().as_str() {
         "" | "b" => 0,
         "k" | "kb" | "kib" => 10,
@@ -58,7 +82,7 @@ pub(super) fn parse_size(s: &str) -> Option<u64> {
         "t" | "tb" | "tib" => 40,
         _ => return None,
     };
-    n.checked_mul(1 << shift)
+    Some(n.saturating_mul(1 << shift))
 }
 
 /// `n` bytes for people: `512 bytes`, `1.5 KiB`, `20.0 GiB`.

@@ -243,9 +243,9 @@ impl Scene {
     /// [`Scene::load`] with overrides applied before validation.
     pub fn load_with(path: impl AsRef<Path>, overrides: &Overrides) -> Result<Scene> {
         let path = path.as_ref();
-        let io = |source| Error::Io {
+        let io = |reason| Error::Io {
             path: path.to_path_buf(),
-            source,
+            reason,
         };
         let mut bytes = Vec::new();
         std::fs::File::open(path)
@@ -260,8 +260,9 @@ impl Scene {
                 ),
             });
         }
-        let text = std::str::from_utf8(&bytes).map_err(|e| {
-            let (line, column) = line_column(&bytes, e.valid_up_to());
+        let bytes = bytes.strip_prefix(BOM).unwrap_or(&bytes);
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            let (line, column) = line_column(bytes, e.valid_up_to());
             Error::Syntax {
                 path: path.to_path_buf(),
                 message: format!("line {line}, column {column}: not UTF-8 text"),
@@ -270,9 +271,10 @@ impl Scene {
         Scene::from_str(text, path, overrides)
     }
 
-    /// Parses scene text; `path` names it in errors, picks TOML or JSON by extension, and
-    /// is the base for relative paths.
+    /// Parses scene text (a leading byte-order mark is skipped); `path` names it in errors,
+    /// picks TOML or JSON by extension, and is the base for relative paths.
     pub fn from_str(text: &str, path: &Path, overrides: &Overrides) -> Result<Scene> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let syntax = |message: String| Error::Syntax {
             path: path.to_path_buf(),
             message,
@@ -281,7 +283,17 @@ impl Scene {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("json"));
         let parse_error = |e: ParseError| explain(path, text, e);
-        let file: file::SceneFile = if !overrides.is_empty() {
+        // The file as written, without the overrides.
+        let parse = || -> std::result::Result<file::SceneFile, ParseError> {
+            if is_json {
+                serde_json::from_str(text).map_err(ParseError::Json)
+            } else {
+                toml::from_str(text).map_err(ParseError::Toml)
+            }
+        };
+        let file: file::SceneFile = if overrides.is_empty() {
+            parse().map_err(parse_error)?
+        } else {
             let mut value: toml::Value = if is_json {
                 let json: serde_json::Value =
                     serde_json::from_str(text).map_err(|e| parse_error(ParseError::Json(e)))?;
@@ -296,17 +308,18 @@ impl Scene {
                     message,
                 })?;
             }
-            value
-                .try_into()
-                .map_err(|e| parse_error(ParseError::Overrides(e)))?
-        } else if is_json {
-            serde_json::from_str(text).map_err(|e| parse_error(ParseError::Json(e)))?
-        } else {
-            toml::from_str(text).map_err(|e| parse_error(ParseError::Toml(e)))?
+            value.try_into().map_err(|e| {
+                let e = ParseError::Overrides(e, overrides);
+                // An error the file has without the overrides too is shown in the file.
+                match parse() {
+                    Err(own) if own.message() == e.message() => parse_error(own),
+                    _ => parse_error(e),
+                }
+            })?
         };
         Validator {
             path,
-            budget: MemoryBudget::new(available_memory()),
+            budget: MemoryBudget::new(available_memory()?),
         }
         .scene(file)
     }
@@ -473,6 +486,30 @@ impl Validator<'_> {
         Ok(())
     }
 
+    /// An `[output]` file, resolved; its name must end in `.extension` (any case).
+    fn output_file(
+        &self,
+        key: &str,
+        file: &Option<String>,
+        extension: &str,
+    ) -> Result<Option<PathBuf>> {
+        let Some(file) = file else {
+            return Ok(None);
+        };
+        let path = self.resolve(file);
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case(extension))
+        {
+            Ok(Some(path))
+        } else {
+            Err(self.invalid(
+                key,
+                format!("expected a file name ending in .{extension}, got \"{file}\""),
+            ))
+        }
+    }
+
     fn resolve(&self, file: &str) -> PathBuf {
         let base = self.path.parent().unwrap_or(Path::new(""));
         base.join(file)
@@ -489,8 +526,8 @@ impl Validator<'_> {
         };
         self.image_memory(&image, f.shading.mode)?;
         let output = OutputDesc {
-            png: f.output.png.as_deref().map(|p| self.resolve(p)),
-            exr: f.output.exr.as_deref().map(|p| self.resolve(p)),
+            png: self.output_file("output.png", &f.output.png, "png")?,
+            exr: self.output_file("output.exr", &f.output.exr, "exr")?,
             tonemap: f.output.tonemap,
             exposure: match self.finite("output.exposure", f.output.exposure)? {
                 x if x.abs() <= MAX_EXPOSURE => x,
@@ -563,17 +600,19 @@ impl Validator<'_> {
         let mut spheres = Vec::with_capacity(f.spheres.len());
         for (i, s) in f.spheres.iter().enumerate() {
             let key = format!("sphere[{i}]");
-            self.coord(&format!("{key}.radius"), s.radius)?;
-            let radius = self.non_negative(&format!("{key}.radius"), s.radius)?;
-            if radius == 0.0 {
-                return Err(self.invalid(format!("{key}.radius"), "expected a radius > 0"));
+            let radius = self.coord(&format!("{key}.radius"), s.radius)?;
+            if radius <= 0.0 {
+                return Err(self.invalid(
+                    format!("{key}.radius"),
+                    format!("expected a radius > 0, got {radius}"),
+                ));
             }
             let material = match find(&format!("{key}.material"), &s.material)? {
                 Some(m) => m,
                 None => default_material(&mut materials),
             };
             spheres.push(Sphere {
-                center: self.point(&format!("{key}.center"), s.center)?.into(),
+                center: self.point(&format!("{key}.center"), s.center.0)?.into(),
                 radius,
                 material,
             });
@@ -632,9 +671,9 @@ impl Validator<'_> {
     }
 
     fn camera(&self, c: &file::CameraFile) -> Result<CameraDesc> {
-        let position = self.point("camera.position", c.position)?;
-        let look_at = self.point("camera.look_at", c.look_at)?;
-        let up = self.vec3("camera.up", c.up)?;
+        let position = self.point("camera.position", c.position.0)?;
+        let look_at = self.point("camera.look_at", c.look_at.0)?;
+        let up = self.vec3("camera.up", c.up.0)?;
         let forward = glam::DVec3::from(look_at) - glam::DVec3::from(position);
         let distance = forward.length();
         if distance == 0.0 {
@@ -714,21 +753,21 @@ impl Validator<'_> {
             _ => {}
         }
         let position = match l.position {
-            Some(p) => self.point(&k("position"), p)?,
+            Some(p) => self.point(&k("position"), p.0)?,
             None if positional => {
                 return Err(self.invalid(k("position"), "point and spot lights need a position"))
             }
             None => [0.0; 3],
         };
         let direction = match (l.direction, l.kind) {
-            (Some(d), _) => self.unit(&k("direction"), d)?,
+            (Some(d), _) => self.unit(&k("direction"), d.0)?,
             (None, LightType::Directional) => {
                 return Err(self.invalid(k("direction"), "directional lights need a direction"))
             }
             (None, _) => [0.0, 0.0, -1.0],
         };
         let attenuation = match l.attenuation {
-            Some(a) => {
+            Some(file::Numbers(a)) => {
                 for x in a {
                     self.non_negative(&k("attenuation"), x)?;
                     self.coord(&k("attenuation"), x)?;
@@ -812,11 +851,11 @@ impl Validator<'_> {
 
     fn transform(&self, key: &str, m: &file::MeshFile) -> Result<glam::DAffine3> {
         let k = |name: &str| format!("{key}.{name}");
-        let t = self.point(&k("translate"), m.translate)?;
-        let r = self.vec3(&k("rotate"), m.rotate)?;
+        let t = self.point(&k("translate"), m.translate.0)?;
+        let r = self.vec3(&k("rotate"), m.rotate.0)?;
         let s = match m.scale {
             file::Scale::Uniform(s) => [s; 3],
-            file::Scale::Axes(s) => s,
+            file::Scale::Axes(s) => s.0,
         };
         for x in self.vec3(&k("scale"), s)? {
             if x == 0.0 {
@@ -881,7 +920,7 @@ impl Validator<'_> {
 
     fn depth_shading(&self, d: &file::DepthShadingFile) -> Result<DepthShading> {
         let range = match d.range {
-            Some([lo, hi]) => {
+            Some(file::Numbers([lo, hi])) => {
                 self.coord("depth_shading.range", lo)?;
                 self.coord("depth_shading.range", hi)?;
                 if lo == hi {
@@ -893,19 +932,28 @@ impl Validator<'_> {
         };
         Ok(DepthShading {
             quantity: d.quantity,
-            axis: self.unit("depth_shading.axis", d.axis)?,
+            axis: self.unit("depth_shading.axis", d.axis.0)?,
             range,
             colormap: d.colormap,
         })
     }
 }
 
-/// Sets `key` (dotted path; numbers index arrays) in `root` to `raw` read as TOML.
+/// Sets `key` (dotted path; numbers index arrays) in `root` to `raw` read as one TOML value,
+/// else as a string.
 fn set(root: &mut toml::Value, key: &str, raw: &str) -> std::result::Result<(), String> {
-    let value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => match (t.remove("v"), t.is_empty()) {
+            (Some(v), true) => v,
+            _ => {
+                return Err(format!(
+                    "the value must be one TOML value (`20`, `[1, 0, 0]`, `\"text\"`), but \
+                     {raw:?} holds more after it"
+                ))
+            }
+        },
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
     let segments: Vec<&str> = key.split('.').collect();
     let mut here = root;
     for (i, seg) in segments.iter().enumerate() {
@@ -949,7 +997,7 @@ fn written_and_resolved(written: &str, resolved: &Path) -> String {
 /// What went wrong with an asset, without its path (the caller names it).
 fn cause(e: &Error) -> String {
     match e {
-        Error::Io { source, .. } => source.to_string(),
+        Error::Io { reason, .. } => reason.to_string(),
         Error::Asset { message, .. } => message.clone(),
         other => other.to_string(),
     }
@@ -988,6 +1036,9 @@ const MAX_COLOUR: f64 = 1e6;
 
 /// Largest `output.exposure`, in stops (beyond it, `2^exposure` leaves f32's range).
 const MAX_EXPOSURE: f64 = 64.0;
+
+/// The UTF-8 byte-order mark, which some editors write at the start of a text file.
+const BOM: &[u8] = b"\xef\xbb\xbf";
 
 /// Largest scene file read: scene files are a few kilobytes.
 const MAX_SCENE_FILE: u64 = 64 << 20;

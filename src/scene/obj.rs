@@ -7,13 +7,14 @@
 //! they are read whole, checked line by line the same way, and handed to tobj.
 
 use std::cell::RefCell;
+use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use glam::{DAffine3, DMat3, DVec3, Vec2, Vec3};
 
 use super::{
-    bytes_text, default_material, MaterialDesc, MaterialValues, MemoryBudget, Normals, Scene,
+    bytes_text, default_material, MaterialDesc, MaterialValues, MemoryBudget, Normals, Scene, BOM,
 };
 use crate::error::{Error, Result};
 use crate::geometry::{Face, NONE};
@@ -42,9 +43,9 @@ pub(super) fn load(
         path: path.to_path_buf(),
         message,
     };
-    let io = |source: std::io::Error| Error::Io {
+    let io = |reason: std::io::Error| Error::Io {
         path: path.to_path_buf(),
-        source,
+        reason,
     };
     let meta = std::fs::metadata(path).map_err(io)?;
     if !meta.is_file() {
@@ -68,6 +69,8 @@ pub(super) fn load(
     };
     let folder = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let mtl_problems = RefCell::new(Vec::new());
+    // The names each `mtllib` line's MTL defines, in file order (`None`: it is broken).
+    let libraries = RefCell::new(Vec::new());
     let loaded = tobj::load_obj_buf(&mut stream, &options, |mtl| {
         let name = format!(
             "its MTL \"{}\" (resolved: {})",
@@ -79,6 +82,12 @@ pub(super) fn load(
             .and_then(|text| {
                 tobj::load_mtl_buf(&mut text.as_bytes()).map_err(|e| (e.to_string(), e))
             });
+        libraries.borrow_mut().push(
+            parsed
+                .as_ref()
+                .ok()
+                .map(|(_, names)| names.keys().cloned().collect::<Vec<_>>()),
+        );
         parsed.map_err(|(message, e)| {
             mtl_problems.borrow_mut().push(format!("{name}: {message}"));
             e
@@ -107,6 +116,9 @@ pub(super) fn load(
         scene
             .warnings
             .push(format!("{}: {problem}; {fallback}", path.display()));
+    }
+    if material.is_none() {
+        unknown_materials(scene, path, &stream.usemtl, &libraries.into_inner());
     }
     for (lines, what) in [
         (&stream.polylines, "a polyline (`l`) is not a surface"),
@@ -269,6 +281,42 @@ pub(super) fn load(
     Ok(())
 }
 
+/// Warns of each material name `usemtl` gives (`ObjStream::usemtl`) that the MTL
+/// files named before it (`names`, one list per `mtllib` line) do not define, once a name;
+/// not where one of those files is broken (that has its own warning).
+fn unknown_materials(
+    scene: &mut Scene,
+    path: &Path,
+    usemtl: &HashMap<(String, usize), u64>,
+    names: &[Option<Vec<String>>],
+) {
+    let mut uses: Vec<(u64, &str, usize)> = usemtl
+        .iter()
+        .map(|((name, before), &line)| (line, name.as_str(), *before))
+        .collect();
+    uses.sort_unstable();
+    let mut warned: Vec<&str> = Vec::new();
+    for (line, name, before) in uses {
+        let libraries = &names[..before.min(names.len())];
+        if libraries.iter().any(Option::is_none)
+            || libraries.iter().flatten().flatten().any(|n| n == name)
+            || warned.contains(&name)
+        {
+            continue;
+        }
+        warned.push(name);
+        let why = if libraries.is_empty() {
+            "no MTL file is named (`mtllib`) before it"
+        } else {
+            "its MTL defines no material of that name"
+        };
+        scene.warnings.push(format!(
+            "{}: line {line}: `usemtl {name}`: {why}; the default material is used",
+            path.display()
+        ));
+    }
+}
+
 fn check_indices(indices: &[u32], count: u32, what: &str) -> std::result::Result<(), String> {
     match indices.iter().find(|&&i| i >= count) {
         Some(i) => Err(format!(
@@ -336,6 +384,10 @@ struct ObjStream<R> {
     polylines: Vec<u64>,
     /// Lines of the faces of one or two vertices left out.
     short_faces: Vec<u64>,
+    /// The first line of each `usemtl` of a name after so many `mtllib` lines.
+    usemtl: HashMap<(String, usize), u64>,
+    /// `mtllib` lines so far.
+    mtllibs: usize,
     error: Option<String>,
 }
 
@@ -351,6 +403,8 @@ impl<R: BufRead> ObjStream<R> {
             refs: [Reference::default(); 3],
             polylines: Vec::new(),
             short_faces: Vec::new(),
+            usemtl: HashMap::new(),
+            mtllibs: 0,
             error: None,
         }
     }
@@ -366,6 +420,9 @@ impl<R: BufRead> ObjStream<R> {
             return Ok(false);
         }
         self.line_no += 1;
+        if self.line_no == 1 && self.line.starts_with(BOM) {
+            self.line.drain(..BOM.len());
+        }
         let checked = if self.line.len() > MAX_LINE {
             Err(format!(
                 "the line is longer than {}: this is not an OBJ text file",
@@ -474,6 +531,12 @@ impl<R: BufRead> ObjStream<R> {
             Some("usemtl") if argument(text).is_empty() => {
                 return Err("`usemtl` needs a material name".into());
             }
+            Some("usemtl") => {
+                self.usemtl
+                    .entry((argument(text).to_string(), self.mtllibs))
+                    .or_insert(self.line_no);
+            }
+            Some("mtllib") => self.mtllibs += 1,
             _ => {}
         }
         let need = self.counts.bytes();
@@ -639,6 +702,7 @@ fn read_mtl(folder: &Path, mtl: &Path) -> std::result::Result<String, String> {
 /// Checks an MTL file the way tobj will read it; returns its text, with a colour given as
 /// one number (`Kd 0.5`, which the MTL format allows) spelled out as three.
 fn check_mtl(bytes: &[u8]) -> std::result::Result<String, String> {
+    let bytes = bytes.strip_prefix(BOM).unwrap_or(bytes);
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let line = bytes[..e.valid_up_to()]
             .iter()
