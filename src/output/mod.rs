@@ -98,15 +98,15 @@ pub fn write_all(film: &Film, paths: &[PathBuf], tonemap: Tonemap, exposure: f64
             let tmp = temp_name(path);
             // Listed before it is written, so a half-written one is removed too.
             written.push((path, tmp.clone()));
-            write_synced(&tmp, &bytes).map_err(|source| Error::Io {
+            write_synced(&tmp, &bytes).map_err(|reason| Error::Io {
                 path: path.clone(),
-                source,
+                reason,
             })?;
         }
         for (path, tmp) in &written {
-            std::fs::rename(tmp, path).map_err(|source| Error::Io {
+            std::fs::rename(tmp, path).map_err(|reason| Error::Io {
                 path: path.to_path_buf(),
-                source,
+                reason,
             })?;
         }
         Ok(())
@@ -139,9 +139,9 @@ fn temp_name(path: &Path) -> PathBuf {
 /// Writes `bytes` to a temporary file beside `path`, syncs it, and renames it to `path`.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_name(path);
-    let io = |source| Error::Io {
+    let io = |reason| Error::Io {
         path: path.to_path_buf(),
-        source,
+        reason,
     };
     let result = write_synced(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
     if result.is_err() {
