@@ -1179,10 +1179,13 @@ impl<'a> Renderer<'a> {
         let (n, material) = self.lighting_input(sp);
         let forward = R::V3::of(self.camera.forward.to_array());
         let depth = sp.p.dot(forward).abs().wide();
-        let texel = self.scene.materials[sp.material as usize]
-            .texture
-            .zip(sp.uv)
-            .map(|(i, uv)| self.scene.textures[i].sample(uv));
+        let desc = &self.scene.materials[sp.material as usize];
+        let texel = desc.texture.zip(sp.uv).map(|(i, uv)| {
+            let uv = desc
+                .uv_transform
+                .map_or(uv, |[scale, offset]| uv * scale + offset);
+            self.scene.textures[i].sample(uv)
+        });
         let alpha = material.alpha.wide() as f32 * texel.map_or(1.0, |t| t.w);
         let radial = || sp.p.length().wide();
         let mut components = [Vec3::ZERO; 4];

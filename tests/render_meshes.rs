@@ -271,6 +271,7 @@ fn textured_quad() -> Scene {
             ..Material::new("painted_tile")
         },
         texture: Some(checker_texture()),
+        uv_transform: None,
     });
     scene.meshes = vec![mesh];
     scene.lights = vec![Light::point(v3(0.3, 0.4, 1.5))];
@@ -289,6 +290,16 @@ fn check_textured_quad(scene: &Scene) {
 #[test]
 fn texture_modulates_every_component_bilinearly_with_repeat() {
     check_textured_quad(&textured_quad());
+}
+
+/// `map_Kd -s 2 0.75 1 -o 0.25 -0.5 0 file`: the texture read at `uv * (2, 0.75) + (0.25,
+/// -0.5)`, against the reference reading it there; and not as without the options.
+#[test]
+fn texture_options_scale_and_offset_the_texture_coordinates() {
+    let mut scene = textured_quad();
+    scene.meshes[0].mtl.as_mut().unwrap().uv_transform = Some([[2.0, 0.75], [0.25, -0.5]]);
+    check_textured_quad(&scene);
+    assert!(max_colour_difference(&scene, &textured_quad()) > 0.05);
 }
 
 #[test]

@@ -223,6 +223,9 @@ pub struct MaterialDesc {
     pub back: MaterialValues,
     /// Index into [`Scene::textures`] of the diffuse texture (`map_Kd`).
     pub texture: Option<usize>,
+    /// `map_Kd`'s `-s` and `-o`: the texture is read at `uv * scale + offset`; `None`: at
+    /// `uv`.
+    pub uv_transform: Option<[glam::Vec2; 2]>,
 }
 
 /// Changes to the scene file applied before validation: `(key path, value)` pairs such
@@ -864,6 +867,7 @@ impl Validator<'_> {
             front,
             back,
             texture: None,
+            uv_transform: None,
         })
     }
 
@@ -1032,6 +1036,7 @@ pub(crate) fn default_material(materials: &mut Vec<MaterialDesc>) -> u32 {
         front: MaterialValues::default(),
         back: MaterialValues::default(),
         texture: None,
+        uv_transform: None,
     });
     (materials.len() - 1) as u32
 }

@@ -797,8 +797,35 @@ fn mtl_material(scene: &mut Scene, obj: &Path, m: &tobj::Material) -> MaterialDe
         specular,
         shininess,
     };
-    let texture = m.diffuse_texture.as_ref().and_then(|file| {
-        let path = obj.parent().unwrap_or(Path::new("")).join(file.trim());
+    let map = m.diffuse_texture.as_deref().map(map_statement);
+    let mut uv_transform = None;
+    let texture = map.and_then(|map| {
+        let untextured = |why: String| {
+            format!(
+                "{}: map_Kd \"{}\": {why}; material \"{}\" is drawn untextured",
+                obj.display(),
+                m.diffuse_texture.as_deref().unwrap_or_default().trim(),
+                m.name
+            )
+        };
+        let map = match map {
+            Ok(map) => map,
+            Err(why) => {
+                scene.warnings.push(untextured(why));
+                return None;
+            }
+        };
+        if !map.ignored.is_empty() {
+            scene.warnings.push(format!(
+                "{}: map_Kd of material \"{}\": {} not supported, left out",
+                obj.display(),
+                m.name,
+                map.ignored.join(", ")
+            ));
+        }
+        uv_transform =
+            (map.scale != Vec2::ONE || map.offset != Vec2::ZERO).then_some([map.scale, map.offset]);
+        let path = obj.parent().unwrap_or(Path::new("")).join(&map.file);
         if let Some(i) = scene.textures.iter().position(|t| t.path == path) {
             return Some(i);
         }
@@ -808,12 +835,7 @@ fn mtl_material(scene: &mut Scene, obj: &Path, m: &tobj::Material) -> MaterialDe
                 Some(scene.textures.len() - 1)
             }
             Err(e) => {
-                scene.warnings.push(format!(
-                    "{}: map_Kd \"{}\": {e}; material \"{}\" is drawn untextured",
-                    obj.display(),
-                    file.trim(),
-                    m.name
-                ));
+                scene.warnings.push(untextured(e.to_string()));
                 None
             }
         }
@@ -823,5 +845,112 @@ fn mtl_material(scene: &mut Scene, obj: &Path, m: &tobj::Material) -> MaterialDe
         front: values,
         back: values,
         texture,
+        uv_transform: uv_transform.filter(|_| texture.is_some()),
+    }
+}
+
+/// A `map_Kd` statement's file name and options.
+#[derive(Debug, PartialEq)]
+struct MapStatement {
+    file: String,
+    /// `-s u v`: the texture coordinates' scale (1 where not given).
+    scale: Vec2,
+    /// `-o u v`: their offset (0 where not given).
+    offset: Vec2,
+    /// The options read but not applied (`-clamp on`, `-bm 0.5`, ...).
+    ignored: Vec<String>,
+}
+
+/// Reads the arguments of a texture map statement (MTL: options, then the file name,
+/// which may hold spaces): `-s` and `-o` take one to three numbers (of which u and v are
+/// used: the texture is 2D), the other options of the MTL format their fixed number of
+/// arguments. An unknown option is taken as the start of the file name.
+fn map_statement(arguments: &str) -> std::result::Result<MapStatement, String> {
+    let mut words = arguments.split_whitespace().peekable();
+    let mut map = MapStatement {
+        file: String::new(),
+        scale: Vec2::ONE,
+        offset: Vec2::ZERO,
+        ignored: Vec::new(),
+    };
+    while let Some(&option) = words.peek() {
+        let fixed = match option {
+            "-blendu" | "-blendv" | "-cc" | "-clamp" | "-bm" | "-boost" | "-texres"
+            | "-imfchan" => 1,
+            "-mm" => 2,
+            "-s" | "-o" | "-t" => 0,
+            _ => break,
+        };
+        words.next();
+        let mut args: Vec<&str> = Vec::new();
+        if fixed == 0 {
+            // One to three numbers.
+            while args.len() < 3 {
+                match words.peek().map(|w| w.parse::<f32>()) {
+                    Some(Ok(_)) => args.extend(words.next()),
+                    _ => break,
+                }
+            }
+        } else {
+            args.extend(words.by_ref().take(fixed));
+        }
+        if args.is_empty() || (fixed > 0 && args.len() < fixed) {
+            return Err(format!("the option {option} lacks its arguments"));
+        }
+        let number = |k: usize, default: f32| {
+            args.get(k).map_or(Ok(default), |w| {
+                let x: f32 = w
+                    .parse()
+                    .map_err(|_| format!("{option}: `{w}` is not a number"))?;
+                if x.is_finite() {
+                    Ok(x)
+                } else {
+                    Err(format!("{option}: `{w}` is not a finite number"))
+                }
+            })
+        };
+        match option {
+            // The MTL format's defaults for a v not given: scale 1, offset 0.
+            "-s" => map.scale = Vec2::new(number(0, 1.0)?, number(1, 1.0)?),
+            "-o" => map.offset = Vec2::new(number(0, 0.0)?, number(1, 0.0)?),
+            _ => map.ignored.push(format!("{option} {}", args.join(" "))),
+        }
+    }
+    map.file = words.collect::<Vec<_>>().join(" ");
+    if map.file.is_empty() {
+        return Err("no file name after the options".into());
+    }
+    Ok(map)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn map_statements_read_their_options_then_the_file_name() {
+        let map =
+            map_statement("-blendu off -s 2 3 1 -mm 0 1 -o 0.5 -clamp on my tex.png").unwrap();
+        assert_eq!(map.file, "my tex.png");
+        assert_eq!(
+            (map.scale, map.offset),
+            (Vec2::new(2.0, 3.0), Vec2::new(0.5, 0.0))
+        );
+        assert_eq!(map.ignored, ["-blendu off", "-mm 0 1", "-clamp on"]);
+        // Without options: the whole text; `-s u` alone leaves v at 1.
+        let plain = map_statement("  tex.png ").unwrap();
+        assert_eq!(
+            (plain.file.as_str(), plain.scale, plain.ignored.len()),
+            ("tex.png", Vec2::ONE, 0)
+        );
+        assert_eq!(
+            map_statement("-s 4 t.png").unwrap().scale,
+            Vec2::new(4.0, 1.0)
+        );
+        // An unknown option starts the file name.
+        assert_eq!(map_statement("-x t.png").unwrap().file, "-x t.png");
+        for bad in ["-s t.png", "-s 2", "-clamp", "-o inf 1 t.png"] {
+            assert!(map_statement(bad).is_err(), "{bad}");
+        }
     }
 }

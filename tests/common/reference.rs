@@ -58,6 +58,8 @@ struct Object {
     front: Material,
     back: Material,
     texture: Option<image::RgbaImage>,
+    /// The texture's `uv * scale + offset` (MTL `-s`, `-o`).
+    uv_transform: Option<[[f64; 2]; 2]>,
 }
 
 /// What a ray meets: object and face, where, the shading normal before any two-sided
@@ -135,12 +137,13 @@ impl<'a> Reference<'a> {
                 back: front.back_material(),
                 front,
                 texture: None,
+                uv_transform: None,
             });
         }
         for mesh in &scene.meshes {
-            let (front, texture) = match (&mesh.material, &mesh.mtl) {
-                (Some(name), _) => (scene.material(name).clone(), None),
-                (None, Some(mtl)) => (mtl.material.clone(), mtl.texture.clone()),
+            let (front, texture, uv_transform) = match (&mesh.material, &mesh.mtl) {
+                (Some(name), _) => (scene.material(name).clone(), None, None),
+                (None, Some(mtl)) => (mtl.material.clone(), mtl.texture.clone(), mtl.uv_transform),
                 (None, None) => panic!("test mesh without material"),
             };
             objects.push(Object {
@@ -149,6 +152,7 @@ impl<'a> Reference<'a> {
                 back: front.back_material(),
                 front,
                 texture,
+                uv_transform,
             });
         }
         Reference { scene, objects }
@@ -272,7 +276,8 @@ impl<'a> Reference<'a> {
         let mut c = lighting(h.point, n, v, &m, &s.lights, &s.shading);
         let mut alpha = m.alpha;
         if let (Some(image), Some([tu, tv])) = (&obj.texture, h.uv) {
-            let [r, g, b, a] = sample_texture(image, tu, tv);
+            let [[su, sv], [ou, ov]] = obj.uv_transform.unwrap_or([[1.0; 2], [0.0; 2]]);
+            let [r, g, b, a] = sample_texture(image, tu * su + ou, tv * sv + ov);
             let t = v3(r, g, b);
             c.emission *= t;
             c.ambient *= t;

@@ -403,6 +403,8 @@ pub enum Normals {
 pub struct Mtl {
     pub material: Material,
     pub texture: Option<image::RgbaImage>,
+    /// `map_Kd -s su sv -o ou ov`: the texture read at `uv * s + o`.
+    pub uv_transform: Option<[[f64; 2]; 2]>,
 }
 
 #[derive(Clone, Debug)]
@@ -556,8 +558,14 @@ fn mtl_text(mtl: &Mtl, texture_file: &str) -> String {
         m.shininess,
         m.alpha
     );
-    if mtl.texture.is_some() {
-        writeln!(s, "map_Kd {texture_file}").unwrap();
+    match (&mtl.texture, mtl.uv_transform) {
+        (None, _) => {}
+        (Some(_), None) => writeln!(s, "map_Kd {texture_file}").unwrap(),
+        (Some(_), Some([[su, sv], [ou, ov]])) => writeln!(
+            s,
+            "map_Kd -s {su:?} {sv:?} 1 -o {ou:?} {ov:?} {texture_file}"
+        )
+        .unwrap(),
     }
     s
 }
