@@ -202,14 +202,25 @@ fn render(args: &RenderArgs) -> Result<()> {
         "--crop/--pixel {region:?} reaches outside the {w}x{h} image"
     );
     let mut outputs = args.output.clone();
-    if outputs.is_empty() {
+    // `--pixel` alone prints its pixel; it writes a (one-pixel) image only where `-o` asks.
+    if outputs.is_empty() && args.pixel.is_none() {
         outputs.extend(scene.output.png.iter().chain(&scene.output.exr).cloned());
+        if outputs.is_empty() {
+            outputs.push(args.scene.with_extension("png"));
+        }
     }
-    if outputs.is_empty() {
-        outputs.push(args.scene.with_extension("png"));
-    }
+    let inputs: Vec<&Path> = std::iter::once(args.scene.as_path())
+        .chain(scene.textures.iter().map(|t| t.path.as_path()))
+        .collect();
     for path in &outputs {
         output::check_writable(path)?;
+        if let Some(input) = inputs.iter().find(|i| output::same_file(path, i)) {
+            anyhow::bail!(
+                "{}: the output would replace {}, which the scene reads",
+                path.display(),
+                input.display()
+            );
+        }
     }
     // Ctrl-C: finish no more tiles, write nothing, exit non-zero (outputs are only ever
     // renamed into place whole, so an interrupted run leaves earlier files intact).

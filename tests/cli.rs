@@ -245,6 +245,49 @@ fn too_many_threads_are_refused() {
     assert!(!dir.path().join("x.png").exists());
 }
 
+/// An output that is one of the scene's inputs (its texture, under another spelling too)
+/// is refused before rendering, the texture left as it was; `--pixel` without `-o` prints
+/// its pixel and writes no image.
+#[test]
+fn outputs_never_replace_inputs_and_a_pixel_alone_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    image::RgbaImage::from_pixel(2, 2, image::Rgba([200, 10, 10, 255]))
+        .save(dir.path().join("t.png"))
+        .unwrap();
+    let texture = std::fs::read(dir.path().join("t.png")).unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[image]\nwidth = 8\nheight = 8\n[camera]\nposition = [0, 0, 3]\nlook_at = [0, 0, 0]\n\
+         [[material]]\nname = \"m\"\ntexture = \"t.png\"\n\
+         [[sphere]]\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"m\"\n",
+    )
+    .unwrap();
+    for output in ["t.png", "./t.png"] {
+        let out = raylit()
+            .current_dir(dir.path())
+            .args(["render", "s.toml", "-o", output])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{output}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("which the scene reads"), "{err}");
+        assert_eq!(std::fs::read(dir.path().join("t.png")).unwrap(), texture);
+    }
+    let out = raylit()
+        .current_dir(dir.path())
+        .args(["render", "s.toml", "--pixel", "4,4"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("colour"));
+    assert!(!dir.path().join("s.png").exists());
+}
+
 #[test]
 fn thread_count_and_reruns_do_not_change_the_image() {
     let scene = lit_objects();

@@ -75,16 +75,31 @@ pub fn check_writable(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Where `path` is on the disk: its folder made absolute with links resolved, then its
+/// name (the file need not exist); `path` itself where the folder cannot be resolved.
+fn resolved(path: &Path) -> PathBuf {
+    match (std::fs::canonicalize(folder(path)), path.file_name()) {
+        (Ok(dir), Some(name)) => dir.join(name),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Whether `a` and `b` name the same file (`./out.png` and `out.png`, a link to it).
+#[must_use]
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    resolved(a) == resolved(b)
+}
+
 /// Writes `film` to each of `paths` in the format its extension names (PNG with
 /// `exposure`, stops, and `tonemap`), all or none: every file is written and synced beside
 /// its path first, and only then are they renamed into place, so a failure (a full disk
-/// at the second file) leaves every existing output as it was. A path given twice is
-/// written once.
+/// at the second file) leaves every existing output as it was. A file named twice (also
+/// as `./out.png` and `out.png`) is written once.
 pub fn write_all(film: &Film, paths: &[PathBuf], tonemap: Tonemap, exposure: f64) -> Result<()> {
     let mut written: Vec<(&Path, PathBuf)> = Vec::with_capacity(paths.len());
     let result = (|| {
         for (k, path) in paths.iter().enumerate() {
-            if paths[..k].contains(path) {
+            if paths[..k].iter().any(|p| same_file(p, path)) {
                 continue;
             }
             let bytes = match Format::of(path)? {
@@ -179,11 +194,15 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, ["a.png"]);
-        // Both in a folder that exists: both written, the same path twice once.
+        // Both in a folder that exists: both written, the same file named twice (the
+        // second time through `sub/..`) once.
         let second = dir.path().join("b.exr");
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        let again = dir.path().join("sub").join("..").join("a.png");
+        assert!(same_file(&first, &again) && !same_file(&first, &second));
         write_all(
             &film,
-            &[first.clone(), second.clone(), first.clone()],
+            &[first.clone(), second.clone(), again],
             Tonemap::Clamp,
             0.0,
         )
