@@ -112,6 +112,8 @@ pub fn run(
     if let Some(dir) = out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the directory", dir.display()))?;
+        // Before the minutes of benchmarks, not after them.
+        crate::output::check_writable(&dir.join("bench.png"))?;
     }
     let all = pool(threads)?;
     let one = pool(Some(1))?;

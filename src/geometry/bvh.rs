@@ -70,7 +70,7 @@ impl BvhPreset {
     pub const VERY_SLOW_RAYS_PER_PRIMITIVE: u64 = 4096;
 
     /// The preset raylit picks for `primitives` primitives and `rays` to trace with the tree:
-    /// `very_slow` when its build stays under about a second on two cores (300k primitives)
+    /// `very_slow` when its build stays under about a second on two cores (1 to 300k primitives)
     /// and pays for itself, else `medium`. Its tree traces at most a few per cent faster
     /// (bunny 1080p: 32.6 against 33.3 ms; sphere80k none) for about 1.4 µs more build per
     /// primitive (bunny: 126 against 33 ms), so it pays from about 4096 rays per primitive
@@ -78,7 +78,8 @@ impl BvhPreset {
     /// builds `medium` (bunny 640x640, 4 samples: 0.20 -> 0.12 s in all).
     #[must_use]
     pub fn auto(primitives: usize, rays: u64) -> BvhPreset {
-        if primitives <= 300_000 && rays / Self::VERY_SLOW_RAYS_PER_PRIMITIVE >= primitives as u64 {
+        let few = (1..=300_000).contains(&primitives);
+        if few && rays / Self::VERY_SLOW_RAYS_PER_PRIMITIVE >= primitives as u64 {
             BvhPreset::VerySlow
         } else {
             BvhPreset::Medium
@@ -814,6 +815,8 @@ mod tests {
         // Above 300k primitives the build would take over a second: never.
         assert_eq!(BvhPreset::auto(300_001, u64::MAX), BvhPreset::Medium);
         assert_eq!(BvhPreset::auto(300_000, u64::MAX), BvhPreset::VerySlow);
+        // Nothing to build: nothing to gain.
+        assert_eq!(BvhPreset::auto(0, 1920 * 1080), BvhPreset::Medium);
     }
 
     #[test]

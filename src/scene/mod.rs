@@ -683,10 +683,19 @@ impl Validator<'_> {
             .iter()
             .map(|m| m.texture.is_some())
             .collect();
+        let mut bare = 0;
         for face in &mut scene.triangles.faces {
             if !textured[face.material as usize] {
                 face.uv = [crate::geometry::NONE; 3];
+            } else if face.uv[0] == crate::geometry::NONE {
+                bare += 1;
             }
+        }
+        if bare > 0 {
+            scene.warnings.push(format!(
+                "{}: {bare} faces of a textured material have no texture coordinates (`vt`); they are drawn untextured",
+                self.path.display()
+            ));
         }
         Ok(scene)
     }

@@ -1,5 +1,6 @@
-//! Coincident primitives: only the first of faces with the same three corners (in any
-//! order, from any mesh) and of equal spheres is kept and drawn, with a warning.
+//! What loading meshes leaves out or warns of: of coincident primitives only the first
+//! (faces with the same three corners, in any order, from any mesh; equal spheres) is kept
+//! and drawn, with a warning; textured faces without texture coordinates warn.
 
 use raylit::{Precision, Renderer, Scene};
 
@@ -89,4 +90,33 @@ fn the_first_of_coincident_faces_is_drawn() {
     let (at, _) = camera.project_segment(centroid, centroid).unwrap();
     let i = at.y as usize * 64 + at.x as usize;
     assert_eq!(film.color[i], [1.0, 0.0, 0.0, 1.0]);
+}
+
+/// A textured material on faces without texture coordinates: drawn untextured, with a
+/// warning (it was silent).
+#[test]
+fn textured_faces_without_texture_coordinates_warn() {
+    let dir = tempfile::tempdir().unwrap();
+    image::RgbaImage::from_pixel(2, 2, image::Rgba([9, 99, 199, 255]))
+        .save(dir.path().join("t.png"))
+        .unwrap();
+    std::fs::write(
+        dir.path().join("m.mtl"),
+        "newmtl tex\nKd 1 1 1\nmap_Kd t.png\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("q.obj"),
+        "mtllib m.mtl\nusemtl tex\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let text = "[image]\nwidth = 4\nheight = 4\n[camera]\nposition = [0, 0, 3]\n\
+                look_at = [0, 0, 0]\n[[mesh]]\nfile = \"q.obj\"\n";
+    let scene = Scene::from_str(text, &dir.path().join("s.toml"), &Vec::new()).unwrap();
+    assert!(
+        (scene.warnings.iter())
+            .any(|w| w.contains("1 faces of a textured material have no texture coordinates")),
+        "{:?}",
+        scene.warnings
+    );
 }
