@@ -459,6 +459,21 @@ fn json_array_with_an_extra_number() {
         .rejected(&["line 5, column", "expected an array of 3 numbers"]);
 }
 
+/// A JSON type error names the key (with the light's index) beside its line and column.
+#[test]
+fn json_type_error_names_the_key() {
+    let json = JSON_SCENE.replace(
+        "\"light\": [{\"type\": \"point\", \"position\": [2, 2, 2]}]",
+        "\"light\": [{\"type\": \"point\", \"position\": [2, 2, 2]},\n  {\"type\": \"point\", \"position\": [1, 1, 1], \"exponent\": \"x\"}]",
+    );
+    assert_ne!(json, JSON_SCENE);
+    run_with("bad.json", json.as_bytes(), &[], &[], false).rejected(&[
+        "line 5, column",
+        "light[1].exponent",
+        "invalid type",
+    ]);
+}
+
 // ---- unknown keys ------------------------------------------------------------------------
 
 #[test]

@@ -16,8 +16,9 @@ use crate::error::Error;
 pub enum ParseError<'a> {
     /// From parsing TOML text (has a span).
     Toml(toml::de::Error),
-    /// From parsing JSON text (has a line and column).
-    Json(serde_json::Error),
+    /// From parsing JSON text (has a line and column), and the key it is at (`light[1].cutoff`;
+    /// empty where none is known).
+    Json(serde_json::Error, String),
     /// From reading the scene after these `--set` overrides (no place in the text).
     Overrides(toml::de::Error, &'a Overrides),
 }
@@ -27,7 +28,7 @@ impl ParseError<'_> {
     pub fn message(&self) -> String {
         match self {
             ParseError::Toml(e) | ParseError::Overrides(e, _) => e.message().to_string(),
-            ParseError::Json(e) => {
+            ParseError::Json(e, _) => {
                 let full = e.to_string();
                 let suffix = format!(" at line {} column {}", e.line(), e.column());
                 full.strip_suffix(&suffix).unwrap_or(&full).to_string()
@@ -63,7 +64,7 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
     let offset = span.as_ref().map(|s| s.start);
     let at = match &e {
         ParseError::Toml(_) => offset.map(|o| line_column(text.as_bytes(), o)),
-        ParseError::Json(e) => (e.line() > 0).then(|| (e.line(), e.column())),
+        ParseError::Json(e, _) => (e.line() > 0).then(|| (e.line(), e.column())),
         ParseError::Overrides(..) => None,
     }
     .map(|(line, column)| format!("line {line}, column {column}"));
@@ -128,9 +129,12 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
         };
     }
     // An empty span is a place between two characters, not a value with a key.
-    let key = span
-        .filter(|s| !s.is_empty())
-        .and_then(|s| key_at(text, s.start));
+    let key = match &e {
+        ParseError::Json(_, key) => (!key.is_empty() && key != ".").then(|| key.clone()),
+        _ => span
+            .filter(|s| !s.is_empty())
+            .and_then(|s| key_at(text, s.start)),
+    };
     let message = match (at, key) {
         (Some(at), Some(key)) => format!("{at}: {key}: {message}"),
         (Some(at), None) => {

@@ -291,7 +291,12 @@ impl Scene {
         // The file as written, without the overrides.
         let parse = || -> std::result::Result<file::SceneFile, ParseError> {
             if is_json {
-                serde_json::from_str(text).map_err(ParseError::Json)
+                // Through serde_path_to_error: serde_json's errors say where, not which key.
+                let mut json = serde_json::Deserializer::from_str(text);
+                serde_path_to_error::deserialize(&mut json).map_err(|e| {
+                    let key = e.path().to_string();
+                    ParseError::Json(e.into_inner(), key)
+                })
             } else {
                 toml::from_str(text).map_err(ParseError::Toml)
             }
@@ -300,8 +305,8 @@ impl Scene {
             parse().map_err(parse_error)?
         } else {
             let mut value: toml::Value = if is_json {
-                let json: serde_json::Value =
-                    serde_json::from_str(text).map_err(|e| parse_error(ParseError::Json(e)))?;
+                let json: serde_json::Value = serde_json::from_str(text)
+                    .map_err(|e| parse_error(ParseError::Json(e, String::new())))?;
                 toml::Value::try_from(json).map_err(|e| syntax(e.to_string()))?
             } else {
                 toml::from_str(text).map_err(|e| parse_error(ParseError::Toml(e)))?
