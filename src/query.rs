@@ -13,8 +13,8 @@ use crate::render::Shading;
 use crate::scene::{bytes_text, Scene};
 use crate::shade::{Components, Viewer};
 
-/// Longest input line read, in bytes without its `\n`: the OBJ reader's bound. A query
-/// is a few hundred bytes; holding a line of any length would be unbounded.
+/// Longest input line read, in bytes without its `\n` or `\r\n`: the OBJ reader's bound.
+/// A query is a few hundred bytes; holding a line of any length would be unbounded.
 pub const MAX_LINE: usize = 1 << 20;
 
 /// Reads the next line of `reader` into `line`: its text without the `\n` or `\r\n`, or the
@@ -25,21 +25,26 @@ pub fn next_line<'l>(
     line: &'l mut Vec<u8>,
 ) -> std::io::Result<Option<Result<&'l str, String>>> {
     line.clear();
-    if reader.take(MAX_LINE as u64 + 1).read_until(b'\n', line)? == 0 {
+    // Room for the bound and a `\r\n`: a line that fills it without its `\n` goes on.
+    let room = MAX_LINE + 2;
+    if reader.take(room as u64).read_until(b'\n', line)? == 0 {
         return Ok(None);
     }
-    if !line.ends_with(b"\n") && line.len() > MAX_LINE {
+    let long = || format!("the line is longer than {}", bytes_text(MAX_LINE as u64));
+    if !line.ends_with(b"\n") && line.len() == room {
         while line.last() != Some(&b'\n') {
             line.clear();
             if reader.take(MAX_LINE as u64).read_until(b'\n', line)? == 0 {
                 break;
             }
         }
-        let message = format!("the line is longer than {}", bytes_text(MAX_LINE as u64));
-        return Ok(Some(Err(message)));
+        return Ok(Some(Err(long())));
     }
     let text = line.strip_suffix(b"\n").unwrap_or(line);
     let text = text.strip_suffix(b"\r").unwrap_or(text);
+    if text.len() > MAX_LINE {
+        return Ok(Some(Err(long())));
+    }
     Ok(Some(std::str::from_utf8(text).map_err(|e| {
         format!(
             "not UTF-8 text (byte {} of the line): expected a JSON object",

@@ -113,10 +113,18 @@ fn a_line_of_the_bound_is_answered_and_one_byte_more_is_not() {
     let good = good_answer();
     let padded = |len: usize| format!("{GOOD}{}\n", " ".repeat(len - GOOD.len()));
     let got = lines(&shade(padded(MAX_LINE).as_bytes()));
-    assert_eq!(got, [good]);
+    assert_eq!(got, [good.as_str()]);
     let got = lines(&shade(padded(MAX_LINE + 1).as_bytes()));
     assert_eq!(got.len(), 1, "{got:?}");
     assert!(error_of(&got[0]).contains("longer than"), "{}", got[0]);
+    // The bound is the text's: a `\r\n` ending does not count, with a next line after it.
+    let crlf = |len: usize| padded(len).replace('\n', "\r\n") + GOOD + "\n";
+    let got = lines(&shade(crlf(MAX_LINE).as_bytes()));
+    assert_eq!(got, [good.as_str(); 2]);
+    let got = lines(&shade(crlf(MAX_LINE + 1).as_bytes()));
+    assert_eq!(got.len(), 2, "{got:?}");
+    assert!(error_of(&got[0]).contains("longer than"), "{}", got[0]);
+    assert_eq!(got[1], good);
 }
 
 #[test]
