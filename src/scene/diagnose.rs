@@ -79,6 +79,7 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
     if let (true, Some(o)) = (message.is_empty(), offset) {
         message = found_at(text, o);
     }
+    let message = plain(&message);
     // After the overrides, toml names the key, but without indices (`light.position`).
     let set = match &e {
         ParseError::Overrides(e, overrides) => {
@@ -150,6 +151,43 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
         path: path.to_path_buf(),
         message,
     }
+}
+
+/// `message` with serde's words for Rust types (`expected struct ImageFile`, `expected
+/// i64`, `expected a sequence`) in the words of a scene file.
+fn plain(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(i) = rest.find("expected ") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + "expected ".len()..];
+        let word_end = |s: &str| {
+            s.find(|c: char| !c.is_alphanumeric() && c != '_')
+                .unwrap_or(s.len())
+        };
+        let (said, len) = if let Some(name) = after.strip_prefix("struct ") {
+            ("a table", "struct ".len() + word_end(name))
+        } else if after.starts_with("a sequence") {
+            ("an array", "a sequence".len())
+        } else if after.starts_with("string only") {
+            ("a name (a string)", "string only".len())
+        } else {
+            match &after[..word_end(after)] {
+                w @ ("i64" | "i32" | "u64" | "u32" | "usize") => ("an integer", w.len()),
+                w @ ("f64" | "f32") => ("a number", w.len()),
+                _ => ("", 0),
+            }
+        };
+        out.push_str("expected ");
+        if said.is_empty() {
+            rest = after;
+        } else {
+            out.push_str(said);
+            rest = &after[len..];
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// What is wrong at byte `offset` of `text`, for a TOML error that came without a message:
@@ -582,6 +620,23 @@ pub fn distance(a: &str, b: &str) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn serde_type_words_read_as_scene_words() {
+        assert_eq!(
+            plain("invalid type: integer `5`, expected struct ImageFile"),
+            "invalid type: integer `5`, expected a table"
+        );
+        assert_eq!(
+            plain("expected i64; expected f64"),
+            "expected an integer; expected a number"
+        );
+        assert_eq!(plain("expected a sequence"), "expected an array");
+        // Words of the scene's own already: left as they are.
+        let own = "invalid length 4, expected an array of 3 numbers; expected one of `a`, `b`";
+        assert_eq!(plain(own), own);
+        assert_eq!(plain("expected "), "expected ");
+    }
 
     #[test]
     fn every_table_and_value_set_is_listed() {
