@@ -1080,6 +1080,28 @@ fn set_names_the_index_of_a_table() {
         .rejected(&["--set light.1.direction", "expected an array of 3 numbers"]);
 }
 
+/// A value an override set that validation refuses names the override beside the key;
+/// one at a key no override touched does not.
+#[test]
+fn set_values_refused_by_validation_name_the_override() {
+    set("sphere.0.radius=-1").rejected(&[
+        "sphere[0].radius (--set sphere.0.radius)",
+        "expected a radius > 0",
+    ]);
+    set("light.1.cutoff=120").rejected(&["light[1].cutoff (--set light.1.cutoff)"]);
+    let args = ["--set".to_string(), "image.height=5".to_string()];
+    let text = replaced("radius = 1", "radius = -1");
+    let run = run_args(
+        "bad.toml",
+        text.as_bytes(),
+        &[("tri.obj", TRIANGLE)],
+        &[],
+        false,
+        &args,
+    );
+    run.rejected(&["sphere[0].radius: expected a radius > 0"]);
+}
+
 /// With `--set`, an error of the file itself is still shown where it is in the file.
 #[test]
 fn set_leaves_the_place_of_an_error_in_the_file() {
