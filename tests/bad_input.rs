@@ -405,6 +405,13 @@ fn toml_control_character_in_a_comment() {
             "line 1, column 11",
             &format!("a control character ({code}) is not allowed in TOML"),
         ]);
+        // In a comment after a value too (toml said "expected newline" there).
+        let text = replaced("width = 8", &format!("width = 8 # x{c}y"));
+        let line = line_of(&text, "width = 8");
+        scene(&text).rejected(&[
+            &format!("line {line}, column 14"),
+            &format!("a control character ({code}) is not allowed in TOML"),
+        ]);
     }
 }
 

@@ -76,7 +76,12 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
         .filter(|l| !l.is_empty())
         .collect::<Vec<_>>()
         .join("; ");
-    if let (true, Some(o)) = (message.is_empty(), offset) {
+    // toml says nothing, or what it expected instead, of a control character there.
+    let control = |o: usize| {
+        (text.get(o..).and_then(|r| r.chars().next()))
+            .is_some_and(|c| c.is_control() && !matches!(c, '\t' | '\n'))
+    };
+    if let Some(o) = offset.filter(|&o| message.is_empty() || control(o)) {
         message = found_at(text, o);
     }
     let message = plain(&message);
