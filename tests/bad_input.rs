@@ -466,6 +466,17 @@ fn json_array_with_an_extra_number() {
         .rejected(&["line 5, column", "expected an array of 3 numbers"]);
 }
 
+/// A key of a fixed set of names given a number lists the names (toml said "wanted string
+/// or table", serde_json "expected value").
+#[test]
+fn a_name_given_a_number_lists_the_names() {
+    scene(&replaced("type = \"spot\"", "type = 3"))
+        .rejected(&["light[1].type", "expected one of directional, point, spot"]);
+    let json = JSON_SCENE.replace("\"type\": \"point\"", "\"type\": 3");
+    run_with("bad.json", json.as_bytes(), &[], &[], false)
+        .rejected(&["light[0].type", "expected one of directional, point, spot"]);
+}
+
 /// A JSON type error names the key (with the light's index) beside its line and column.
 #[test]
 fn json_type_error_names_the_key() {

@@ -141,6 +141,15 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
             .filter(|s| !s.is_empty())
             .and_then(|s| key_at(text, s.start)),
     };
+    // A key of a fixed set of names given something else: toml says "wanted string or
+    // table", serde_json "expected value"; say which names.
+    let names = key.as_deref().and_then(value_names);
+    let message = match names {
+        Some(names) if ["wanted string or table", "expected value"].contains(&&*message) => {
+            format!("expected one of {}", names.join(", "))
+        }
+        _ => message,
+    };
     let message = match (at, key) {
         (Some(at), Some(key)) => format!("{at}: {key}: {message}"),
         (Some(at), None) => {
@@ -444,6 +453,25 @@ fn header_at(text: &str, offset: usize) -> Option<String> {
         }
     }
     header
+}
+
+/// The names a key of a fixed set of values takes (`light[0].type`: directional, point,
+/// spot), if it is one.
+fn value_names(key: &str) -> Option<&'static [String]> {
+    let mut bare = String::new();
+    let mut inside = false;
+    for c in key.chars() {
+        match c {
+            '[' => inside = true,
+            ']' => inside = false,
+            c if !inside => bare.push(c),
+            _ => {}
+        }
+    }
+    let (table, field) = bare.rsplit_once('.')?;
+    (catalogue().iter())
+        .find(|e| !e.field.is_empty() && e.table == table && e.field == field)
+        .map(|e| &e.names[..])
 }
 
 /// The scene's tables and value sets, with their names as serde lists them.
