@@ -472,6 +472,7 @@ fn json_array_with_an_extra_number() {
 fn a_name_given_a_number_lists_the_names() {
     scene(&replaced("type = \"spot\"", "type = 3"))
         .rejected(&["light[1].type", "expected one of directional, point, spot"]);
+    set("shading.mode=5").rejected(&["--set shading.mode", "expected one of lit, unlit, depth"]);
     let json = JSON_SCENE.replace("\"type\": \"point\"", "\"type\": 3");
     run_with("bad.json", json.as_bytes(), &[], &[], false)
         .rejected(&["light[0].type", "expected one of directional, point, spot"]);

@@ -118,6 +118,13 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
         }
     }
     if let Some((key, overrides)) = set {
+        // toml's word for a number given to a name key through an override.
+        let message = match value_names(&key) {
+            Some(names) if message.contains("unit variant") => {
+                format!("expected one of {}", names.join(", "))
+            }
+            _ => message,
+        };
         return match set_key(&key, overrides) {
             Some(key) => Error::Invalid {
                 path: path.to_path_buf(),
