@@ -1072,10 +1072,15 @@ fn camera_looking_at_itself() {
 
 /// [`BASE`] rendered with `--set` and `value`.
 fn set(value: &str) -> Run {
+    set_on(BASE, value)
+}
+
+/// The scene `text` (with [`TRIANGLE`] beside it) rendered with `--set` and `value`.
+fn set_on(text: &str, value: &str) -> Run {
     let args = ["--set".to_string(), value.to_string()];
     run_args(
         "bad.toml",
-        BASE.as_bytes(),
+        text.as_bytes(),
         &[("tri.obj", TRIANGLE)],
         &[],
         false,
@@ -1108,17 +1113,8 @@ fn set_values_refused_by_validation_name_the_override() {
         "expected a radius > 0",
     ]);
     set("light.1.cutoff=120").rejected(&["light[1].cutoff (--set light.1.cutoff)"]);
-    let args = ["--set".to_string(), "image.height=5".to_string()];
-    let text = replaced("radius = 1", "radius = -1");
-    let run = run_args(
-        "bad.toml",
-        text.as_bytes(),
-        &[("tri.obj", TRIANGLE)],
-        &[],
-        false,
-        &args,
-    );
-    run.rejected(&["sphere[0].radius: expected a radius > 0"]);
+    set_on(&replaced("radius = 1", "radius = -1"), "image.height=5")
+        .rejected(&["sphere[0].radius: expected a radius > 0"]);
 }
 
 /// With `--set`, an error of the file itself is still shown where it is in the file.
@@ -1126,16 +1122,7 @@ fn set_values_refused_by_validation_name_the_override() {
 fn set_leaves_the_place_of_an_error_in_the_file() {
     let text = replaced("width = 8", "widht = 8");
     let line = line_of(&text, "widht");
-    let args = ["--set".to_string(), "image.height=5".to_string()];
-    run_args(
-        "bad.toml",
-        text.as_bytes(),
-        &[("tri.obj", TRIANGLE)],
-        &[],
-        false,
-        &args,
-    )
-    .rejected(&["image.widht", &format!("line {line}")]);
+    set_on(&text, "image.height=5").rejected(&["image.widht", &format!("line {line}")]);
 }
 
 // ---- meshes: missing files ---------------------------------------------------------------

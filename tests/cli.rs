@@ -279,11 +279,7 @@ fn outputs_never_replace_inputs_and_a_pixel_alone_writes_nothing() {
         .args(["render", "s.toml", "--pixel", "4,4"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     assert!(String::from_utf8_lossy(&out.stdout).contains("colour"));
     assert!(!dir.path().join("s.png").exists());
 }

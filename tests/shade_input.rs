@@ -75,25 +75,26 @@ fn around(middle: &[u8]) -> Vec<u8> {
     input
 }
 
-#[test]
-fn a_line_that_is_not_utf8_gets_an_error_and_the_next_line_is_answered() {
+/// The answers to [`around`]`(middle)`: the good line's, an error saying `says`, the good
+/// line's again.
+fn assert_error_between_answers(middle: &[u8], says: &str) {
     let good = good_answer();
-    let got = lines(&shade(&around(b"\xff\xfe{\"a\":1}")));
-    assert_eq!(got.len(), 3, "{got:?}");
+    let got = lines(&shade(&around(middle)));
+    assert_eq!(got.len(), 3, "{middle:?}: {got:?}");
     assert_eq!(got[0], good);
-    assert!(error_of(&got[1]).contains("not UTF-8"), "{}", got[1]);
+    assert!(error_of(&got[1]).contains(says), "{}", got[1]);
     assert_eq!(got[2], good);
 }
 
 #[test]
+fn a_line_that_is_not_utf8_gets_an_error_and_the_next_line_is_answered() {
+    assert_error_between_answers(b"\xff\xfe{\"a\":1}", "not UTF-8");
+}
+
+#[test]
 fn blank_lines_get_an_error_line_in_their_place() {
-    let good = good_answer();
     for blank in [&b""[..], b"   ", b" \t ", b"\r"] {
-        let got = lines(&shade(&around(blank)));
-        assert_eq!(got.len(), 3, "{blank:?}: {got:?}");
-        assert_eq!(got[0], good);
-        assert!(error_of(&got[1]).contains("blank"), "{}", got[1]);
-        assert_eq!(got[2], good);
+        assert_error_between_answers(blank, "blank");
     }
 }
 

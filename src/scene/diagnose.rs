@@ -118,13 +118,7 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
         }
     }
     if let Some((key, overrides)) = set {
-        // toml's word for a number given to a name key through an override.
-        let message = match value_names(&key) {
-            Some(names) if message.contains("unit variant") => {
-                format!("expected one of {}", names.join(", "))
-            }
-            _ => message,
-        };
+        let message = names_instead(&key, message);
         return match set_key(&key, overrides) {
             Some(key) => Error::Invalid {
                 path: path.to_path_buf(),
@@ -148,14 +142,9 @@ pub fn explain(path: &Path, text: &str, e: ParseError) -> Error {
             .filter(|s| !s.is_empty())
             .and_then(|s| key_at(text, s.start)),
     };
-    // A key of a fixed set of names given something else: toml says "wanted string or
-    // table", serde_json "expected value"; say which names.
-    let names = key.as_deref().and_then(value_names);
-    let message = match names {
-        Some(names) if ["wanted string or table", "expected value"].contains(&&*message) => {
-            format!("expected one of {}", names.join(", "))
-        }
-        _ => message,
+    let message = match &key {
+        Some(key) => names_instead(key, message),
+        None => message,
     };
     let message = match (at, key) {
         (Some(at), Some(key)) => format!("{at}: {key}: {message}"),
@@ -460,6 +449,55 @@ fn header_at(text: &str, offset: usize) -> Option<String> {
         }
     }
     header
+}
+
+/// `message`, or where `key` takes a fixed set of names and the parser said only that it
+/// got something else (toml "wanted string or table", or after an override "invalid type:
+/// unit variant"; serde_json "expected value"), which names it takes.
+fn names_instead(key: &str, message: String) -> String {
+    let vague = ["wanted string or table", "expected value"].contains(&&*message)
+        || message.contains("unit variant");
+    match value_names(key) {
+        Some(names) if vague => format!("expected one of {}", names.join(", ")),
+        _ => message,
+    }
+}
+
+/// A validation error `e` at a key an override set (the key itself, a table holding it or
+/// a key within it) names the override too: `sphere[0].radius (--set sphere.0.radius)`.
+pub fn name_override(e: Error, overrides: &Overrides) -> Error {
+    let Error::Invalid { path, key, message } = e else {
+        return e;
+    };
+    // `sphere.0.radius` as the validator writes it: `sphere[0].radius`.
+    let written = |k: &str| {
+        k.split('.').fold(String::new(), |mut w, part| {
+            if part.parse::<usize>().is_ok() && !w.is_empty() {
+                w.push_str(&format!("[{part}]"));
+            } else {
+                if !w.is_empty() {
+                    w.push('.');
+                }
+                w.push_str(part);
+            }
+            w
+        })
+    };
+    let within = |inner: &str, outer: &str| {
+        inner == outer
+            || inner
+                .strip_prefix(outer)
+                .is_some_and(|rest| rest.starts_with(['.', '[']))
+    };
+    let set = overrides.iter().rev().find(|(k, _)| {
+        let k = written(k);
+        within(&key, &k) || within(&k, &key)
+    });
+    let key = match set {
+        Some((k, _)) => format!("{key} (--set {k})"),
+        None => key,
+    };
+    Error::Invalid { path, key, message }
 }
 
 /// The names a key of a fixed set of values takes (`light[0].type`: directional, point,

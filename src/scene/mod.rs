@@ -8,7 +8,7 @@ mod file;
 mod memory;
 mod obj;
 
-use diagnose::{explain, line_column, ParseError};
+use diagnose::{explain, line_column, name_override, ParseError};
 pub use memory::available_memory;
 pub(crate) use memory::bytes_text;
 use memory::MemoryBudget;
@@ -332,7 +332,7 @@ impl Scene {
             budget: MemoryBudget::new(available_memory()?),
         }
         .scene(file)
-        .map_err(|e| from_override(e, overrides))
+        .map_err(|e| name_override(e, overrides))
     }
 
     /// The enabled lights, in precision `R`.
@@ -1041,43 +1041,6 @@ fn cause(e: &Error) -> String {
 }
 
 /// Index of the OpenGL default material, appended on first use.
-/// A validation error `e` at a key an override set (the key itself, a table holding it or
-/// a key within it) names the override too: `sphere[0].radius (--set sphere.0.radius)`.
-fn from_override(e: Error, overrides: &Overrides) -> Error {
-    let Error::Invalid { path, key, message } = e else {
-        return e;
-    };
-    // `sphere.0.radius` as the validator writes it: `sphere[0].radius`.
-    let written = |k: &str| {
-        k.split('.').fold(String::new(), |mut w, part| {
-            if part.parse::<usize>().is_ok() && !w.is_empty() {
-                w.push_str(&format!("[{part}]"));
-            } else {
-                if !w.is_empty() {
-                    w.push('.');
-                }
-                w.push_str(part);
-            }
-            w
-        })
-    };
-    let within = |inner: &str, outer: &str| {
-        inner == outer
-            || inner
-                .strip_prefix(outer)
-                .is_some_and(|rest| rest.starts_with(['.', '[']))
-    };
-    let set = overrides.iter().rev().find(|(k, _)| {
-        let k = written(k);
-        within(&key, &k) || within(&k, &key)
-    });
-    let key = match set {
-        Some((k, _)) => format!("{key} (--set {k})"),
-        None => key,
-    };
-    Error::Invalid { path, key, message }
-}
-
 pub(crate) fn default_material(materials: &mut Vec<MaterialDesc>) -> u32 {
     const NAME: &str = "(default)";
     if let Some(i) = materials.iter().position(|m| m.name == NAME) {
