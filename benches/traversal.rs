@@ -213,7 +213,7 @@ fn traversal(c: &mut Criterion) {
             },
         );
         if preset != BvhPreset::VerySlow {
-            // The best tree obvhs builds (`--bvh very-slow`), as Embree's HIGH build is.
+            // The best tree obvhs builds (`--bvh very_slow`), as Embree's HIGH build is.
             let best = Accel::build(
                 &scene.triangles,
                 &scene.spheres,

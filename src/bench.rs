@@ -5,7 +5,6 @@
 //! time per frame (median of several renders, BVH build excluded), throughput and error
 //! against the matching reference (the `RGBA` layer of [`raylit::compare::compare`]).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -115,8 +114,8 @@ pub fn run(
         // Before the minutes of benchmarks, not after them.
         crate::output::check_writable(&dir.join("bench.png"))?;
     }
-    let all = pool(threads)?;
-    let one = pool(Some(1))?;
+    let all = raylit::render::thread_pool(threads)?;
+    let one = raylit::render::thread_pool(Some(1))?;
     let mut rows = Vec::new();
     for path in &paths {
         if scenes.is_empty() && !path.exists() {
@@ -130,7 +129,7 @@ pub fn run(
     if let Some(dir) = out {
         write_csv(&rows, &dir.join("bench.csv"))?;
         let json = serde_json::to_string_pretty(&rows)?;
-        write_atomic(&dir.join("bench.json"), json.as_bytes())?;
+        raylit::output::write_atomically(&dir.join("bench.json"), json.as_bytes())?;
         plot(&rows, &dir.join("bench.png"))?;
         eprintln!(
             "bench: wrote {}/bench.csv, bench.json, bench.png",
@@ -138,24 +137,6 @@ pub fn run(
         );
     }
     Ok(())
-}
-
-/// The most worker threads `--threads` starts: far beyond any core count, and below the
-/// thousands whose start alone took seconds (5000: 15.8 s).
-pub const MAX_THREADS: usize = 1024;
-
-/// A rayon pool of `threads` workers (all cores when `None`); `--threads` outside
-/// `1..=MAX_THREADS` is refused.
-pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        anyhow::ensure!(
-            (1..=MAX_THREADS).contains(&n),
-            "--threads {n}: expected 1 to {MAX_THREADS}"
-        );
-        builder = builder.num_threads(n);
-    }
-    builder.build().context("cannot start the worker threads")
 }
 
 fn load(path: &Path, (w, h): (u32, u32), spp: u32) -> Result<Scene> {
@@ -211,14 +192,6 @@ fn time_renders(
     })
 }
 
-fn precision_name(p: Precision) -> &'static str {
-    match p {
-        Precision::F32 => "f32",
-        Precision::F64 => "f64",
-    }
-}
-
-/// `VeryFast` → `very_fast`.
 #[allow(clippy::too_many_arguments)]
 fn row(
     scene: &str,
@@ -240,7 +213,7 @@ fn row(
     Row {
         scene: scene.to_string(),
         variant,
-        precision: precision_name(precision).into(),
+        precision: precision.name().into(),
         samples,
         threads,
         time_s: timed.time_s,
@@ -428,17 +401,6 @@ fn print_table(rows: &[Row]) {
     }
 }
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    let mut f =
-        std::fs::File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
-    f.write_all(bytes)
-        .and_then(|()| f.sync_all())
-        .with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))?;
-    Ok(())
-}
-
 /// The CSV has exactly the interface's eleven columns (no BVH time).
 fn write_csv(rows: &[Row], path: &Path) -> Result<()> {
     let mut s = HEADER[..11].join(",");
@@ -459,7 +421,7 @@ fn write_csv(rows: &[Row], path: &Path) -> Result<()> {
             r.psnr
         ));
     }
-    write_atomic(path, s.as_bytes())
+    Ok(raylit::output::write_atomically(path, s.as_bytes())?)
 }
 
 /// Loads DejaVu Sans for plot text; false (with a warning) when it is missing or unusable.

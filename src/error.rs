@@ -56,6 +56,12 @@ pub enum Error {
         /// What was expected and what was found.
         message: String,
     },
+    /// Worker threads cannot be started as asked.
+    #[error("{message}")]
+    Threads {
+        /// The count asked for and the range, or the operating system's reason.
+        message: String,
+    },
 }
 
 /// `Result` with [`Error`].

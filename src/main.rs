@@ -7,7 +7,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::builder::TypedValueParser;
+use clap::{Parser, Subcommand};
 use raylit::geometry::BvhPreset;
 use raylit::query::{self, Shader};
 use raylit::scene::{Overrides, Scene};
@@ -35,7 +36,7 @@ enum Command {
         #[arg(long)]
         input: Option<PathBuf>,
         /// Float precision of the evaluation.
-        #[arg(long, value_enum, default_value_t = Precision::F32)]
+        #[arg(long, default_value = "f32", value_parser = named(&Precision::ALL, Precision::name))]
         precision: Precision,
     },
     /// Error of an EXR against a reference EXR: max abs, RMSE, PSNR per layer.
@@ -50,7 +51,7 @@ enum Command {
         /// The scene file (.toml or .json).
         scene: PathBuf,
         /// BVH build preset (default: chosen by primitive count).
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = named(&BvhPreset::ALL, BvhPreset::name))]
         bvh: Option<BvhPreset>,
     },
     /// Speed against error: time, Mrays/s and error against the f64 reference per variant.
@@ -86,16 +87,16 @@ struct RenderArgs {
     #[arg(long)]
     samples: Option<u32>,
     /// Render mode (overrides [shading] mode).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named(&Mode::ALL, Mode::name))]
     mode: Option<Mode>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// BVH build preset (default: chosen by primitive count).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named(&BvhPreset::ALL, BvhPreset::name))]
     bvh: Option<BvhPreset>,
     /// Float precision of intersection and shading (f64: the reference).
-    #[arg(long, value_enum, default_value_t = Precision::F32)]
+    #[arg(long, default_value = "f32", value_parser = named(&Precision::ALL, Precision::name))]
     precision: Precision,
     /// Set any scene key, e.g. `--set light.0.cutoff=20` (repeatable; validated like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -109,6 +110,16 @@ struct RenderArgs {
     /// No progress bar and no summary line.
     #[arg(short, long)]
     quiet: bool,
+}
+
+/// A parser of one of the library's named values (`--mode`, `--bvh`, `--precision`), by
+/// the names the scene file uses; clap lists them in `--help` and in its errors.
+fn named<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    clap::builder::PossibleValuesParser::new(all.iter().map(|&v| name(v)))
+        .map(move |s| *all.iter().find(|&&v| name(v) == s).expect("a listed name"))
 }
 
 fn numbers<const N: usize>(s: &str) -> Result<[u32; N], String> {
@@ -181,8 +192,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         }
     }
     if let Some(mode) = args.mode {
-        let name = mode.to_possible_value().expect("no skipped modes");
-        overrides.push(("shading.mode".into(), format!("\"{}\"", name.get_name())));
+        overrides.push(("shading.mode".into(), format!("\"{}\"", mode.name())));
     }
     for kv in &args.set {
         let (k, v) = kv
@@ -227,7 +237,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     static STOP: AtomicBool = AtomicBool::new(false);
     // Failing to install it (another handler exists) only costs the clean stop.
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-    let pool = bench::pool(args.threads)?;
+    let pool = raylit::render::thread_pool(args.threads)?;
     let spp = scene.image.samples;
     let pixels = (region[2] - region[0]) as u64 * (region[3] - region[1]) as u64;
     let (renderer, film, seconds) = pool.install(|| {
@@ -266,10 +276,11 @@ fn render(args: &RenderArgs) -> Result<()> {
     if !args.quiet {
         let lights = scene.lights.iter().filter(|l| l.enabled).count();
         eprintln!(
-            "rendered {}x{}, {spp} spp, {} triangles, {lights} lights, bvh {:.3} s, render {seconds:.3} s, {:.2} Mrays/s",
+            "rendered {}x{}, {spp} spp, {} triangles, {lights} light{}, bvh {:.3} s, render {seconds:.3} s, {:.2} Mrays/s",
             region[2] - region[0],
             region[3] - region[1],
             renderer.triangle_count(),
+            if lights == 1 { "" } else { "s" },
             renderer.bvh_time.as_secs_f64(),
             (pixels * spp as u64) as f64 / seconds / 1e6,
         );

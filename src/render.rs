@@ -17,7 +17,7 @@ use crate::scene::{LightDesc, Scene};
 use crate::shade::{Components, Light, LightModel, Lights, Material, Viewer};
 
 /// What a pixel shows.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// The local illumination sum, then depth cueing.
@@ -38,7 +38,7 @@ pub enum Mode {
 }
 
 /// The float precision of intersection and shading.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// f32: the renderer's.
@@ -46,6 +46,68 @@ pub enum Precision {
     F32,
     /// f64: the reference, to measure the f32 path's error.
     F64,
+}
+
+impl Mode {
+    /// Every mode, in the order of [`Mode::name`]'s documentation.
+    pub const ALL: [Mode; 7] = [
+        Mode::Lit,
+        Mode::Unlit,
+        Mode::Depth,
+        Mode::Normals,
+        Mode::Components,
+        Mode::Wireframe,
+        Mode::Primid,
+    ];
+
+    /// The mode's name in scene files and on the command line: `lit` … `primid`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Lit => "lit",
+            Mode::Unlit => "unlit",
+            Mode::Depth => "depth",
+            Mode::Normals => "normals",
+            Mode::Components => "components",
+            Mode::Wireframe => "wireframe",
+            Mode::Primid => "primid",
+        }
+    }
+}
+
+impl Precision {
+    /// Both precisions.
+    pub const ALL: [Precision; 2] = [Precision::F32, Precision::F64];
+
+    /// The precision's name on the command line: `f32` or `f64`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+}
+
+/// The most worker threads [`thread_pool`] starts: far beyond any core count, and below
+/// the thousands whose start alone takes seconds (5000: 15.8 s).
+pub const MAX_THREADS: usize = 1024;
+
+/// A rayon pool of `threads` workers (all cores when `None`) to render in with
+/// [`rayon::ThreadPool::install`]; a count outside `1..=MAX_THREADS` is refused.
+pub fn thread_pool(threads: Option<usize>) -> crate::Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        if !(1..=MAX_THREADS).contains(&n) {
+            return Err(crate::Error::Threads {
+                message: format!("{n} worker threads: expected 1 to {MAX_THREADS}"),
+            });
+        }
+        builder = builder.num_threads(n);
+    }
+    builder.build().map_err(|e| crate::Error::Threads {
+        message: format!("cannot start the worker threads: {e}"),
+    })
 }
 
 /// Lights, light model and materials in one precision, relative to the eye: what the

@@ -239,7 +239,7 @@ fn too_many_threads_are_refused() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("--threads 100000: expected 1 to 1024"),
+        err.contains("100000 worker threads: expected 1 to 1024"),
         "{err}"
     );
     assert!(!dir.path().join("x.png").exists());

@@ -25,7 +25,7 @@ use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
 use crate::real::{Real, Vector};
 
 /// obvhs's build presets, fastest build to best tree.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BvhPreset {
     /// `fastest_build`.
