@@ -1,6 +1,7 @@
 //! `raylit bench`: speed against error for a suite of scenes.
 //!
-//! For each scene: a float64 reference render (1 sample per pixel) and a 256-sample
+//! Without a scene named it runs the built-in suite ([`suite`]), which needs no file. For
+//! each scene: a float64 reference render (1 sample per pixel) and a 256-sample
 //! float64 reference for the multi-sample variants, then one row per variant with its
 //! time per frame (median of several renders, BVH build excluded), throughput and error
 //! against the matching reference (the `RGBA` layer of [`raylit::compare::compare`]).
@@ -14,14 +15,9 @@ use raylit::geometry::BvhPreset;
 use raylit::{Film, Precision, Renderer, Scene};
 use serde::Serialize;
 
-/// The bundled suite, run when no scene is named.
-pub const SUITE: [&str; 5] = [
-    "scenes/components.toml",
-    "scenes/lights-spot.toml",
-    "scenes/bunny.toml",
-    "scenes/cornell.toml",
-    "scenes/cow.toml",
-];
+mod suite;
+
+use suite::{Builtin, SUITE};
 
 /// Where zero errors are drawn on the log-scale plot.
 const ERROR_FLOOR: f64 = 1e-9;
@@ -67,7 +63,7 @@ impl Settings {
 /// build time (JSON and the printed table only).
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
-    /// The scene file's stem.
+    /// The scene file's stem, or the built-in scene's name.
     pub scene: String,
     /// `f32`, `f64`, `f32-png`, `f32-1thread`, `f32-single-ray`, `spp4`, `spp4-png`, …,
     /// `bvh-<preset>`.
@@ -94,8 +90,40 @@ pub struct Row {
     pub bvh_s: f64,
 }
 
-/// Runs the benchmark on `scenes` (the suite when empty), prints the table and, with `out`,
-/// writes `bench.csv`, `bench.json` and `bench.png` there.
+/// A scene to benchmark: a file, or one of the built-in suite.
+enum Source<'a> {
+    File(&'a Path),
+    Builtin(&'static Builtin),
+}
+
+impl Source<'_> {
+    /// The `scene` column: the file's stem, or the built-in scene's name.
+    fn name(&self) -> String {
+        match self {
+            Source::File(path) => path.file_stem().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into(),
+            ),
+            Source::Builtin(b) => b.name.to_string(),
+        }
+    }
+
+    /// The scene at `w` x `h` pixels with `spp` samples per pixel.
+    fn load(&self, (w, h): (u32, u32), spp: u32) -> Result<Scene> {
+        let overrides = [
+            ("image.width".to_string(), w.to_string()),
+            ("image.height".to_string(), h.to_string()),
+            ("image.samples".to_string(), spp.to_string()),
+        ];
+        Ok(match self {
+            Source::File(path) => Scene::load_with(path, &overrides)?,
+            Source::Builtin(b) => b.load(&overrides)?,
+        })
+    }
+}
+
+/// Runs the benchmark on `scenes` (the built-in suite when empty), prints the table and,
+/// with `out`, writes `bench.csv`, `bench.json` and `bench.png` there.
 pub fn run(
     scenes: &[PathBuf],
     out: Option<&Path>,
@@ -103,27 +131,27 @@ pub fn run(
     threads: Option<usize>,
 ) -> Result<()> {
     let settings = Settings::new(quick);
-    let paths: Vec<PathBuf> = if scenes.is_empty() {
-        SUITE.iter().map(PathBuf::from).collect()
+    let sources: Vec<Source> = if scenes.is_empty() {
+        SUITE.iter().map(Source::Builtin).collect()
     } else {
-        scenes.to_vec()
+        scenes.iter().map(|p| Source::File(p)).collect()
     };
+    // Every scene is loaded once before the minutes of benchmarks: a missing or broken one
+    // is an error before any is run.
+    for source in &sources {
+        source.load(settings.size, 1)?;
+    }
     if let Some(dir) = out {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the directory", dir.display()))?;
-        // Before the minutes of benchmarks, not after them.
         crate::output::check_writable(&dir.join("bench.png"))?;
     }
     let all = raylit::render::thread_pool(threads)?;
     let one = raylit::render::thread_pool(Some(1))?;
     let mut rows = Vec::new();
-    for path in &paths {
-        if scenes.is_empty() && !path.exists() {
-            eprintln!("bench: skipping {} (not found)", path.display());
-            continue;
-        }
-        eprintln!("bench: {}", path.display());
-        rows.extend(bench_scene(path, &settings, &all, &one)?);
+    for source in &sources {
+        eprintln!("bench: {}", source.name());
+        rows.extend(bench_scene(source, &settings, &all, &one)?);
     }
     print_table(&rows);
     if let Some(dir) = out {
@@ -137,15 +165,6 @@ pub fn run(
         );
     }
     Ok(())
-}
-
-fn load(path: &Path, (w, h): (u32, u32), spp: u32) -> Result<Scene> {
-    let overrides = [
-        ("image.width".to_string(), w.to_string()),
-        ("image.height".to_string(), h.to_string()),
-        ("image.samples".to_string(), spp.to_string()),
-    ];
-    Ok(Scene::load_with(path, &overrides)?)
 }
 
 /// A renderer's frames: the median time, the first and the last film and the BVH build
@@ -227,17 +246,14 @@ fn row(
 }
 
 fn bench_scene(
-    path: &Path,
+    source: &Source,
     s: &Settings,
     all: &rayon::ThreadPool,
     one: &rayon::ThreadPool,
 ) -> Result<Vec<Row>> {
-    let name = path.file_stem().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into(),
-    );
+    let name = source.name();
     let n = all.current_num_threads();
-    let base = load(path, s.size, 1)?;
+    let base = source.load(s.size, 1)?;
     let mut rows = Vec::new();
 
     // The f64 variant is the reference itself: its first render is the reference image,
@@ -298,11 +314,11 @@ fn bench_scene(
     ));
 
     let reference_spp = {
-        let scene = load(path, s.spp_size, s.reference_spp)?;
+        let scene = source.load(s.spp_size, s.reference_spp)?;
         all.install(|| Renderer::new(&scene, None, Precision::F64).render(&|_| {}))
     };
     for spp in [4, 16, 64] {
-        let scene = load(path, s.spp_size, spp)?;
+        let scene = source.load(s.spp_size, spp)?;
         // With EXR layers (the general path), then as for PNG output (the samples of a
         // block traced together and shaded without their terms apart): the same colours.
         for (layers, suffix) in [(true, ""), (false, "-png")] {

@@ -56,7 +56,7 @@ enum Command {
     },
     /// Speed against error: time, Mrays/s and error against the f64 reference per variant.
     Bench {
-        /// Scene files (default: the bundled suite).
+        /// Scene files (default: the built-in suite, which needs no file).
         scenes: Vec<PathBuf>,
         /// Write bench.csv, bench.json and bench.png into this directory.
         #[arg(long, value_name = "DIR")]

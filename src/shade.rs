@@ -1,4 +1,4 @@
-//! The local illumination sum of `lighting.md`, for one surface point.
+//! The local illumination sum of `docs/lighting.md`, for one surface point.
 //!
 //! This is the only place the lighting equations are written. It is generic over the float
 //! type ([`Real`]): the renderer uses it in `f32`, the reference in `f64`, and the shading
@@ -317,7 +317,7 @@ impl<R: Real> Lights<R> {
     /// The local illumination sum at point `p` with unit normal `n` (world space).
     ///
     /// Preconditions: `n` is unit length; with a local viewer, `p` is not the eye. The hard
-    /// cases of `lighting.md` are answered here: `0^0 = 1`, dot products are clamped to at
+    /// cases of `docs/lighting.md` are answered here: `0^0 = 1`, dot products are clamped to at
     /// most 1 before a power, a light at `p` gives only its ambient term (point lights with
     /// `kc > 0`) or nothing, and the result is finite for finite input.
     #[inline]
@@ -455,7 +455,7 @@ fn has_specular<R: Real>(material: &Material<R>) -> bool {
     colored::<R>(material.specular)
 }
 
-/// The unit direction from `p` to the eye (`lighting.md`'s V), per lane; zero where no
+/// The unit direction from `p` to the eye (`docs/lighting.md`'s V), per lane; zero where no
 /// specular term needs it and the viewer is local.
 #[inline(always)]
 fn viewer<R: Real, L: Lanes<R>>(model: &LightModel<R>, p: [L; 3], specular: bool) -> [L; 3] {
@@ -812,7 +812,7 @@ impl<R: Real> Exponent<R> {
 /// `x^n` for `x` in `[0, 1]` and `n >= 0`: by repeated squaring when `n` is a whole number
 /// up to 128 (several times faster than `powf`), else `powf`. Repeated squaring errs by up
 /// to about `n` roundings relative (7.6e-6 at 128), as much as the rounding of `x` itself
-/// is amplified by the power, and within lighting.md's tolerance `1e-5 max(1, n / 32)`.
+/// is amplified by the power, and within `docs/lighting.md`'s tolerance `1e-5 max(1, n / 32)`.
 /// `0^0 = 1` either way.
 #[inline(always)]
 fn power<R: Real>(x: R, n: R) -> R {

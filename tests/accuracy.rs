@@ -1,4 +1,4 @@
-//! Accuracy: the hard cases of issue 4 with the answers lighting.md and the README fix,
+//! Accuracy: the hard cases with the answers of `docs/lighting.md`,
 //! watertight intersection of a closed mesh from 200 random views, and the same scene
 //! rendered far from the origin (up to 1e6) and scaled down by 1e-4 against the f64
 //! reference. `cargo test --release --test accuracy -- --nocapture` prints the measured
@@ -90,7 +90,7 @@ fn is_f32<R: Real>() -> bool {
     R::epsilon().wide() > 1e-10
 }
 
-/// lighting.md's tolerance in f32; a few f64 roundings in f64.
+/// `docs/lighting.md`'s tolerance in f32; a few f64 roundings in f64.
 fn tol<R: Real>(value: f64, n: f64) -> f64 {
     let base = if is_f32::<R>() { 1e-5 } else { 1e-12 };
     base * value.abs().max(1.0) * (n / 32.0).max(1.0)
@@ -1049,7 +1049,7 @@ fn assert_finite_answer(answer: &serde_json::Value, what: &str) {
     }
 }
 
-/// The f32 answer is finite and within lighting.md's tolerance of the f64 one.
+/// The f32 answer is finite and within `docs/lighting.md`'s tolerance of the f64 one.
 fn assert_f32_matches_f64(text: &str, line: &str, what: &str) {
     let (a64, a32) = (shade_one(text, "f64", line), shade_one(text, "f32", line));
     assert_finite_answer(&a64, &format!("f64, {what}"));
@@ -1149,9 +1149,9 @@ fn light_next_to_the_point_gives_no_nan() {
     }
 }
 
-/// A colour beyond f32's range is either refused by the scene or shaded finitely (it was
-/// accepted and gave NaN: inf * 0 for a material ambient of 1e39 under a global ambient
-/// of 0).
+/// A colour beyond f32's range is either refused by the scene or shaded finitely (in f32
+/// it would be inf, and inf * 0 NaN: a material ambient of 1e39 under a global ambient of
+/// 0).
 #[test]
 fn colours_beyond_f32_are_refused_or_finite() {
     let text = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n\

@@ -60,7 +60,7 @@ fn cone_scene() -> Scene {
     s
 }
 
-/// The f64 colour of face `k` at `point`, from its flat normal (`lighting.md`).
+/// The f64 colour of face `k` at `point`, from its flat normal (`docs/lighting.md`).
 fn face_colour(s: &Scene, k: usize, point: DVec3) -> DVec3 {
     let m = &s.meshes[0];
     let [a, b, c] = m.faces[k].map(|i| m.positions[i]);

@@ -1,4 +1,4 @@
-//! Broken and odd input through the command line (issue 6).
+//! Broken and odd input through the command line.
 //!
 //! Every case writes a small scene (and OBJ, MTL or texture files) into a fresh folder
 //! that already holds an `out.png` with known bytes, and runs `raylit render SCENE -o
@@ -929,7 +929,7 @@ fn light_colour_beyond_a_million() {
     .rejected(&["light[1].diffuse", "0..=1e6"]);
 }
 
-/// Valid by lighting.md (kc > 0): the light is absurdly bright, and the image saturates
+/// Valid by `docs/lighting.md` (kc > 0): the light is absurdly bright, and the image saturates
 /// instead of turning to inf or NaN.
 #[test]
 fn attenuation_that_all_but_vanishes_renders_finite() {
@@ -1088,7 +1088,7 @@ fn set_on(text: &str, value: &str) -> Run {
     )
 }
 
-/// Found by a robustness sweep: what followed the value was dropped.
+/// More after a `--set` value is an error, not dropped.
 #[test]
 fn set_value_with_more_after_it() {
     for value in ["image.width=8\nbogus=1", "image.width=8\n[image]\nwidth=3"] {
@@ -1096,7 +1096,7 @@ fn set_value_with_more_after_it() {
     }
 }
 
-/// Found by a robustness sweep: the key was named `light.bogus`, without its index.
+/// An error in a key `--set` gave names the override with its index (`--set light.1.bogus`).
 #[test]
 fn set_names_the_index_of_a_table() {
     set("light.1.bogus=1").rejected(&["--set light.1.bogus", "unknown key in [[light]]"]);
@@ -1127,8 +1127,7 @@ fn set_leaves_the_place_of_an_error_in_the_file() {
 
 // ---- meshes: missing files ---------------------------------------------------------------
 
-/// The operating system's reason is given once (it was twice: in the message and as its
-/// source).
+/// The operating system's reason is given once (in the message, not also as its source).
 #[test]
 fn missing_scene_file_says_why_once() {
     for (folder, why) in [(false, "No such file"), (true, "Is a directory")] {
@@ -1185,8 +1184,8 @@ fn usemtl_of_an_undefined_material_warns() {
     ]);
 }
 
-/// Found by a robustness sweep: an OBJ's first line was lost after a byte-order mark, and
-/// an MTL's materials (with no warning). Both are skipped now, as are CRs before LFs.
+/// A byte-order mark at the start of an OBJ or MTL file is skipped (the first line and the
+/// materials are read), as are CRs before LFs: the same image as without them.
 #[test]
 fn obj_and_mtl_with_a_byte_order_mark_or_crlf_render_the_same() {
     let render = |obj: &[u8], mtl: &[u8]| {
@@ -1410,8 +1409,8 @@ fn huge_but_finite_coordinates() {
 
 // ---- what the fuzzers found --------------------------------------------------------------
 
-/// Found by the `obj` fuzz target: `Kd` with one number (which MTL allows: r = g = b)
-/// panicked inside tobj (`parse_float3` unwraps a three-element conversion). It is now
+/// `Kd` with one number (which MTL allows: r = g = b), a panic inside tobj
+/// (`parse_float3` unwraps a three-element conversion; found by the `obj` fuzz target), is
 /// spelled out as three numbers before tobj reads it.
 #[test]
 fn fuzz_mtl_colour_of_one_number_panicked_in_tobj() {
@@ -1424,7 +1423,7 @@ fn fuzz_mtl_colour_of_one_number_panicked_in_tobj() {
 
 /// Every input the fuzz targets ever crashed on, kept in the targets' formats under
 /// `tests/bad_input/fuzz-obj` (OBJ, then `%%MTL%%` and the MTL) and
-/// `tests/bad_input/fuzz-scene` (scene text): each must now end in a clean error or a
+/// `tests/bad_input/fuzz-scene` (scene text): each ends in a clean error or a
 /// render, never a panic or a hang.
 #[test]
 fn fuzz_findings_replay_cleanly() {
@@ -1685,8 +1684,8 @@ mod random_values {
     #[test]
     fn random_scene_values_never_panic() {
         // The nested strategies need more stack than a test thread has (in debug builds).
-        // Found this way, and fixed in validation: colours beyond f32's range (ambient
-        // 3.9e39 gave NaN pixels) and sphere centres beyond it (a NaN bounding box).
+        // Validation refuses what this finds otherwise: colours beyond f32's range (an
+        // ambient of 3.9e39 gives NaN pixels) and sphere centres beyond it (a NaN box).
         let check = || {
             // Deterministic by default (the same 512 scenes on every run, so CI is never
             // flaky); RAYLIT_PROPTEST_RANDOM=1 draws new ones, RAYLIT_PROPTEST_CASES=N more.

@@ -224,7 +224,8 @@ fn several_samples_average_to_the_flat_colour() {
     }
 }
 
-/// `--threads` beyond 1024 is refused before any thread starts (100000 ran over 20 s).
+/// `--threads` beyond 1024 is refused before any thread starts (100000 would take over
+/// 20 s to start).
 #[test]
 fn too_many_threads_are_refused() {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/lit.toml");
@@ -751,4 +752,76 @@ fn bench_quick_writes_the_table_json_and_plot() {
     assert!(json.to_string().contains("f32-single-ray"));
     let png = std::fs::read(dir.path().join("bench.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+}
+
+/// `raylit bench --quick` with no scene, run from an empty directory (as after `cargo
+/// install`): the built-in suite needs no file, every suite scene has its 17 rows, and the
+/// f32 rows of each are within 1e-4 of its f64 reference.
+#[test]
+fn bench_without_scenes_runs_the_built_in_suite_from_any_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = raylit()
+        .current_dir(dir.path())
+        .args(["bench", "--quick", "--out", "out"])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let suite = [
+        "components",
+        "lights-spot",
+        "sphere-mesh",
+        "torus",
+        "heightfield",
+    ];
+    for scene in suite {
+        let of_scene: Vec<&Vec<&str>> = rows.iter().filter(|r| r[0] == scene).collect();
+        assert_eq!(of_scene.len(), 17, "{scene}: {csv}");
+        let max_abs = |variant: &str| -> f64 {
+            let row = of_scene.iter().find(|r| r[1] == variant).expect(variant);
+            row[8].parse().unwrap()
+        };
+        assert_eq!(max_abs("f64"), 0.0, "{scene}");
+        let f32 = max_abs("f32");
+        assert!(f32 > 0.0 && f32 < 1e-4, "{scene}: f32 against f64: {f32}");
+    }
+    assert_eq!(rows.len(), 17 * suite.len());
+    // The printed table has the same rows.
+    let table = String::from_utf8(out.stdout).unwrap();
+    for scene in suite {
+        let printed = table.lines().filter(|l| l.starts_with(scene)).count();
+        assert_eq!(printed, 17, "{scene} in the printed table");
+    }
+}
+
+/// A named scene that does not exist is an error naming it, before any scene is run, and
+/// no table is printed.
+#[test]
+fn bench_of_a_missing_scene_fails_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/components.toml");
+    let out = raylit()
+        .current_dir(dir.path())
+        .args(["bench", "--quick"])
+        .arg(&scene)
+        .arg("no-such-scene.toml")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = stderr_of(&out);
+    assert!(stderr.contains("no-such-scene.toml"), "{stderr}");
+    assert!(
+        !stderr.contains("bench: components"),
+        "ran before failing: {stderr}"
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
 }

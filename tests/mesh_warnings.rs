@@ -93,7 +93,7 @@ fn the_first_of_coincident_faces_is_drawn() {
 }
 
 /// A textured material on faces without texture coordinates: drawn untextured, with a
-/// warning (it was silent).
+/// warning.
 #[test]
 fn textured_faces_without_texture_coordinates_warn() {
     let dir = tempfile::tempdir().unwrap();

@@ -1,5 +1,5 @@
-//! The light-independent modes and views (issue 3) against float64 evaluations of their
-//! definitions (`lighting.md`, `interface.md`): depth cueing, depth and elevation shading,
+//! The light-independent modes and views against float64 evaluations of their
+//! definitions (`docs/lighting.md`, the README's modes): depth cueing, depth and elevation shading,
 //! unlit, normals, the components mosaic, wireframe and primid, and the render overrides
 //! `--mode`, `--set`, `--crop` and `--pixel`.
 //!

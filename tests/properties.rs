@@ -7,7 +7,7 @@
 //! - every component is finite and >= 0, also for extreme but valid inputs;
 //! - the light terms are linear in the light colours;
 //! - the result is invariant under a rigid motion of point, normal, lights and viewer;
-//! - the f32 result is within lighting.md's tolerance `1e-5 max(1, |v|) max(1, n/32)` of
+//! - the f32 result is within `docs/lighting.md`'s tolerance `1e-5 max(1, |v|) max(1, n/32)` of
 //!   the f64 one, away from the numerically hard spots (thresholds of the clamps, the step
 //!   of `f` at `N.L = 0` and the spot cone's edge);
 //! - `raylit shade` answers the same for a normal `n` and `7.3 n`;
@@ -273,10 +273,10 @@ fn eval<R: Real>(c: &Case) -> Comps {
 
 const NAMES: [&str; 4] = ["emission", "ambient", "diffuse", "specular"];
 
-/// lighting.md's tolerance for a value `v` of a material of shininess `n`,
+/// `docs/lighting.md`'s tolerance for a value `v` of a material of shininess `n`,
 /// `1e-5 max(1, |v|) max(1, n/32)`, times `max(1, x/32)` for the largest spot exponent `x`
 /// of the case: `t^x` amplifies the rounding of `t` as `x^n` does that of `N.H`, and
-/// lighting.md's formula leaves it out (with `x = 128` the f32 error reaches 1.4 times the
+/// `docs/lighting.md`'s formula leaves it out (with `x = 128` the f32 error reaches 1.4 times the
 /// formula; see docs/accuracy.md).
 fn tolerance(v: f64, n: f64) -> f64 {
     1e-5 * v.abs().max(1.0) * (n / 32.0).max(1.0)
@@ -695,7 +695,7 @@ proptest! {
         )
         .map_err(TestCaseError::fail)?;
         // f32: the moved case rounded to f32 (so the inputs differ by a rounding too):
-        // within twice lighting.md's tolerance of the f64 result.
+        // within twice `docs/lighting.md`'s tolerance of the f64 result.
         compare(
             &eval::<f32>(&rounded(&m)),
             &eval::<f64>(&c),
@@ -1188,9 +1188,9 @@ fn random_moderate_scene_values_render_finite_pixels() {
     random_scenes(false, true, 1000);
 }
 
-/// Numbers up to f64's limits: every pixel of what loads is finite. (Colours, coordinates
-/// and attenuation beyond f32's reach used to load and give inf or NaN pixels; scene
-/// validation now refuses them.)
+/// Numbers up to f64's limits: every pixel of what loads is finite. (Scene validation
+/// refuses colours, coordinates and attenuation beyond f32's reach, which would give inf
+/// or NaN pixels.)
 #[test]
 fn random_scene_values_render_finite_pixels() {
     random_scenes(true, true, 1500);

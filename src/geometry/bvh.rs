@@ -88,8 +88,8 @@ impl BvhPreset {
 
     /// obvhs's parameters of the preset, with leaves of at most four primitives: one
     /// four-lane block of the leaf test, which costs the same for one triangle as for four
-    /// (obvhs's presets allow eight: bare traversal 5 to 8 % faster with four, bunny,
-    /// sphere80k and terrain, fourth session).
+    /// (obvhs's presets allow eight; with four, bare traversal of the bunny, sphere80k and
+    /// terrain is 5 to 8 % faster, `cargo bench --bench traversal`).
     fn params(self) -> BvhBuildParams {
         let params = match self {
             BvhPreset::Fastest => BvhBuildParams::fastest_build(),

@@ -1,4 +1,4 @@
-//! The lighting sum of `lighting.md` and texture sampling, in f64.
+//! The lighting sum of `docs/lighting.md` and texture sampling, in f64.
 
 use super::scene::{Light, LightKind, Material, Model, Shading};
 use glam::DVec3;

@@ -1,6 +1,6 @@
 //! An independent float64 model of raylit's user-facing contract, used by the integration
 //! tests: scenes described in Rust and written out as TOML/OBJ/MTL/PNG, the lighting sum of
-//! `lighting.md`, the camera, ray intersection, and helpers that run the binary and read
+//! `docs/lighting.md`, the camera, ray intersection, and helpers that run the binary and read
 //! what it wrote. Nothing here calls raylit's library.
 // Each test binary uses only part of this module.
 #![allow(dead_code, unused_imports)]

@@ -1,6 +1,5 @@
 """Mesa fixed-function lighting, driven headless through OSMesa + PyOpenGL, and a
-float64 evaluator of lighting.md (the definition raylit is held to, in
-shared/design/lighting.md).
+float64 evaluator of `docs/lighting.md` (the definition raylit is held to).
 
 Both take the same plain-dict description of a case, in raylit's own vocabulary:
 
@@ -85,7 +84,7 @@ def full_light(light):
 
 
 # ---------------------------------------------------------------------------
-# float64 evaluation of lighting.md
+# float64 evaluation of `docs/lighting.md`
 # ---------------------------------------------------------------------------
 
 def _dot(a, b):
@@ -102,7 +101,7 @@ def _norm(a):
 
 
 def cos_cutoff(c):
-    """cos of the cutoff in degrees; 90 degrees is exactly 0 (lighting.md: a point on a
+    """cos of the cutoff in degrees; 90 degrees is exactly 0 (`docs/lighting.md`: a point on a
     90-degree cone's edge plane is on the edge, and the edge is lit)."""
     if c == 90.0:
         return 0.0
@@ -110,7 +109,7 @@ def cos_cutoff(c):
 
 
 def powf(x, y):
-    """x^y with 0^0 = 1 (lighting.md)."""
+    """x^y with 0^0 = 1 (`docs/lighting.md`)."""
     if y == 0.0:
         return 1.0
     if x <= 0.0:
@@ -119,7 +118,7 @@ def powf(x, y):
 
 
 def reference_shade(model, lights, material, query, eye=(0.0, 0.0, 0.0)):
-    """lighting.md, model = "blinn", in float64. Returns the components."""
+    """`docs/lighting.md`, model = "blinn", in float64. Returns the components."""
     back = bool(query.get("back", False)) and bool(model.get("two_sided", False))
     m = resolve_material(material, back)
     P = [float(x) for x in query["position"]]
@@ -153,7 +152,7 @@ def reference_shade(model, lights, material, query, eye=(0.0, 0.0, 0.0)):
             D = _sub(li["position"], P)
             d = math.sqrt(_dot(D, D))
             if d == 0.0:
-                # lighting.md: only the ambient term / kc, for a point light or a
+                # `docs/lighting.md`: only the ambient term / kc, for a point light or a
                 # 180-degree spot with kc > 0; nothing otherwise.
                 if cutoff == 180.0 and kc > 0.0:
                     for k in range(3):

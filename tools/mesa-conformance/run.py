@@ -2,8 +2,8 @@
 """Mesa conformance test for `raylit shade`.
 
 Generates seeded random and hard lighting cases, evaluates each with Mesa's
-fixed-function pipeline (OSMesa, GL_FEEDBACK), with a float64 evaluation of lighting.md,
-and with `raylit shade`, and compares them per channel with lighting.md's tolerance
+fixed-function pipeline (OSMesa, GL_FEEDBACK), with a float64 evaluation of `docs/lighting.md`,
+and with `raylit shade`, and compares them per channel with `docs/lighting.md`'s tolerance
 1e-5 * max(1, |value|) * max(1, n / 32).
 
   python3 tools/mesa-conformance/run.py --raylit target/release/raylit
@@ -30,14 +30,15 @@ sys.path.insert(0, HERE)
 import mesa_shade  # noqa: E402
 from mesa_shade import FIELDS, reference_shade, resolve_material, cos_cutoff  # noqa: E402
 
-DEFAULT_RAYLIT = "/work/main/target/release/raylit"
+# The repository's release build, from the repository root two folders up.
+DEFAULT_RAYLIT = os.path.join(HERE, "..", "..", "target", "release", "raylit")
 
-# Tags of hard cases where Mesa is known to depart from lighting.md (README.md, "Where
+# Tags of hard cases where Mesa is known to depart from `docs/lighting.md` (README.md, "Where
 # Mesa departs from the specification"). For them the reference for raylit is the
-# float64 lighting.md evaluation, and Mesa's value is shown for information.
+# float64 `docs/lighting.md` evaluation, and Mesa's value is shown for information.
 DEPARTURES = {
     "spot_edge": "spot exactly on the cone's edge: Mesa tests t > cos(cutoff), "
-                 "lighting.md t >= cos(cutoff)",
+                 "`docs/lighting.md` t >= cos(cutoff)",
     "d0_attenuated": "point/spot light exactly at P with attenuation != [1,0,0]: Mesa NaN",
     "shininess0_mixed": "two-sided, this side's shininess 0, the other side's not, "
                         "N.L > 0 >= N.H: Mesa computes 0^0 = 0",
@@ -358,7 +359,7 @@ def random_group(rng, nq):
 
 
 def hard_groups(rng):
-    """Hand-made cases at the edges lighting.md fixes. Numbers are chosen so that the
+    """Hand-made cases at the edges `docs/lighting.md` fixes. Numbers are chosen so that the
     critical quantity (N.L, t, d) is exact in float32 as well as in float64."""
     groups = []
 
@@ -688,7 +689,7 @@ def main(argv=None):
                     help="extra argument for `raylit shade` (repeatable), e.g. a "
                          "precision flag")
     ap.add_argument("--self-check", action="store_true",
-                    help="compare Mesa with the float64 lighting.md evaluator only")
+                    help="compare Mesa with the float64 `docs/lighting.md` evaluator only")
     ap.add_argument("--clamp", action="store_true",
                     help="keep OpenGL's default [0,1] vertex colour clamp in Mesa")
     ap.add_argument("--keep", metavar="DIR",
@@ -719,10 +720,10 @@ def main(argv=None):
     tmp = args.keep or tempfile.mkdtemp(prefix="raylit-mesa-")
     os.makedirs(tmp, exist_ok=True)
 
-    self_stats = Stats("Mesa vs float64 lighting.md (outside known Mesa departures)")
-    dep_stats = Stats("Mesa vs float64 lighting.md on the known-departure cases")
-    ray_stats = Stats("raylit vs reference (Mesa; lighting.md on known Mesa departures)")
-    ray_f64 = Stats("raylit vs float64 lighting.md (information)")
+    self_stats = Stats("Mesa vs float64 `docs/lighting.md` (outside known Mesa departures)")
+    dep_stats = Stats("Mesa vs float64 `docs/lighting.md` on the known-departure cases")
+    ray_stats = Stats("raylit vs reference (Mesa; `docs/lighting.md` on known Mesa departures)")
+    ray_f64 = Stats("raylit vs float64 `docs/lighting.md` (information)")
     raylit_error = None
     raylit_answered = 0
     dep_count = {}
@@ -790,9 +791,9 @@ def main(argv=None):
            "color - specular)"))
     if args.clamp:
         print("Mesa: OpenGL's default vertex colour clamp kept (--clamp)")
-    print("known Mesa departures (reference for raylit there: float64 lighting.md):")
+    print("known Mesa departures (reference for raylit there: float64 `docs/lighting.md`):")
     for t in sorted(DEPARTURES):
-        print("  %-22s %4d cases, Mesa differs from lighting.md in %d: %s"
+        print("  %-22s %4d cases, Mesa differs from `docs/lighting.md` in %d: %s"
               % (t, dep_count.get(t, 0), dep_shown.get(t, 0), DEPARTURES[t]))
     print()
     report(self_stats, fields, sys.stdout, verbose=args.self_check)
