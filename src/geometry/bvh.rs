@@ -75,7 +75,8 @@ impl BvhPreset {
     /// (bunny 1080p: 32.6 against 33.3 ms; sphere80k none) for about 1.4 µs more build per
     /// primitive (bunny: 126 against 33 ms), so it pays from about 4096 rays per primitive
     /// (the bunny at 1080p and 140 samples per pixel); a one-off render of a bundled scene
-    /// builds `medium` (bunny 640x640, 4 samples: 0.20 -> 0.12 s in all).
+    /// builds `medium` (for the bunny at 640x640 and 4 samples, `very_slow`'s longer build
+    /// would cost more than its tree saves).
     #[must_use]
     pub fn auto(primitives: usize, rays: u64) -> BvhPreset {
         let few = (1..=300_000).contains(&primitives);
