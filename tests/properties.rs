@@ -7,7 +7,7 @@
 //! - every component is finite and >= 0, also for extreme but valid inputs;
 //! - the light terms are linear in the light colours;
 //! - the result is invariant under a rigid motion of point, normal, lights and viewer;
-//! - the f32 result is within `docs/lighting.md`'s tolerance `1e-5 max(1, |v|) max(1, n/32)` of
+//! - the f32 result is within the tolerance of `docs/lighting.md` of
 //!   the f64 one, away from the numerically hard spots (thresholds of the clamps, the step
 //!   of `f` at `N.L = 0` and the spot cone's edge);
 //! - `raylit shade` answers the same for a normal `n` and `7.3 n`;
@@ -273,11 +273,9 @@ fn eval<R: Real>(c: &Case) -> Comps {
 
 const NAMES: [&str; 4] = ["emission", "ambient", "diffuse", "specular"];
 
-/// `docs/lighting.md`'s tolerance for a value `v` of a material of shininess `n`,
-/// `1e-5 max(1, |v|) max(1, n/32)`, times `max(1, x/32)` for the largest spot exponent `x`
-/// of the case: `t^x` amplifies the rounding of `t` as `x^n` does that of `N.H`, and
-/// `docs/lighting.md`'s formula leaves it out (with `x = 128` the f32 error reaches 1.4 times the
-/// formula; see docs/accuracy.md).
+/// The tolerance of `docs/lighting.md` for a value `v`, `1e-5 max(1, |v|) max(1, n/32)`;
+/// [`effective_n`] folds its spot-exponent factor `max(1, x/32)` into `n` (`t^x` amplifies
+/// the rounding of `t` as `(N.H)^n` does that of `N.H`; see docs/accuracy.md).
 fn tolerance(v: f64, n: f64) -> f64 {
     1e-5 * v.abs().max(1.0) * (n / 32.0).max(1.0)
 }
