@@ -11,7 +11,7 @@ use clap::builder::TypedValueParser;
 use clap::{Parser, Subcommand};
 use raylit::geometry::BvhPreset;
 use raylit::query::{self, Shader};
-use raylit::scene::{Overrides, Scene};
+use raylit::scene::{LightType, Overrides, Scene};
 use raylit::{output, Mode, Precision, Renderer};
 
 mod bench;
@@ -426,8 +426,8 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
     );
     for (i, l) in scene.lights.iter().enumerate() {
         println!(
-            "  light[{i}] {:?}{}",
-            l.kind,
+            "  light[{i}] {}{}",
+            l.kind.name(),
             if l.enabled { "" } else { " (disabled)" }
         );
     }
@@ -438,14 +438,12 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .collect();
     let unattenuated = evaluated
         .iter()
-        .filter(|l| {
-            l.kind == raylit::scene::LightType::Directional
-                || (l.attenuation[1] == 0.0 && l.attenuation[2] == 0.0)
+        .filter(|l| match l.kind {
+            LightType::Directional { .. } => true,
+            LightType::Point { attenuation, .. } | LightType::Spot { attenuation, .. } => {
+                attenuation[1] == 0.0 && attenuation[2] == 0.0
+            }
         })
-        .count();
-    let coneless = evaluated
-        .iter()
-        .filter(|l| l.kind == raylit::scene::LightType::Spot && l.cutoff == 180.0)
         .count();
     let no_ambient = evaluated.iter().filter(|l| l.ambient == [0.0; 3]).count();
     let no_light_specular = evaluated.iter().filter(|l| l.specular == [0.0; 3]).count();
@@ -457,7 +455,7 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         .filter(|m| m.front.specular == [0.0; 3] && m.back.specular == [0.0; 3])
         .count();
     println!(
-        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {coneless} spots without a cone (as point lights), {no_ambient} without an ambient and {no_light_specular} without a specular colour (those terms skipped), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, PNG only, no texture in the scene; at one sample traced straight into the film; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
+        "specialised {} of {} lights evaluated (disabled and colourless ones dropped), {unattenuated} without distance attenuation, {no_ambient} without an ambient and {no_light_specular} without a specular colour (those terms skipped), {halves} directional with Blinn's half vector computed once (viewer at infinity), hits lit four at a time, eight where only their colour is kept (lit, PNG only, no texture in the scene; at one sample traced straight into the film; one per SIMD lane, the lights one after another; the shading query evaluates {groups} groups of up to 4 lights side by side and {alone} alone); {no_specular} of {} materials without specular (no V, R or H); mode {:?}{}",
         evaluated.len(),
         scene.lights.len(),
         scene.materials.len(),

@@ -125,13 +125,7 @@ impl<R: Real> Shading<R> {
             .lights
             .iter()
             .filter(|l| contributes(l))
-            .map(|l| {
-                LightDesc {
-                    position: (DVec3::from(l.position) - eye).to_array(),
-                    ..*l
-                }
-                .to_light()
-            })
+            .map(|l| l.relative_to(eye).to_light())
             .collect();
         let s = &scene.shading;
         let viewer = if s.local_viewer && camera.projection() == Projection::Perspective {

@@ -415,17 +415,29 @@ fn zero_to_the_zero_is_one() {
 
 fn spot_desc(position: [f64; 3], direction: [f64; 3], cutoff: f64, exponent: f64) -> LightDesc {
     LightDesc {
-        kind: LightType::Spot,
+        kind: LightType::Spot {
+            position,
+            attenuation: [1.0, 0.0, 0.0],
+            direction,
+            cutoff,
+            exponent,
+        },
         enabled: true,
-        position,
-        direction,
         ambient: A_CL,
         diffuse: D_CL,
         specular: S_CL,
-        attenuation: [1.0, 0.0, 0.0],
-        cutoff,
-        exponent,
     }
+}
+
+/// The light of a scene with this one `[[light]]` table and the colours of [`spot_desc`], as
+/// validation makes it.
+fn validated_light(table: &str) -> LightDesc {
+    let text = format!(
+        "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n[[light]]\n{table}\n\
+         ambient = {A_CL:?}\ndiffuse = {D_CL:?}\nspecular = {S_CL:?}\n"
+    );
+    let scene = Scene::from_str(&text, Path::new("light.toml"), &[]).unwrap();
+    scene.lights[0]
 }
 
 /// Shades `p` (normal `n`) under one light with no specular, returning the components.
@@ -555,35 +567,28 @@ fn spot_cone_edge_cutoff_0_and_90_exponent_0() {
 fn light_at_point<R: Real>() {
     let p = [0.5, -0.25, 0.75];
     let n = [0.0, 0.0, 1.0];
-    let with = |kind: LightType, cutoff: f64, attenuation: [f64; 3]| LightDesc {
-        kind,
-        attenuation,
-        ..spot_desc(p, [0.0, 0.0, -1.0], cutoff, 3.0)
+    let point = |attenuation: [f64; 3]| LightDesc {
+        kind: LightType::Point {
+            position: p,
+            attenuation,
+        },
+        ..spot_desc(p, [0.0, 0.0, -1.0], 30.0, 3.0)
+    };
+    // A spot without a cone, as the scene file gives it.
+    let spot_180 = |attenuation: [f64; 3]| {
+        validated_light(&format!(
+            "type = \"spot\"\nposition = {p:?}\ndirection = [0, 0, -1]\ncutoff = 180\n\
+             exponent = 3\nattenuation = {attenuation:?}"
+        ))
     };
     // (what, light, the factor of a_cm a_cl it adds)
     let cases = [
-        (
-            "point, kc = 2",
-            with(LightType::Point, 180.0, [2.0, 1.0, 1.0]),
-            0.5,
-        ),
-        (
-            "point, kc = 0",
-            with(LightType::Point, 180.0, [0.0, 1.0, 1.0]),
-            0.0,
-        ),
-        (
-            "spot 180, kc = 4",
-            with(LightType::Spot, 180.0, [4.0, 0.0, 0.0]),
-            0.25,
-        ),
-        (
-            "spot 180, kc = 0",
-            with(LightType::Spot, 180.0, [0.0, 0.0, 1.0]),
-            0.0,
-        ),
-        ("spot 30", with(LightType::Spot, 30.0, [1.0, 0.0, 0.0]), 0.0),
-        ("spot 90", with(LightType::Spot, 90.0, [1.0, 0.0, 0.0]), 0.0),
+        ("point, kc = 2", point([2.0, 1.0, 1.0]), 0.5),
+        ("point, kc = 0", point([0.0, 1.0, 1.0]), 0.0),
+        ("spot 180, kc = 4", spot_180([4.0, 0.0, 0.0]), 0.25),
+        ("spot 180, kc = 0", spot_180([0.0, 0.0, 1.0]), 0.0),
+        ("spot 30", spot_desc(p, [0.0, 0.0, -1.0], 30.0, 3.0), 0.0),
+        ("spot 90", spot_desc(p, [0.0, 0.0, -1.0], 90.0, 3.0), 0.0),
     ];
     for (what, desc, ambient) in cases {
         let l = desc.to_light::<R>();

@@ -466,6 +466,44 @@ fn info_reports_triangles_and_lights() {
     assert!(named, "no automatic preset in: {bvh}");
 }
 
+/// Each light with the type it is evaluated as: a spot with cutoff 180 is a point light.
+#[test]
+fn info_lists_each_light_type() {
+    let mut scene = lit_objects();
+    let spot = |cutoff| Light::spot(v3(0.0, 3.0, 1.0), v3(0.0, -1.0, 0.0), cutoff, 2.0);
+    scene.lights = vec![
+        Light::directional(v3(0.0, -1.0, -1.0)),
+        Light::point(v3(0.0, 5.0, 0.0)),
+        spot(30.0),
+        spot(180.0),
+        Light {
+            enabled: false,
+            ..spot(40.0)
+        },
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let path = scene.write(dir.path());
+    let out = run(raylit().arg("info").arg(&path));
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let listed: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| l.starts_with("light["))
+        .collect();
+    assert_eq!(
+        listed,
+        [
+            "light[0] directional",
+            "light[1] point",
+            "light[2] spot",
+            "light[3] point",
+            "light[4] spot (disabled)",
+        ],
+        "in:\n{text}"
+    );
+}
+
 // ----- bad scenes ---------------------------------------------------------------------
 
 /// A valid scene (integers where floats go, as users write them) that the bad scenes

@@ -2,7 +2,8 @@
 //!
 //! For random valid inputs (materials with colours in [0, 1], shininess 0..10 000, one to
 //! eight lights of every type, attenuation with `kc > 0` or `kl`/`kq > 0`, cutoffs
-//! 0..=90 or 180, exponents 0..128, both specular models, both viewers), in f32 and f64:
+//! 0..=90 (a spot of cutoff 180 is a point light), exponents 0..128, both specular
+//! models, both viewers), in f32 and f64:
 //!
 //! - every component is finite and >= 0, also for extreme but valid inputs;
 //! - the light terms are linear in the light colours;
@@ -95,7 +96,6 @@ fn cutoff() -> impl Strategy<Value = f64> {
     prop_oneof![
         1 => Just(0.0),
         1 => Just(90.0),
-        2 => Just(180.0),
         4 => 0.0..=90.0f64,
     ]
 }
@@ -116,10 +116,18 @@ fn attenuation() -> impl Strategy<Value = [f64; 3]> {
     })
 }
 
+/// A light's type (a spot without a cone is a point light).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind {
+    Directional,
+    Point,
+    Spot,
+}
+
 /// A light, as the scene would hold it: position `p + offset` (set by the case).
 #[derive(Clone, Debug)]
 struct LightGen {
-    kind: LightType,
+    kind: Kind,
     /// Unit vector from the shaded point to the light, and the distance (point, spot).
     toward: DVec3,
     distance: f64,
@@ -136,11 +144,7 @@ struct LightGen {
 
 fn light_gen() -> impl Strategy<Value = LightGen> {
     (
-        prop_oneof![
-            Just(LightType::Directional),
-            Just(LightType::Point),
-            Just(LightType::Spot)
-        ],
+        prop_oneof![Just(Kind::Directional), Just(Kind::Point), Just(Kind::Spot)],
         unit_vector(),
         0.5..5.0f64,
         unit_vector(),
@@ -168,40 +172,47 @@ fn light_gen() -> impl Strategy<Value = LightGen> {
 }
 
 fn light_desc(p: DVec3, g: &LightGen) -> LightDesc {
-    let position = r32v(p + g.toward * g.distance);
-    let direction = match g.kind {
-        LightType::Directional => g.direction,
-        // Often pointing near the shaded point, so that spots light it.
-        _ => (-g.toward * (3.0 * g.aim) + g.direction).normalize(),
-    };
-    let cutoff = if g.kind == LightType::Spot {
-        g.cutoff
-    } else {
-        180.0
+    let position = r32v(p + g.toward * g.distance).to_array();
+    let attenuation = r32a(g.attenuation);
+    let kind = match g.kind {
+        Kind::Directional => LightType::Directional {
+            direction: r32v(g.direction).to_array(),
+        },
+        Kind::Point => LightType::Point {
+            position,
+            attenuation,
+        },
+        Kind::Spot => LightType::Spot {
+            position,
+            attenuation,
+            // Often pointing near the shaded point, so that spots light it.
+            direction: r32v((-g.toward * (3.0 * g.aim) + g.direction).normalize()).to_array(),
+            cutoff: g.cutoff,
+            exponent: r32(g.exponent),
+        },
     };
     LightDesc {
-        kind: g.kind,
+        kind,
         enabled: true,
-        position: if g.kind == LightType::Directional {
-            [0.0; 3]
-        } else {
-            position.to_array()
-        },
-        direction: r32v(direction).to_array(),
         ambient: r32a(g.colours[0]),
         diffuse: r32a(g.colours[1]),
         specular: r32a(g.colours[2]),
-        attenuation: if g.kind == LightType::Directional {
-            [1.0, 0.0, 0.0]
-        } else {
-            r32a(g.attenuation)
-        },
-        cutoff,
-        exponent: if g.kind == LightType::Spot {
-            r32(g.exponent)
-        } else {
-            0.0
-        },
+    }
+}
+
+/// The position of a point or spot light, to change.
+fn position_mut(l: &mut LightDesc) -> Option<&mut [f64; 3]> {
+    match &mut l.kind {
+        LightType::Directional { .. } => None,
+        LightType::Point { position, .. } | LightType::Spot { position, .. } => Some(position),
+    }
+}
+
+/// The way a directional light travels, or a spot's axis, to change.
+fn direction_mut(l: &mut LightDesc) -> Option<&mut [f64; 3]> {
+    match &mut l.kind {
+        LightType::Point { .. } => None,
+        LightType::Directional { direction } | LightType::Spot { direction, .. } => Some(direction),
     }
 }
 
@@ -288,8 +299,10 @@ fn effective_n(c: &Case) -> f64 {
     let x = c
         .lights
         .iter()
-        .filter(|l| l.kind == LightType::Spot && l.cutoff != 180.0)
-        .map(|l| l.exponent)
+        .filter_map(|l| match l.kind {
+            LightType::Spot { exponent, .. } => Some(exponent),
+            _ => None,
+        })
         .fold(0.0, f64::max);
     32.0 * (c.shininess / 32.0).max(1.0) * (x / 32.0).max(1.0)
 }
@@ -304,13 +317,19 @@ fn hard(c: &Case, eps: f64) -> bool {
         None => c.v,
     };
     c.lights.iter().any(|l| {
+        let towards = |position: [f64; 3]| (DVec3::from(position) - c.p).normalize();
         let (to_light, t) = match l.kind {
-            LightType::Directional => (-DVec3::from(l.direction), None),
-            _ => {
-                let to_light = (DVec3::from(l.position) - c.p).normalize();
-                let t = (l.cutoff != 180.0)
-                    .then(|| (-to_light).dot(DVec3::from(l.direction)) - cos_degrees(l.cutoff));
-                (to_light, t)
+            LightType::Directional { direction } => (-DVec3::from(direction), None),
+            LightType::Point { position, .. } => (towards(position), None),
+            LightType::Spot {
+                position,
+                direction,
+                cutoff,
+                ..
+            } => {
+                let to_light = towards(position);
+                let t = (-to_light).dot(DVec3::from(direction)) - cos_degrees(cutoff);
+                (to_light, Some(t))
             }
         };
         let nl = c.n.dot(to_light);
@@ -415,16 +434,25 @@ fn extreme_case(all: bool) -> impl Strategy<Value = Case> {
                 if att == [0.0; 3] {
                     att[0] = 1e-30;
                 }
-                if l.kind != LightType::Directional {
-                    let to = DVec3::from(l.position) - c.p;
+                if let LightType::Point {
+                    position,
+                    attenuation,
+                }
+                | LightType::Spot {
+                    position,
+                    attenuation,
+                    ..
+                } = &mut l.kind
+                {
+                    let to = DVec3::from(*position) - c.p;
                     let dir = if to.length() > 0.0 {
                         to.normalize()
                     } else {
                         DVec3::Z
                     };
                     // Rounded to f32 like every input: a distance of 1e-30 may become 0.
-                    l.position = r32v(c.p + dir * distance).to_array();
-                    l.attenuation = r32a(att);
+                    *position = r32v(c.p + dir * distance).to_array();
+                    *attenuation = r32a(att);
                 }
                 for col in [&mut l.ambient, &mut l.diffuse, &mut l.specular] {
                     *col = col.map(|x| r32(x * brightness));
@@ -438,15 +466,15 @@ fn describe_lights(c: &Case) -> Vec<String> {
     c.lights
         .iter()
         .map(|l| {
+            let d = match l.kind {
+                LightType::Directional { .. } => f64::INFINITY,
+                LightType::Point { position, .. } | LightType::Spot { position, .. } => {
+                    (DVec3::from(position) - c.p).length()
+                }
+            };
             format!(
-                "{:?} at {:?} (d = {:e}) att = {:?} ambient = {:?} diffuse = {:?} specular = {:?}",
-                l.kind,
-                l.position,
-                (DVec3::from(l.position) - c.p).length(),
-                l.attenuation,
-                l.ambient,
-                l.diffuse,
-                l.specular
+                "{:?} (d = {d:e}) ambient = {:?} diffuse = {:?} specular = {:?}",
+                l.kind, l.ambient, l.diffuse, l.specular
             )
         })
         .collect()
@@ -632,10 +660,12 @@ fn moved(c: &Case, q: DQuat, t: DVec3) -> Case {
     m.eye = c.eye.map(point);
     m.v = dir(c.v);
     for l in &mut m.lights {
-        if l.kind != LightType::Directional {
-            l.position = point(DVec3::from(l.position)).to_array();
+        if let Some(p) = position_mut(l) {
+            *p = point(DVec3::from(*p)).to_array();
         }
-        l.direction = dir(DVec3::from(l.direction)).to_array();
+        if let Some(d) = direction_mut(l) {
+            *d = dir(DVec3::from(*d)).to_array();
+        }
     }
     m
 }
@@ -647,8 +677,12 @@ fn rounded(c: &Case) -> Case {
     m.eye = c.eye.map(r32v);
     m.v = r32v(c.v);
     for l in &mut m.lights {
-        l.position = r32a(l.position);
-        l.direction = r32a(l.direction);
+        if let Some(p) = position_mut(l) {
+            *p = r32a(*p);
+        }
+        if let Some(d) = direction_mut(l) {
+            *d = r32a(*d);
+        }
     }
     m
 }

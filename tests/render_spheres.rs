@@ -184,17 +184,42 @@ fn spot_light_cone_edge_and_exponent() {
     assert!(max_colour_difference(&scene, &flat_spot) > 0.05);
 }
 
+/// A spot with cutoff 180 lights as the point light at its place, whatever its axis (here
+/// away from the spheres) and exponent: OpenGL's spot factor is 1. Both match the equations
+/// in f64, and their images are the same bit for bit.
 #[test]
-fn spot_with_cutoff_180_ignores_its_exponent() {
-    let mut scene = two_spheres();
-    scene.lights = vec![Light::spot(
-        v3(1.0, 2.0, 3.0),
-        v3(0.0, 0.0, 1.0),
-        180.0,
-        20.0,
-    )];
-    let compared = check_two_spheres(&scene);
+fn spot_with_cutoff_180_renders_as_the_point_light_at_its_place() {
+    let point = Light {
+        ambient: v3(0.2, 0.1, 0.1),
+        diffuse: v3(0.9, 0.8, 0.7),
+        specular: v3(1.0, 1.0, 0.9),
+        attenuation: [0.5, 0.1, 0.02],
+        ..Light::point(v3(1.0, 2.0, 3.0))
+    };
+    let spot = Light {
+        direction: v3(0.0, 0.0, 1.0),
+        cutoff: 180.0,
+        exponent: 20.0,
+        kind: LightKind::Spot,
+        ..point.clone()
+    };
+    let mut with_spot = two_spheres();
+    with_spot.lights = vec![spot];
+    let mut with_point = two_spheres();
+    with_point.lights = vec![point];
+    let (spot_exr, compared) = render_checked(&with_spot, &ALL_CHANNELS);
+    assert_coverage(&compared, 1200, 2000);
     assert!(peak(&compared, "diffuse.R") > 0.5);
+    let (point_exr, _) = render_checked(&with_point, &ALL_CHANNELS);
+    for (name, values) in &spot_exr.channels {
+        assert!(
+            values
+                .iter()
+                .zip(point_exr.channel(name))
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "channel {name} differs"
+        );
+    }
 }
 
 #[test]

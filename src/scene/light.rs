@@ -1,32 +1,68 @@
-//! A validated light.
+//! A validated light: its colours, and the data of its type only.
 
-use super::LightType;
+use glam::DVec3;
+
 use crate::real::{Real, Vector};
 use crate::shade::{self, Emitter};
 
 /// One `[[light]]`, validated; world space, degrees, linear RGB.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightDesc {
-    /// Directional, point or spot.
+    /// The type, with where the light is and how it is shaped.
     pub kind: LightType,
     /// Disabled lights are kept (for `info`) but never evaluated.
     pub enabled: bool,
-    /// Point and spot: the position.
-    pub position: [f64; 3],
-    /// Directional: the way the light travels; spot: the cone axis. Unit length.
-    pub direction: [f64; 3],
     /// `a_cl`.
     pub ambient: [f64; 3],
     /// `d_cl`.
     pub diffuse: [f64; 3],
     /// `s_cl`.
     pub specular: [f64; 3],
-    /// `[kc, kl, kq]`; `[1, 0, 0]` for directional lights.
-    pub attenuation: [f64; 3],
-    /// Spot half-angle in degrees, 0..=90, or 180 (no cone; also for point lights).
-    pub cutoff: f64,
-    /// Spot exponent, >= 0.
-    pub exponent: f64,
+}
+
+/// A light's type with that type's data; world space, degrees.
+///
+/// A scene file's spot with cutoff 180 (the default) is a [`LightType::Point`]: OpenGL's
+/// spot factor is 1 for it, so it lights exactly as the point light at its place does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightType {
+    /// Parallel light from infinitely far away.
+    Directional {
+        /// The way the light travels; unit length.
+        direction: [f64; 3],
+    },
+    /// Light from a point, in all directions.
+    Point {
+        /// The position.
+        position: [f64; 3],
+        /// `[kc, kl, kq]`, each >= 0, not all 0.
+        attenuation: [f64; 3],
+    },
+    /// Light from a point, within a cone.
+    Spot {
+        /// The position: the cone's apex.
+        position: [f64; 3],
+        /// `[kc, kl, kq]`, each >= 0, not all 0.
+        attenuation: [f64; 3],
+        /// The cone axis `S`, the way the light points; unit length.
+        direction: [f64; 3],
+        /// The cone's half-angle `c` in degrees, 0..=90.
+        cutoff: f64,
+        /// The spot exponent `x`, >= 0.
+        exponent: f64,
+    },
+}
+
+impl LightType {
+    /// The type's name in a scene file: `"directional"`, `"point"` or `"spot"`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            LightType::Directional { .. } => "directional",
+            LightType::Point { .. } => "point",
+            LightType::Spot { .. } => "spot",
+        }
+    }
 }
 
 impl LightDesc {
@@ -34,30 +70,56 @@ impl LightDesc {
     #[must_use]
     pub fn to_light<R: Real>(&self) -> shade::Light<R> {
         let v = R::V3::of;
-        let emitter = match self.kind {
-            LightType::Directional => Emitter::Directional {
-                to_light: -v(self.direction),
-            },
-            LightType::Point => Emitter::Point {
-                position: v(self.position),
-            },
-            LightType::Spot if self.cutoff == 180.0 => Emitter::Point {
-                position: v(self.position),
-            },
-            LightType::Spot => Emitter::Spot {
-                position: v(self.position),
-                axis: v(self.direction),
-                cos_cutoff: R::of(cos_degrees(self.cutoff)),
-                exponent: R::of(self.exponent),
-            },
+        let (emitter, attenuation) = match self.kind {
+            LightType::Directional { direction } => (
+                Emitter::Directional {
+                    to_light: -v(direction),
+                },
+                [1.0, 0.0, 0.0],
+            ),
+            LightType::Point {
+                position,
+                attenuation,
+            } => (
+                Emitter::Point {
+                    position: v(position),
+                },
+                attenuation,
+            ),
+            LightType::Spot {
+                position,
+                attenuation,
+                direction,
+                cutoff,
+                exponent,
+            } => (
+                Emitter::Spot {
+                    position: v(position),
+                    axis: v(direction),
+                    cos_cutoff: R::of(cos_degrees(cutoff)),
+                    exponent: R::of(exponent),
+                },
+                attenuation,
+            ),
         };
         shade::Light {
             emitter,
             ambient: v(self.ambient),
             diffuse: v(self.diffuse),
             specular: v(self.specular),
-            attenuation: self.attenuation.map(R::of),
+            attenuation: attenuation.map(R::of),
         }
+    }
+
+    /// The light with its position relative to `origin` (world units): `position -
+    /// origin`. A directional light is unchanged.
+    #[must_use]
+    pub fn relative_to(&self, origin: DVec3) -> LightDesc {
+        let mut kind = self.kind;
+        if let LightType::Point { position, .. } | LightType::Spot { position, .. } = &mut kind {
+            *position = (DVec3::from(*position) - origin).to_array();
+        }
+        LightDesc { kind, ..*self }
     }
 }
 

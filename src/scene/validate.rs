@@ -442,39 +442,41 @@ impl Validator<'_> {
     }
 
     fn light(&self, key: &str, l: &file::LightFile) -> Result<LightDesc> {
+        use file::LightType as Written;
         let k = |name: &str| format!("{key}.{name}");
         let refuse = |name: &str, what: &str| {
             Err(self.invalid(k(name), format!("{what} lights have no {name}")))
         };
-        let positional = l.kind != LightType::Directional;
         match l.kind {
-            LightType::Directional if l.position.is_some() => {
+            Written::Directional if l.position.is_some() => {
                 return refuse("position", "directional")
             }
-            LightType::Directional if l.attenuation.is_some() => {
+            Written::Directional if l.attenuation.is_some() => {
                 return refuse("attenuation", "directional")
             }
-            LightType::Point if l.direction.is_some() => return refuse("direction", "point"),
-            LightType::Directional | LightType::Point if l.cutoff.is_some() => {
+            Written::Point if l.direction.is_some() => return refuse("direction", "point"),
+            Written::Directional | Written::Point if l.cutoff.is_some() => {
                 return refuse("cutoff", "non-spot")
             }
-            LightType::Directional | LightType::Point if l.exponent.is_some() => {
+            Written::Directional | Written::Point if l.exponent.is_some() => {
                 return refuse("exponent", "non-spot")
             }
             _ => {}
         }
         let position = match l.position {
             Some(p) => self.point(&k("position"), p.0)?,
-            None if positional => {
+            None if l.kind != Written::Directional => {
                 return Err(self.invalid(k("position"), "point and spot lights need a position"))
             }
+            // A directional light: not kept.
             None => [0.0; 3],
         };
         let direction = match (l.direction, l.kind) {
             (Some(d), _) => self.unit(&k("direction"), d.0)?,
-            (None, LightType::Directional) => {
+            (None, Written::Directional) => {
                 return Err(self.invalid(k("direction"), "directional lights need a direction"))
             }
+            // A spot's axis by default; not kept for a point light.
             (None, _) => [0.0, 0.0, -1.0],
         };
         let attenuation = match l.attenuation {
@@ -495,26 +497,45 @@ impl Validator<'_> {
         };
         let cutoff = l
             .cutoff
-            .map_or(Ok(180.0), |c| self.finite(&k("cutoff"), c))?;
-        if !((0.0..=90.0).contains(&cutoff) || cutoff == 180.0) {
+            .map_or(Ok(NO_CONE), |c| self.finite(&k("cutoff"), c))?;
+        if !((0.0..=90.0).contains(&cutoff) || cutoff == NO_CONE) {
             return Err(self.invalid(
                 k("cutoff"),
-                format!("expected degrees in 0..=90, or 180 for no cone, got {cutoff}"),
+                format!("expected degrees in 0..=90, or {NO_CONE} for no cone, got {cutoff}"),
             ));
         }
+        let ambient = self.rgb(&k("ambient"), &l.ambient, [0.0; 3])?;
+        let diffuse = self.rgb(&k("diffuse"), &l.diffuse, [1.0; 3])?;
+        let specular = self.rgb(&k("specular"), &l.specular, [1.0; 3])?;
+        let exponent = l
+            .exponent
+            .map_or(Ok(0.0), |x| self.non_negative(&k("exponent"), x))?;
+        let kind = match l.kind {
+            Written::Directional => LightType::Directional { direction },
+            Written::Point => LightType::Point {
+                position,
+                attenuation,
+            },
+            // OpenGL's spot factor is 1 without a cone, whatever the axis and exponent: the
+            // point light at the same place.
+            Written::Spot if cutoff == NO_CONE => LightType::Point {
+                position,
+                attenuation,
+            },
+            Written::Spot => LightType::Spot {
+                position,
+                attenuation,
+                direction,
+                cutoff,
+                exponent,
+            },
+        };
         Ok(LightDesc {
-            kind: l.kind,
+            kind,
             enabled: l.enabled,
-            position,
-            direction,
-            ambient: self.rgb(&k("ambient"), &l.ambient, [0.0; 3])?,
-            diffuse: self.rgb(&k("diffuse"), &l.diffuse, [1.0; 3])?,
-            specular: self.rgb(&k("specular"), &l.specular, [1.0; 3])?,
-            attenuation,
-            cutoff,
-            exponent: l
-                .exponent
-                .map_or(Ok(0.0), |x| self.non_negative(&k("exponent"), x))?,
+            ambient,
+            diffuse,
+            specular,
         })
     }
 
@@ -683,5 +704,79 @@ const MAX_COORD: f64 = 1e18;
 /// colours over lights and samples must stay finite in f32.
 const MAX_COLOUR: f64 = 1e6;
 
+/// The spot cutoff, in degrees, of a spot without a cone: a scene file's default, and
+/// OpenGL's.
+const NO_CONE: f64 = 180.0;
+
 /// Largest `output.exposure`, in stops (beyond it, `2^exposure` leaves f32's range).
 const MAX_EXPOSURE: f64 = 64.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The light of a scene with this one `[[light]]` table.
+    fn light(table: &str) -> LightDesc {
+        let text =
+            format!("[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n[[light]]\n{table}\n");
+        let scene = Scene::from_str(&text, Path::new("light.toml"), &[]).unwrap();
+        scene.lights[0]
+    }
+
+    #[test]
+    fn each_light_type_keeps_its_own_data() {
+        assert_eq!(
+            light("type = \"directional\"\ndirection = [0, 0, -2]").kind,
+            LightType::Directional {
+                direction: [0.0, 0.0, -1.0]
+            }
+        );
+        assert_eq!(
+            light("type = \"point\"\nposition = [1, 2, 3]").kind,
+            LightType::Point {
+                position: [1.0, 2.0, 3.0],
+                attenuation: [1.0, 0.0, 0.0]
+            }
+        );
+        assert_eq!(
+            light(
+                "type = \"spot\"\nposition = [1, 2, 3]\ndirection = [0, -3, 0]\ncutoff = 30\n\
+                 exponent = 4\nattenuation = [0.5, 0.25, 0]"
+            )
+            .kind,
+            LightType::Spot {
+                position: [1.0, 2.0, 3.0],
+                attenuation: [0.5, 0.25, 0.0],
+                direction: [0.0, -1.0, 0.0],
+                cutoff: 30.0,
+                exponent: 4.0,
+            }
+        );
+    }
+
+    /// OpenGL's spot factor is 1 for a cutoff of 180 whatever the axis and exponent: the
+    /// point light at the same place, with the same attenuation.
+    #[test]
+    fn a_spot_without_a_cone_is_a_point_light() {
+        let point = LightType::Point {
+            position: [1.0, 2.0, 3.0],
+            attenuation: [0.5, 0.25, 0.125],
+        };
+        for table in [
+            "type = \"spot\"\nposition = [1, 2, 3]\ncutoff = 180\nexponent = 20\n\
+             direction = [0, 1, 0]\nattenuation = [0.5, 0.25, 0.125]",
+            "type = \"spot\"\nposition = [1, 2, 3]\nattenuation = [0.5, 0.25, 0.125]",
+        ] {
+            assert_eq!(light(table).kind, point, "{table}");
+        }
+    }
+
+    /// A spot of cutoff 180 is checked like any spot before it becomes a point light.
+    #[test]
+    fn a_spot_without_a_cone_is_validated_as_a_spot() {
+        let text = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n[[light]]\n\
+                    type = \"spot\"\nposition = [1, 2, 3]\ncutoff = 180\nexponent = -1\n";
+        let e = Scene::from_str(text, Path::new("light.toml"), &[]).unwrap_err();
+        assert!(e.to_string().contains("light[0].exponent"), "{e}");
+    }
+}
