@@ -9,9 +9,9 @@ use crate::geometry::{Sphere, Triangles};
 use crate::modes::{DepthCue, DepthShading};
 use crate::output::Tonemap;
 use crate::real::{Real, Vector};
-use crate::render::Mode;
 use crate::shade::{self, SpecularModel};
 use crate::texture::Texture;
+use crate::Mode;
 
 /// A loaded, validated scene: settings plus world-space geometry.
 #[derive(Debug)]

@@ -14,8 +14,8 @@ use crate::camera::{CameraDesc, Projection};
 use crate::error::{Error, Result};
 use crate::geometry::{Sphere, Triangles};
 use crate::modes::{DepthCue, DepthShading, FogMode};
-use crate::render::Mode;
 use crate::texture::Texture;
+use crate::Mode;
 
 /// Validates `file`, the scene file at `path` as parsed (relative paths in it are resolved
 /// against `path`'s folder).
