@@ -153,7 +153,7 @@ pub(crate) struct Band<'a> {
     pub(crate) depth: &'a mut [f32],
     normal: &'a mut [Vec3],
     components: [&'a mut [Vec3]; 4],
-    /// The film's `quantity` (empty when it has none).
+    /// The film's `quantity` (empty when it has none): the band's pixels' samples.
     pub(crate) quantity: &'a mut [f32],
 }
 
@@ -164,8 +164,14 @@ impl Band<'_> {
     #[inline]
     pub(crate) fn set_sample(&mut self, i: usize, s: &Sample) {
         (self.color[i], self.depth[i]) = s.resolve();
+        self.set_layers(i, s.hit.as_ref());
+    }
+
+    /// Stores the layers (if the film has them) of the band's pixel index `i` from the hit
+    /// of its one sample (`None` for a miss), as [`Band::set_sample`] stores them.
+    #[inline]
+    pub(crate) fn set_layers(&mut self, i: usize, hit: Option<&SampleHit>) {
         if let Some(normal) = self.normal.get_mut(i) {
-            let hit = s.hit.as_ref();
             *normal = hit.map_or(Vec3::ZERO, |h| (Vec3::ZERO + h.normal).normalize_or_zero());
             let components = hit.map_or([Vec3::ZERO; 4], |h| h.components);
             for (layer, c) in self.components.iter_mut().zip(components) {
@@ -213,9 +219,9 @@ pub struct Film {
     /// Emission, ambient, diffuse, specular: means over all samples (misses count as 0).
     /// Empty when the film was made without layers.
     pub components: [Vec<Vec3>; 4],
-    /// Depth shading with a fitted range and one sample per pixel: each pixel's quantity
-    /// (NaN for a miss) until the range is known, kept with the film to be reused with it.
-    /// Empty otherwise.
+    /// Depth shading with a fitted range: each sample's quantity (NaN for a miss), pixel by
+    /// pixel, until the range is known, kept with the film to be reused with it. Empty
+    /// otherwise.
     pub(crate) quantity: Vec<f32>,
 }
 
@@ -267,8 +273,12 @@ impl Film {
     /// bottom, for writing in parallel.
     pub(crate) fn bands(&mut self, rows: usize) -> Vec<Band<'_>> {
         let band = (rows * self.width as usize).max(1);
+        let samples = (self.quantity.len())
+            .checked_div(self.color.len())
+            .unwrap_or(0)
+            .max(1);
         let mut normal = self.normal.chunks_mut(band);
-        let mut quantity = self.quantity.chunks_mut(band);
+        let mut quantity = self.quantity.chunks_mut(band * samples);
         let [c0, c1, c2, c3] = &mut self.components;
         let mut components = [c0, c1, c2, c3].map(|c| c.chunks_mut(band));
         self.color

@@ -483,7 +483,7 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         });
         println!("  {:?}{tex}", m.name);
     }
-    let (preset, automatic) = renderer.preset;
+    let raylit::render::PresetChoice { preset, automatic } = renderer.preset;
     let image = &scene.image;
     let rays = u64::from(image.width) * u64::from(image.height) * u64::from(image.samples);
     let primitives = (scene.triangles.faces.len() + scene.spheres.len()).max(1) as u64;

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::camera::Camera;
 use crate::modes::FogDistance;
 use crate::real::{Real, Vector};
-use crate::render::Shading;
+use crate::render::shading::Shading;
 use crate::scene::{bytes_text, Scene};
 use crate::shade::{Components, Viewer};
 

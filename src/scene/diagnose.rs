@@ -577,7 +577,7 @@ fn catalogue() -> &'static [Entry] {
                 variants::<crate::camera::Projection>(),
             ),
             values("light", true, "type", variants::<file::LightType>()),
-            values("shading", false, "mode", variants::<crate::render::Mode>()),
+            values("shading", false, "mode", variants::<crate::modes::Mode>()),
             values(
                 "shading",
                 false,

@@ -100,7 +100,7 @@ fn y_up() -> Numbers<3> {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShadingFile {
-    pub mode: crate::render::Mode,
+    pub mode: crate::modes::Mode,
     pub model: crate::shade::SpecularModel,
     pub ambient: Vec<f64>,
     pub local_viewer: bool,
@@ -111,7 +111,7 @@ pub struct ShadingFile {
 impl Default for ShadingFile {
     fn default() -> Self {
         ShadingFile {
-            mode: crate::render::Mode::Lit,
+            mode: crate::modes::Mode::Lit,
             model: crate::shade::SpecularModel::Phong,
             ambient: vec![0.2, 0.2, 0.2, 1.0],
             local_viewer: true,

@@ -23,7 +23,7 @@ use crate::geometry::{Sphere, Triangles};
 use crate::modes::{DepthCue, DepthShading, FogMode};
 use crate::output::Tonemap;
 use crate::real::{Real, Vector};
-use crate::render::Mode;
+use crate::modes::Mode;
 use crate::shade::{self, Emitter, SpecularModel};
 use crate::texture::Texture;
 

@@ -1,4 +1,5 @@
-//! Light-independent colouring: depth cueing (OpenGL fog), depth shading and its colormaps.
+//! Depth shading: a quantity per hit (depth or elevation) mapped through a colormap over a
+//! range.
 
 use std::sync::OnceLock;
 
@@ -6,60 +7,6 @@ use glam::{Vec3, Vec4};
 use serde::Deserialize;
 
 use crate::texture::srgb_to_linear;
-
-/// The fog equation of depth cueing.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FogMode {
-    /// `g = (end - z) / (end - start)`.
-    #[default]
-    Linear,
-    /// `g = exp(-density z)`.
-    Exp,
-    /// `g = exp(-(density z)^2)`.
-    Exp2,
-}
-
-/// Which distance `z` depth cueing uses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FogDistance {
-    /// Depth along the view axis (OpenGL's eye-space depth).
-    #[default]
-    Planar,
-    /// Distance to the eye.
-    Radial,
-}
-
-/// `[depth_cue]`, validated.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DepthCue {
-    /// The fog equation.
-    pub mode: FogMode,
-    /// Linear: where fading starts (world units).
-    pub start: f64,
-    /// Linear: where only `color` is left; `!= start`.
-    pub end: f64,
-    /// Exp and exp2: density per world unit, >= 0.
-    pub density: f64,
-    /// What distant surfaces fade to (linear RGB); `None`: the background.
-    pub color: Option<[f64; 3]>,
-    /// Planar or radial distance.
-    pub distance: FogDistance,
-}
-
-impl DepthCue {
-    /// The fog factor `g` in `[0, 1]` at distance `z` (1: no fog).
-    #[must_use]
-    pub fn factor(&self, z: f64) -> f64 {
-        let g = match self.mode {
-            FogMode::Linear => (self.end - z) / (self.end - self.start),
-            FogMode::Exp => (-self.density * z).exp(),
-            FogMode::Exp2 => (-(self.density * z).powi(2)).exp(),
-        };
-        g.clamp(0.0, 1.0)
-    }
-}
 
 /// What depth shading maps to intensity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]

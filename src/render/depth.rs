@@ -1,0 +1,217 @@
+//! Depth shading: each hit's quantity (depth or elevation), coloured once the range is
+//! known. A fitted range spans the image's hits, so the whole image is traced before any
+//! pixel is coloured: the film keeps each sample's quantity meanwhile.
+
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+
+use super::hit::f32s;
+use super::tile::{Kernel, Output, Shaded, Sink, Traced};
+use super::trace::Trace;
+use super::Renderer;
+use crate::film::{Band, Film, PixelSum, Sample, SampleHit};
+use crate::geometry::Hit;
+use crate::modes::{DepthQuantity, Ramp};
+
+/// The least and greatest of some quantities, none NaN.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Span {
+    lo: f32,
+    hi: f32,
+}
+
+impl Span {
+    /// The span of no value: [`Span::union`]'s identity.
+    pub(super) const EMPTY: Span = Span {
+        lo: f32::INFINITY,
+        hi: f32::NEG_INFINITY,
+    };
+
+    /// The smallest span holding both (plain comparisons: one `minss` and one `maxss`).
+    #[inline]
+    pub(super) fn union(self, other: Span) -> Span {
+        Span {
+            lo: if other.lo < self.lo { other.lo } else { self.lo },
+            hi: if other.hi > self.hi { other.hi } else { self.hi },
+        }
+    }
+
+    /// A fitted range `[lo, hi]`.
+    fn range(self) -> [f64; 2] {
+        [f64::from(self.lo), f64::from(self.hi)]
+    }
+}
+
+/// Depth shading's values at a hit.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Quantity {
+    /// What is coloured: planar depth or elevation.
+    pub(super) q: f32,
+    /// Planar depth.
+    pub(super) depth: f32,
+}
+
+/// A depth-shaded sample: its colour (the ramp's, unresolved: a pixel of one sample is
+/// this colour as it is) and its hit's layers.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct DepthSample(Sample);
+
+impl Shaded for DepthSample {
+    #[inline]
+    fn store(&self, band: &mut Band, i: usize) {
+        let hit = self.0.hit.as_ref();
+        band.color[i] = self.0.color;
+        band.depth[i] = hit.map_or(f32::INFINITY, |h| h.depth);
+        band.set_layers(i, hit);
+    }
+    #[inline]
+    fn sample(&self) -> &Sample {
+        &self.0
+    }
+}
+
+/// The kernel of `depth`: each hit's quantity, coloured by the ramp, or without one kept
+/// in the film to be coloured later; no light is evaluated, no surface computed but for a
+/// film's normal layer.
+pub(super) struct DepthKernel {
+    ramp: Option<Ramp>,
+    layers: bool,
+    span: Span,
+}
+
+impl DepthKernel {
+    pub(super) fn new(ramp: Option<Ramp>, layers: bool) -> Self {
+        DepthKernel {
+            ramp,
+            layers,
+            span: Span::EMPTY,
+        }
+    }
+}
+
+impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
+    type Shaded = DepthSample;
+
+    fn shade<O: Output>(
+        &mut self,
+        r: &Renderer,
+        block: &Traced<'_, 'a, R>,
+        sink: &mut Sink<'_, '_, DepthSample, O>,
+    ) {
+        let traced = block.rays.iter().zip(block.hits).zip(block.samples);
+        for (k, ((ray, hit), s)) in traced.enumerate() {
+            let (q, hit) = match hit {
+                None => (f32::NAN, None),
+                Some(hit) => {
+                    let Quantity { q, depth } = r.depth_quantity(R::point(r, hit, ray));
+                    self.span = self.span.union(Span { lo: q, hi: q });
+                    let normal = if self.layers {
+                        r.seen_normal(hit, ray)
+                    } else {
+                        Vec3::ZERO
+                    };
+                    let hit = SampleHit {
+                        depth,
+                        normal,
+                        ..SampleHit::default()
+                    };
+                    (q, Some(hit))
+                }
+            };
+            let color = match &self.ramp {
+                Some(ramp) => r.depth_color(q, ramp),
+                None => {
+                    sink.defer(s, q);
+                    [0.0; 4]
+                }
+            };
+            sink.put(s.slot(k), DepthSample(Sample { color, hit }));
+        }
+    }
+
+    fn span(&self) -> Span {
+        self.span
+    }
+}
+
+impl Renderer<'_> {
+    /// Depth shading's quantity and depth at an eye-relative hit point `p`
+    /// ([`Trace::point`]): planar depth, or elevation `P . axis` in world space. Both in
+    /// f64, rounded once (the other modes' depth comes from the point in their precision:
+    /// in f32 it may differ in the last bit).
+    pub(super) fn depth_quantity(&self, p: DVec3) -> Quantity {
+        let depth = p.dot(self.camera.forward).abs() as f32;
+        let q = match self.scene.depth_shading.quantity {
+            DepthQuantity::Depth => depth,
+            DepthQuantity::Elevation => {
+                let world = self.accel.origin() + p;
+                world.dot(DVec3::from(self.scene.depth_shading.axis)) as f32
+            }
+        };
+        Quantity { q, depth }
+    }
+
+    /// The unit shading normal of the side seen at `hit` of `ray`, for the normal layer.
+    #[inline(never)]
+    fn seen_normal<R: Trace>(&self, hit: &Hit<R>, ray: &R::Ray) -> Vec3 {
+        let (org, dir) = R::ends(ray);
+        let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
+        let sp = self.accel.surface(hit, org, dir, tris, spheres);
+        let (n, _) = R::shading(self).side(sp.n, sp.material, sp.back_facing, sp.color);
+        f32s::<R>(n)
+    }
+
+    /// The colour of a sample of quantity `q` (NaN for a miss: the background).
+    pub(super) fn depth_color(&self, q: f32, ramp: &Ramp) -> [f32; 4] {
+        if q.is_nan() {
+            return self.scene.image.background;
+        }
+        ramp.color(q).extend(1.0).to_array()
+    }
+
+    /// The whole image into `film` with a range fitted to its hits: every sample traced,
+    /// its quantity kept in the film's `quantity`, then each pixel coloured.
+    pub(super) fn render_deferred(&self, film: &mut Film, progress: &(dyn Fn(u64) + Sync)) {
+        let image = &self.scene.image;
+        let spp = image.samples as usize;
+        film.quantity.resize(film.color.len() * spp, f32::NAN);
+        let region = [0, 0, image.width, image.height];
+        let span = self.render_bands_in(region, film, None, progress);
+        let ramp = self.scene.depth_shading.ramp(span.range());
+        /// Pixels coloured per task.
+        const CHUNK: usize = 4096;
+        (film.color.par_chunks_mut(CHUNK))
+            .zip(film.quantity.par_chunks(CHUNK * spp))
+            .for_each(|(colors, qs)| {
+                for (c, qs) in colors.iter_mut().zip(qs.chunks_exact(spp)) {
+                    if let [q] = qs {
+                        // One sample: its colour as it is.
+                        *c = self.depth_color(*q, &ramp);
+                        continue;
+                    }
+                    // Counted as misses: a pixel's colour does not depend on which of its
+                    // samples hit.
+                    let mut p = PixelSum::default();
+                    for &q in qs {
+                        p.add_color(self.depth_color(q, &ramp));
+                        p.add_miss();
+                    }
+                    *c = p.resolve().0;
+                }
+            });
+    }
+
+    /// The range depth shading colours over: the scene's, or else fitted to the whole
+    /// image's hits (their rays traced, into a film of colour and quantity alone; no light
+    /// is evaluated).
+    pub(super) fn depth_range_of_image(&self) -> [f64; 2] {
+        if let Some(range) = self.scene.depth_shading.range {
+            return range;
+        }
+        let image = &self.scene.image;
+        let mut film = Film::new(image.width, image.height, false);
+        film.quantity = vec![f32::NAN; film.color.len() * image.samples as usize];
+        let region = [0, 0, image.width, image.height];
+        self.render_bands_in(region, &mut film, None, &|_| {}).range()
+    }
+}

@@ -1,0 +1,172 @@
+//! Shading one hit in the scene's mode ([`Renderer::sample`]), and the kernel of the modes
+//! that shade each hit alone: `unlit`, `normals`, `primid` and `wireframe`.
+
+use glam::{DVec3, Vec2, Vec3, Vec4};
+
+use super::tile::{Kernel, Output, Sink, Traced};
+use super::trace::{Seen, Trace};
+use super::{Mode, Quadrant, Renderer};
+use crate::camera::Camera;
+use crate::film::{Sample, SampleHit};
+use crate::geometry::SurfacePoint;
+use crate::modes::{primid_color, sphere_coverage, triangle_coverage};
+use crate::real::{Real, Vector};
+use crate::shade::Components;
+
+/// The kernel of `unlit`, `normals`, `primid` and `wireframe`: each hit shaded alone
+/// ([`Renderer::sample`]).
+pub(super) struct PerHit {
+    /// Whether the shading normal is shown (`normals`, or the film's normal layer): else a
+    /// triangle's vertex normals are not interpolated.
+    shading_normal: bool,
+}
+
+impl PerHit {
+    pub(super) fn new(shading_normal: bool) -> Self {
+        PerHit { shading_normal }
+    }
+}
+
+impl<'a, R: Trace> Kernel<'a, R> for PerHit {
+    type Shaded = Sample;
+
+    fn shade<O: Output>(
+        &mut self,
+        r: &Renderer,
+        block: &Traced<'_, 'a, R>,
+        sink: &mut Sink<'_, '_, Sample, O>,
+    ) {
+        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
+        let miss = r.miss();
+        let traced = (block.rays.iter().zip(block.hits))
+            .zip(block.at)
+            .zip(block.samples);
+        for (k, (((ray, hit), &at), s)) in traced.enumerate() {
+            let sample = match hit {
+                None => miss,
+                Some(hit) => {
+                    let (org, dir) = R::ends(ray);
+                    let sp = if self.shading_normal {
+                        r.accel.surface(hit, org, dir, tris, spheres)
+                    } else {
+                        r.accel.surface_unshaded(hit, org, dir, tris, spheres)
+                    };
+                    r.sample(&sp, org, dir, at, &s.seen, None)
+                }
+            };
+            sink.put(s.slot(k), sample);
+        }
+    }
+}
+
+impl Renderer<'_> {
+    /// Shades one hit, of the ray from `org` along `dir`, in the scene's mode. `at`: the
+    /// image position in the image of `seen`'s camera; `lit`: the hit's lighting when
+    /// already computed (else it is, here, in modes that light).
+    pub(super) fn sample<R: Trace>(
+        &self,
+        sp: &SurfacePoint<R>,
+        org: R::V3,
+        dir: R::V3,
+        at: Vec2,
+        seen: &Seen,
+        lit: Option<Components<R>>,
+    ) -> Sample {
+        let shading = &self.scene.shading;
+        let prepared = R::shading(self);
+        let (n, material) = prepared.side(sp.n, sp.material, sp.back_facing, sp.color);
+        let depth = prepared.depth(sp.p);
+        let desc = &self.scene.materials[sp.material as usize];
+        let texel = desc.texture.zip(sp.uv).map(|(i, uv)| {
+            let uv = desc
+                .uv_transform
+                .map_or(uv, |[scale, offset]| uv * scale + offset);
+            self.scene.textures[i].sample(uv)
+        });
+        let alpha = material.alpha.wide() as f32 * texel.map_or(1.0, |t| t.w);
+        let mut components = [Vec3::ZERO; 4];
+        let rgb = match shading.mode {
+            Mode::Lit | Mode::Components => {
+                // Alone, as it would be lit among other hits (the same bits).
+                let mut c = lit.unwrap_or_else(|| prepared.light(sp.p, n, &material));
+                if let Some(t) = texel {
+                    let t = R::V3::of(t.truncate().as_dvec3().to_array());
+                    c = c.modulate(t, shading.separate_specular);
+                }
+                // Not `[..].map(f32s)`: the compiler left that a call per hit.
+                let f = f32s::<R>;
+                components = [f(c.emission), f(c.ambient), f(c.diffuse), f(c.specular)];
+                match seen.quadrant {
+                    Quadrant::Ambient => components[1],
+                    Quadrant::Diffuse => components[2],
+                    Quadrant::Specular => components[3],
+                    Quadrant::Combined => prepared.fog::<f32>(f32s::<R>(c.total()), sp.p, depth),
+                }
+            }
+            Mode::Unlit => {
+                let d = f32s::<R>(material.diffuse) * texel.map_or(Vec3::ONE, |t| t.truncate());
+                prepared.fog::<f32>(d, sp.p, depth)
+            }
+            Mode::Normals => f32s::<R>(n) * 0.5 + 0.5,
+            Mode::Depth => Vec3::ZERO,
+            Mode::Wireframe => {
+                let c = self.edge_coverage::<R>(sp.prim_id, org, dir, at, seen.view) as f32;
+                let background = Vec4::from(self.scene.image.background);
+                return Sample {
+                    color: background.lerp(Vec4::ONE, c).to_array(),
+                    hit: Some(SampleHit {
+                        depth: depth as f32,
+                        normal: f32s::<R>(n),
+                        components,
+                    }),
+                };
+            }
+            Mode::Primid => primid_color(sp.prim_id),
+        };
+        let alpha = match shading.mode {
+            Mode::Lit | Mode::Unlit | Mode::Components => alpha,
+            _ => 1.0,
+        };
+        Sample {
+            color: [rgb.x, rgb.y, rgb.z, alpha],
+            hit: Some(SampleHit {
+                depth: depth as f32,
+                normal: f32s::<R>(n),
+                components,
+            }),
+        }
+    }
+
+    /// Wireframe: how much of the edge colour the sample at image position `at` (pixels, in
+    /// `view`'s image) on primitive `prim_id` takes, in `[0, 1]`
+    /// ([`triangle_coverage`], [`sphere_coverage`]).
+    fn edge_coverage<R: Real>(
+        &self,
+        prim_id: u32,
+        org: R::V3,
+        dir: R::V3,
+        at: Vec2,
+        view: &Camera,
+    ) -> f64 {
+        let faces = self.scene.triangles.faces.len();
+        let local = |p: DVec3| R::V3::of((p - self.accel.origin()).to_array());
+        let wide = |v: R::V3| DVec3::from(v.to_array().map(R::wide));
+        if prim_id as usize >= faces {
+            let s = &self.scene.spheres[prim_id as usize - faces];
+            let c = local(s.center);
+            let rho = (org + dir * (c - org).dot(dir) - c).length();
+            sphere_coverage((R::of(s.radius) - rho).wide(), view.pixel_size(wide(c)))
+        } else {
+            let f = &self.scene.triangles.faces[prim_id as usize];
+            let v = self.scene.triangles.corners(f).map(|p| wide(local(p)));
+            triangle_coverage(at.as_dvec2(), view.project_edges(v).into_iter().flatten())
+        }
+    }
+}
+
+/// A vector rounded to f32.
+#[inline]
+pub(super) fn f32s<R: Real>(v: R::V3) -> Vec3 {
+    let [x, y, z] = v.to_array();
+    Vec3::new(x.wide() as f32, y.wide() as f32, z.wide() as f32)
+}

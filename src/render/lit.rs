@@ -1,0 +1,224 @@
+//! The kernels of `lit` and `components`: hits lit in batches, the lights evaluated for
+//! several hits at once (SIMD lanes in f32). Each hit's colour is that of the hit alone,
+//! bit for bit, whatever the others in its batch.
+
+use glam::Vec2;
+
+use super::hit::f32s;
+use super::tile::{Kernel, Output, Sink, Slot, Traced};
+use super::trace::{Seen, Trace};
+use super::Renderer;
+use crate::film::{Sample, SampleHit};
+use crate::geometry::SurfacePoint;
+use crate::real::{Lanes, Real, Vector};
+use crate::shade::{Lights, Material};
+
+/// Hits lit together by [`LitTotals`].
+const TOTALS: usize = 8;
+/// Hits lit together by [`LitTerms`].
+const TERMS: usize = 4;
+
+/// `lit` for a film of colour alone, without textures: hits lit [`TOTALS`] at a time, the
+/// colour alone ([`Lights::shade_eight_total`]), depth cued.
+pub(super) struct LitTotals<R: Real> {
+    /// Each waiting hit's point, normal of the side seen, material (vertex colours applied)
+    /// and slot; the first `len` are in use.
+    p: [R::V3; TOTALS],
+    n: [R::V3; TOTALS],
+    materials: [Material<R>; TOTALS],
+    slot: [Slot; TOTALS],
+    len: usize,
+}
+
+impl<R: Real> Default for LitTotals<R> {
+    fn default() -> Self {
+        let (zero, none) = (R::V3::ZERO, R::zero());
+        let material = Material {
+            emission: zero,
+            ambient: zero,
+            diffuse: zero,
+            alpha: none,
+            specular: zero,
+            shininess: none,
+        };
+        LitTotals {
+            p: [zero; TOTALS],
+            n: [zero; TOTALS],
+            materials: [material; TOTALS],
+            slot: [Slot::default(); TOTALS],
+            len: 0,
+        }
+    }
+}
+
+impl<R: Trace> LitTotals<R> {
+    /// Lights the waiting hits (lanes beyond them repeat the last) and puts each one's
+    /// sample in its slot.
+    #[inline(never)]
+    fn light<S: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, S>) {
+        let prepared = R::shading(r);
+        let k = self.len;
+        for l in k..TOTALS {
+            (self.p[l], self.n[l]) = (self.p[k - 1], self.n[k - 1]);
+            self.materials[l] = self.materials[k - 1];
+        }
+        let m = &self.materials;
+        let materials = [&m[0], &m[1], &m[2], &m[3], &m[4], &m[5], &m[6], &m[7]];
+        let lights: &Lights<R> = &prepared.lights;
+        let total = lights.shade_eight_total(self.p, self.n, materials, &prepared.model);
+        let lanes = m.iter().zip(self.p).zip(self.slot).take(k);
+        for (l, ((material, p), slot)) in lanes.enumerate() {
+            let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
+            let depth = prepared.depth(p);
+            let rgb = prepared.fog::<f32>(f32s::<R>(rgb), p, depth);
+            let s = Sample {
+                color: [rgb.x, rgb.y, rgb.z, material.alpha.wide() as f32],
+                hit: Some(SampleHit {
+                    depth: depth as f32,
+                    ..SampleHit::default()
+                }),
+            };
+            sink.put(slot, s);
+        }
+        self.len = 0;
+    }
+}
+
+impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
+    type Shaded = Sample;
+
+    fn shade<O: Output>(
+        &mut self,
+        r: &Renderer,
+        block: &Traced<'_, 'a, R>,
+        sink: &mut Sink<'_, '_, Sample, O>,
+    ) {
+        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
+        let prepared = R::shading(r);
+        let miss = r.miss();
+        let traced = block.rays.iter().zip(block.hits).zip(block.samples);
+        for (k, ((ray, hit), s)) in traced.enumerate() {
+            let Some(hit) = hit else {
+                sink.put(s.slot(k), miss);
+                continue;
+            };
+            let (org, dir) = R::ends(ray);
+            let sp = r.accel.surface(hit, org, dir, tris, spheres);
+            let (n, material) = prepared.side(sp.n, sp.material, sp.back_facing, sp.color);
+            let l = self.len;
+            (self.p[l], self.n[l], self.slot[l]) = (sp.p, n, s.slot(k));
+            self.materials[l] = material;
+            self.len += 1;
+            if self.len == TOTALS {
+                self.light(r, sink);
+            }
+        }
+    }
+
+    fn flush<O: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, O>) {
+        if self.len > 0 {
+            self.light(r, sink);
+        }
+    }
+}
+
+/// A hit waiting to be lit by [`LitTerms`]: its slot, image position and where it is seen
+/// from, surface, and ray (origin, direction).
+#[derive(Clone, Copy)]
+struct Waiting<'a, R: Real> {
+    slot: Slot,
+    at: Vec2,
+    seen: Seen<'a>,
+    sp: SurfacePoint<R>,
+    ends: (R::V3, R::V3),
+}
+
+/// `lit` with the terms apart (EXR layers, textures, the `components` mosaic): hits lit
+/// [`TERMS`] at a time ([`Lights::shade_four`]), each then shaded as
+/// [`Renderer::sample`] shades it with its lighting given.
+pub(super) struct LitTerms<'a, R: Real> {
+    waiting: [Option<Waiting<'a, R>>; TERMS],
+    len: usize,
+}
+
+impl<R: Real> Default for LitTerms<'_, R> {
+    fn default() -> Self {
+        LitTerms {
+            waiting: [None; TERMS],
+            len: 0,
+        }
+    }
+}
+
+impl<R: Trace> LitTerms<'_, R> {
+    /// Lights the waiting hits together and puts each one's sample in its slot.
+    #[inline(never)]
+    fn light<S: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, S>) {
+        let prepared = R::shading(r);
+        let waiting = &self.waiting[..self.len];
+        // Lanes beyond the hits repeat the last one.
+        let sp = |i: usize| {
+            &waiting[i.min(waiting.len() - 1)]
+                .as_ref()
+                .expect("a waiting hit")
+                .sp
+        };
+        let side = |i: usize| {
+            let sp = sp(i);
+            prepared.side(sp.n, sp.material, sp.back_facing, sp.color)
+        };
+        let [a, b, c, d] = [0, 1, 2, 3].map(side);
+        let lit = prepared.lights.shade_four(
+            [sp(0).p, sp(1).p, sp(2).p, sp(3).p],
+            [a.0, b.0, c.0, d.0],
+            [&a.1, &b.1, &c.1, &d.1],
+            &prepared.model,
+        );
+        for (h, c) in waiting.iter().flatten().zip(lit) {
+            let s = r.sample(&h.sp, h.ends.0, h.ends.1, h.at, &h.seen, Some(c));
+            sink.put(h.slot, s);
+        }
+        self.len = 0;
+    }
+}
+
+impl<'a, R: Trace> Kernel<'a, R> for LitTerms<'a, R> {
+    type Shaded = Sample;
+
+    fn shade<O: Output>(
+        &mut self,
+        r: &Renderer,
+        block: &Traced<'_, 'a, R>,
+        sink: &mut Sink<'_, '_, Sample, O>,
+    ) {
+        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
+        let miss = r.miss();
+        let traced = (block.rays.iter().zip(block.hits))
+            .zip(block.at)
+            .zip(block.samples);
+        for (k, (((ray, hit), &at), s)) in traced.enumerate() {
+            let Some(hit) = hit else {
+                sink.put(s.slot(k), miss);
+                continue;
+            };
+            let (org, dir) = R::ends(ray);
+            self.waiting[self.len] = Some(Waiting {
+                slot: s.slot(k),
+                at,
+                seen: s.seen,
+                sp: r.accel.surface(hit, org, dir, tris, spheres),
+                ends: (org, dir),
+            });
+            self.len += 1;
+            if self.len == TERMS {
+                self.light(r, sink);
+            }
+        }
+    }
+
+    fn flush<O: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, O>) {
+        if self.len > 0 {
+            self.light(r, sink);
+        }
+    }
+}

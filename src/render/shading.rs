@@ -1,0 +1,118 @@
+//! The scene's lights, light model and materials in one precision, relative to the eye, and
+//! the fixed-function steps around the lighting sum: the side seen (two-sided lighting's
+//! reversed normal and back material), colour material and depth cueing. The renderer and
+//! the shading query (`raylit shade`) shade through these alone.
+
+use glam::{DVec3, Vec3};
+
+use super::contributes;
+use crate::camera::{Camera, Projection};
+use crate::modes::DepthCue;
+use crate::real::{Real, Vector};
+use crate::scene::{LightDesc, Scene};
+use crate::shade::{Components, Light, LightModel, Lights, Material, Viewer};
+
+/// What shading needs of a scene in precision `R`, relative to the eye.
+pub(crate) struct Shading<R: Real> {
+    pub(crate) lights: Lights<R>,
+    pub(crate) model: LightModel<R>,
+    /// Each scene material's front and back side.
+    pub(crate) materials: Vec<[Material<R>; 2]>,
+    /// Whether a back face is lit as its own side (its normal reversed, its back material).
+    two_sided: bool,
+    depth_cue: Option<DepthCue>,
+    /// What fog fades to without a colour of its own.
+    background: [f32; 4],
+    /// The camera's unit view axis.
+    forward: R::V3,
+}
+
+impl<R: Real> Shading<R> {
+    /// `scene`'s lights that contribute, its light model and materials, seen by `camera`.
+    pub(crate) fn new(scene: &Scene, camera: &Camera) -> Self {
+        let eye = camera.eye;
+        let lights: Vec<Light<R>> = scene
+            .lights
+            .iter()
+            .filter(|l| contributes(l))
+            .map(|l| {
+                LightDesc {
+                    position: (DVec3::from(l.position) - eye).to_array(),
+                    ..*l
+                }
+                .to_light()
+            })
+            .collect();
+        let s = &scene.shading;
+        let viewer = if s.local_viewer && camera.projection() == Projection::Perspective {
+            Viewer::Local(R::V3::ZERO)
+        } else {
+            Viewer::Infinite(R::V3::of((-camera.forward).to_array()))
+        };
+        let [r, g, b, _] = s.ambient;
+        let model = LightModel {
+            ambient: R::V3::of([r, g, b]),
+            viewer,
+            specular_model: s.model,
+        };
+        Shading {
+            lights: Lights::new(&lights, &model),
+            model,
+            materials: scene
+                .materials
+                .iter()
+                .map(|m| [m.front.to_material(), m.back.to_material()])
+                .collect(),
+            two_sided: s.two_sided,
+            depth_cue: scene.depth_cue,
+            background: scene.image.background,
+            forward: R::V3::of(camera.forward.to_array()),
+        }
+    }
+
+    /// The side of a surface that is seen, as lighting takes it: the unit shading normal
+    /// `n` (reversed on a back face under two-sided lighting) and that side of scene
+    /// material `material`, with the vertex colour `color`, if any, as its ambient and
+    /// diffuse colour (`GL_COLOR_MATERIAL`, `GL_AMBIENT_AND_DIFFUSE`).
+    #[inline]
+    pub(crate) fn side(
+        &self,
+        n: R::V3,
+        material: u32,
+        back_facing: bool,
+        color: Option<Vec3>,
+    ) -> (R::V3, Material<R>) {
+        let back = self.two_sided && back_facing;
+        let n = if back { -n } else { n };
+        let mut material = self.materials[material as usize][back as usize];
+        if let Some(c) = color {
+            material.ambient = R::V3::of(c.as_dvec3().to_array());
+            material.diffuse = material.ambient;
+        }
+        (n, material)
+    }
+
+    /// The lighting sum at eye-relative point `p` with unit normal `n`: the lights one after
+    /// another in the scene's order, as the renderer sums them among other hits
+    /// ([`Lights::shade_as_four`], the same bits).
+    #[inline]
+    pub(crate) fn light(&self, p: R::V3, n: R::V3, material: &Material<R>) -> Components<R> {
+        self.lights.shade_as_four(p, n, material, &self.model)
+    }
+
+    /// The planar depth of eye-relative point `p`: `|p . forward|` in this precision.
+    #[inline]
+    pub(crate) fn depth(&self, p: R::V3) -> f64 {
+        p.dot(self.forward).abs().wide()
+    }
+
+    /// `rgb` (linear RGB in precision `F`) at eye-relative point `p` of planar `depth`, depth
+    /// cued ([`DepthCue::apply`]); `rgb` itself without `[depth_cue]`.
+    #[inline]
+    pub(crate) fn fog<F: Real>(&self, rgb: F::V3, p: R::V3, depth: f64) -> F::V3 {
+        match &self.depth_cue {
+            None => rgb,
+            Some(cue) => cue.apply::<F>(rgb, depth, || p.length().wide(), self.background),
+        }
+    }
+}

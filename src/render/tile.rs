@@ -1,0 +1,305 @@
+//! The tile driver: a tile of pixels, block by block of [`BLOCK`] x [`BLOCK`] pixels, each
+//! block's samples made into rays, traced together, shaded by the frame's [`Kernel`] and
+//! taken to the film by its [`Output`].
+
+use glam::Vec2;
+
+use super::depth::Span;
+use super::trace::{Seen, Trace};
+use super::{Mode, Renderer, BLOCK};
+use crate::camera::SamplePattern;
+use crate::film::{Band, LayerSum, PixelSum, Sample};
+use crate::geometry::Hit;
+
+/// Where a sample was taken: its pixel (index in the band), which of the pixel's samples
+/// it is, and where the pixel is seen from (its image position is kept beside, in
+/// [`Block`]'s `at`).
+#[derive(Clone, Copy)]
+pub(super) struct SampleAt<'a> {
+    pub(super) pixel: u32,
+    pub(super) sample: u32,
+    pub(super) seen: Seen<'a>,
+}
+
+impl SampleAt<'_> {
+    /// The slot of this sample, sample `k` of its block.
+    #[inline]
+    pub(super) fn slot(&self, k: usize) -> Slot {
+        Slot {
+            sample: k as u32,
+            pixel: self.pixel,
+        }
+    }
+}
+
+/// Where a shaded sample goes: its index in its block and its pixel's in the band.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Slot {
+    pub(super) sample: u32,
+    pub(super) pixel: u32,
+}
+
+/// A block's samples as they are traced: where each is taken, its ray and its hit, and
+/// what it shades to when its pixel adds them up. Kept from block to block (no allocation
+/// per block or tile).
+pub(super) struct Block<'a, R: Trace, S> {
+    samples: Vec<SampleAt<'a>>,
+    /// Image positions, pixels: the camera makes the rays of a run of them at once.
+    at: Vec<Vec2>,
+    rays: Vec<R::Ray>,
+    hits: Vec<Option<Hit<R>>>,
+    shaded: Vec<S>,
+}
+
+impl<R: Trace, S> Default for Block<'_, R, S> {
+    fn default() -> Self {
+        Block {
+            samples: Vec::new(),
+            at: Vec::new(),
+            rays: Vec::new(),
+            hits: Vec::new(),
+            shaded: Vec::new(),
+        }
+    }
+}
+
+/// A block's traced samples, as a kernel shades them: sample `k` is taken at `samples[k]`,
+/// image position `at[k]`, along `rays[k]`, and meets `hits[k]`.
+pub(super) struct Traced<'b, 'a, R: Trace> {
+    pub(super) samples: &'b [SampleAt<'a>],
+    pub(super) at: &'b [Vec2],
+    pub(super) rays: &'b [R::Ray],
+    pub(super) hits: &'b [Option<Hit<R>>],
+}
+
+/// A per-mode kernel: shades a block's traced samples (taken through cameras that live
+/// for `'a`).
+pub(super) trait Kernel<'a, R: Trace> {
+    /// What a sample shades to.
+    type Shaded: Shaded;
+    /// Shades every sample of `block`, misses too, into `sink` (some may wait in the kernel
+    /// for others to be shaded with, until [`Kernel::flush`]).
+    fn shade<O: Output>(
+        &mut self,
+        r: &Renderer,
+        block: &Traced<'_, 'a, R>,
+        sink: &mut Sink<'_, '_, Self::Shaded, O>,
+    );
+    /// Shades the samples still waiting.
+    fn flush<O: Output>(&mut self, _r: &Renderer, _sink: &mut Sink<'_, '_, Self::Shaded, O>) {}
+    /// The span of depth shading's quantity over the hits shaded (empty in other modes).
+    fn span(&self) -> Span {
+        Span::EMPTY
+    }
+}
+
+/// What a kernel shades a sample to.
+pub(super) trait Shaded: Copy + Default {
+    /// Stores pixel `i` of `band` from this, its one sample.
+    fn store(&self, band: &mut Band, i: usize);
+    /// The sample, as its pixel's sums add it.
+    fn sample(&self) -> &Sample;
+}
+
+impl Shaded for Sample {
+    #[inline]
+    fn store(&self, band: &mut Band, i: usize) {
+        band.set_sample(i, self);
+    }
+    #[inline]
+    fn sample(&self) -> &Sample {
+        self
+    }
+}
+
+/// How shaded samples reach the film.
+pub(super) trait Output: Copy + Sync {
+    /// Whether a block's samples must all be shaded before the next block is traced.
+    const PER_BLOCK: bool;
+    /// Takes the sample of `slot`, shaded to `s`; `shaded` has one entry per sample of the
+    /// block when [`Output::PER_BLOCK`].
+    fn put<S: Shaded>(self, band: &mut Band, shaded: &mut [S], slot: Slot, s: S);
+    /// Writes the block's pixels, once all its `samples` are put.
+    fn end_block<S: Shaded>(self, band: &mut Band, shaded: &[S], samples: &[SampleAt]);
+}
+
+/// One sample per pixel: each goes straight into the band as it is shaded.
+#[derive(Clone, Copy)]
+pub(super) struct Direct;
+
+impl Output for Direct {
+    const PER_BLOCK: bool = false;
+    #[inline]
+    fn put<S: Shaded>(self, band: &mut Band, _: &mut [S], slot: Slot, s: S) {
+        s.store(band, slot.pixel as usize);
+    }
+    fn end_block<S: Shaded>(self, _: &mut Band, _: &[S], _: &[SampleAt]) {}
+}
+
+/// Several samples per pixel: a block's samples are kept as they are shaded, then each
+/// pixel adds its own in their order (so a crop is exactly the whole image's window) and
+/// writes what they resolve to.
+#[derive(Clone, Copy)]
+pub(super) struct Sums {
+    /// Whether the film has normal and component layers.
+    pub(super) layers: bool,
+    /// Samples per pixel.
+    pub(super) spp: usize,
+}
+
+impl Output for Sums {
+    const PER_BLOCK: bool = true;
+    #[inline]
+    fn put<S: Shaded>(self, _: &mut Band, shaded: &mut [S], slot: Slot, s: S) {
+        shaded[slot.sample as usize] = s;
+    }
+    fn end_block<S: Shaded>(self, band: &mut Band, shaded: &[S], samples: &[SampleAt]) {
+        let spp = self.spp;
+        for (shaded, at) in shaded.chunks_exact(spp).zip(samples.chunks_exact(spp)) {
+            let (mut pixel, mut layers) = (PixelSum::default(), LayerSum::default());
+            for s in shaded {
+                pixel.add(s.sample());
+                if self.layers {
+                    layers.add(s.sample());
+                }
+            }
+            band.set(at[0].pixel as usize, &pixel, self.layers.then_some(&layers));
+        }
+    }
+}
+
+/// Where a kernel puts a block's shaded samples: the frame's output, the band and the
+/// block's kept samples.
+pub(super) struct Sink<'s, 'b, S, O> {
+    output: O,
+    pub(super) band: &'s mut Band<'b>,
+    shaded: &'s mut [S],
+    spp: usize,
+}
+
+impl<S: Shaded, O: Output> Sink<'_, '_, S, O> {
+    /// Takes the sample of `slot`, shaded to `s`.
+    #[inline]
+    pub(super) fn put(&mut self, slot: Slot, s: S) {
+        self.output.put(self.band, self.shaded, slot, s);
+    }
+
+    /// Keeps depth shading's quantity `q` of the sample taken at `at` in the film, to be
+    /// coloured once the range is known.
+    #[inline]
+    pub(super) fn defer(&mut self, at: &SampleAt, q: f32) {
+        self.band.quantity[at.pixel as usize * self.spp + at.sample as usize] = q;
+    }
+}
+
+/// Traces and shades the tile `rect` of the band `band` (rows from `rect`'s top, columns
+/// from `rx0`) with `kernel`, each block of pixels' samples traced together, and writes
+/// its pixels through `output`.
+pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
+    r: &'s Renderer,
+    rect: [u32; 4],
+    rx0: u32,
+    block: &mut Block<'s, R, K::Shaded>,
+    kernel: &mut K,
+    output: O,
+    band: &mut Band,
+) {
+    let [x0, y0, x1, y1] = rect;
+    let spp = r.scene.image.samples as usize;
+    let mosaic = r.scene.shading.mode == Mode::Components;
+    let pattern = SamplePattern::new(spp as u32);
+    let Block {
+        samples,
+        at,
+        rays,
+        hits,
+        shaded,
+    } = block;
+    for by in (y0..y1).step_by(BLOCK as usize) {
+        for bx in (x0..x1).step_by(BLOCK as usize) {
+            samples.clear();
+            at.clear();
+            for y in by..(by + BLOCK).min(y1) {
+                let xs = bx..(bx + BLOCK).min(x1);
+                let row = (y - y0) as usize * band.width;
+                let pixel = |x: u32| (row + (x - rx0) as usize) as u32;
+                if spp == 1 && !mosaic {
+                    // The common case, a row at a time (one capacity check per row, not per
+                    // sample: 10 instructions per sample fewer, callgrind, 960x540 terrain
+                    // depth).
+                    let (seen, ..) = r.view_of(bx, y);
+                    let centre = |x| Vec2::new(x as f32, y as f32) + pattern.offset(x, y, 0);
+                    at.extend(xs.clone().map(centre));
+                    samples.extend(xs.map(|x| SampleAt {
+                        pixel: pixel(x),
+                        sample: 0,
+                        seen,
+                    }));
+                    continue;
+                }
+                let first = at.len();
+                at.resize(first + xs.len() * spp, Vec2::ZERO);
+                pattern.row(bx, y, &mut at[first..]);
+                for (x, offsets) in xs.zip(at[first..].chunks_mut(spp)) {
+                    let (seen, px, py) = r.view_of(x, y);
+                    let corner = Vec2::new(px as f32, py as f32);
+                    for (k, o) in (0..).zip(offsets) {
+                        *o = corner + *o;
+                        samples.push(SampleAt {
+                            pixel: pixel(x),
+                            sample: k,
+                            seen,
+                        });
+                    }
+                }
+            }
+            rays.clear();
+            if mosaic {
+                // The rays of each run of samples seen through one camera (one for each
+                // quadrant).
+                let mut start = 0;
+                while let Some(s) = samples.get(start) {
+                    let view = s.seen.view;
+                    let run = samples[start..]
+                        .iter()
+                        .take_while(|s| std::ptr::eq(s.seen.view, view))
+                        .count();
+                    R::rays(view, &at[start..start + run], rays);
+                    start += run;
+                }
+            } else {
+                R::rays(&r.camera, at, rays);
+            }
+            hits.resize(rays.len(), None);
+            R::hits(r, rays, hits);
+            if O::PER_BLOCK {
+                shaded.clear();
+                shaded.resize(samples.len(), K::Shaded::default());
+            }
+            let traced = Traced {
+                samples,
+                at,
+                rays,
+                hits,
+            };
+            let mut sink = Sink {
+                output,
+                band,
+                shaded: &mut shaded[..],
+                spp,
+            };
+            kernel.shade(r, &traced, &mut sink);
+            if O::PER_BLOCK {
+                kernel.flush(r, &mut sink);
+                output.end_block(band, shaded, samples);
+            }
+        }
+    }
+    let mut sink = Sink {
+        output,
+        band,
+        shaded: &mut [],
+        spp,
+    };
+    kernel.flush(r, &mut sink);
+}

@@ -1,0 +1,164 @@
+//! Tracing in either precision: camera rays, closest hits, and where a pixel is seen from.
+
+use glam::{DVec3, Vec2, Vec3, Vec3A};
+
+use super::shading::Shading;
+use super::{half_size, Mode, Quadrant, Renderer};
+use crate::camera::Camera;
+use crate::geometry::{Hit, SurfacePoint};
+use crate::real::{Real, Vector};
+
+/// Tracing in one precision: camera rays and closest hits.
+pub(super) trait Trace: Real {
+    /// A ray as the traversal takes it: origin and unit direction.
+    type Ray: Copy + Send;
+    /// The origin and direction of `ray`.
+    fn ends(ray: &Self::Ray) -> (Self::V3, Self::V3);
+    /// The rays through image positions `at` (pixels), appended to `out`.
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<Self::Ray>);
+    fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
+    /// Where `ray` meets the surface at `hit`, as exactly as this precision allows, in f64.
+    fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
+    /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
+    fn hits(r: &Renderer, rays: &[Self::Ray], hits: &mut [Option<Hit<Self>>]) {
+        one_by_one(r, rays, hits);
+    }
+    fn shading<'r>(r: &'r Renderer) -> &'r Shading<Self>;
+}
+
+impl Trace for f32 {
+    type Ray = (Vec3A, Vec3A);
+    #[inline]
+    fn ends(&(o, d): &(Vec3A, Vec3A)) -> (Vec3, Vec3) {
+        (o.into(), d.into())
+    }
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(Vec3A, Vec3A)>) {
+        view.rays(at, |o, d| out.push((o, d)));
+    }
+    #[inline]
+    fn hit(r: &Renderer, &(o, d): &(Vec3A, Vec3A)) -> Option<Hit<f32>> {
+        r.accel.closest_hit(o, d)
+    }
+    #[inline(always)]
+    fn point(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
+        r.accel.point(hit, o, d)
+    }
+    fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
+        if r.packets {
+            r.accel.closest_hits(rays, hits);
+        } else {
+            one_by_one(r, rays, hits);
+        }
+    }
+    fn shading<'r>(r: &'r Renderer) -> &'r Shading<f32> {
+        &r.shading32
+    }
+}
+
+impl Trace for f64 {
+    type Ray = (DVec3, DVec3);
+    #[inline]
+    fn ends(&ray: &(DVec3, DVec3)) -> (DVec3, DVec3) {
+        ray
+    }
+    fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(DVec3, DVec3)>) {
+        out.extend(at.iter().map(|p| view.ray_f64(p.x as f64, p.y as f64)));
+    }
+    fn hit(r: &Renderer, &(o, d): &(DVec3, DVec3)) -> Option<Hit<f64>> {
+        r.accel
+            .closest_hit_f64(o, d, &r.scene.triangles, &r.scene.spheres)
+    }
+    fn point(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
+        o + d * hit.t
+    }
+    fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
+        &r.shading64
+    }
+}
+
+/// [`Trace::hit`] of each ray in turn.
+fn one_by_one<R: Trace>(r: &Renderer, rays: &[R::Ray], hits: &mut [Option<Hit<R>>]) {
+    for (ray, hit) in rays.iter().zip(hits) {
+        *hit = R::hit(r, ray);
+    }
+}
+
+/// Where a pixel is seen from: its camera and its quadrant of the `components` mosaic.
+#[derive(Clone, Copy)]
+pub(super) struct Seen<'a> {
+    pub(super) quadrant: Quadrant,
+    pub(super) view: &'a Camera,
+}
+
+/// One traced ray: its hit and surface point, and where it came from.
+pub(super) struct Traced<'a, R: Trace> {
+    pub(super) hit: Hit<R>,
+    pub(super) sp: SurfacePoint<R>,
+    pub(super) ray: R::Ray,
+    /// Image position in the view's image, pixels.
+    pub(super) at: Vec2,
+    pub(super) seen: Seen<'a>,
+}
+
+impl Renderer<'_> {
+    /// Where pixel `(x, y)` is seen from, and the pixel in that camera's image.
+    pub(super) fn view_of(&self, x: u32, y: u32) -> (Seen<'_>, u32, u32) {
+        if self.scene.shading.mode != Mode::Components {
+            let seen = Seen {
+                quadrant: Quadrant::Combined,
+                view: &self.camera,
+            };
+            return (seen, x, y);
+        }
+        let (wl, ht) = half_size(&self.scene.image);
+        let quadrant = match (x >= wl, y >= ht) {
+            (false, false) => Quadrant::Ambient,
+            (true, false) => Quadrant::Diffuse,
+            (false, true) => Quadrant::Specular,
+            (true, true) => Quadrant::Combined,
+        };
+        let seen = Seen {
+            quadrant,
+            view: &self.quadrants[quadrant as usize],
+        };
+        let left = if x >= wl { wl } else { 0 };
+        let top = if y >= ht { ht } else { 0 };
+        (seen, x - left, y - top)
+    }
+
+    /// Traces the ray through `offset` within pixel `(x, y)` in precision `R`.
+    pub(super) fn trace_at<R: Trace>(&self, x: u32, y: u32, offset: Vec2) -> Option<Traced<'_, R>> {
+        let (seen, px, py) = self.view_of(x, y);
+        let at = Vec2::new(px as f32, py as f32) + offset;
+        let mut rays = Vec::with_capacity(1);
+        R::rays(seen.view, &[at], &mut rays);
+        let ray = rays[0];
+        let hit = R::hit(self, &ray)?;
+        let (org, dir) = R::ends(&ray);
+        let sp = self
+            .accel
+            .surface(&hit, org, dir, &self.scene.triangles, &self.scene.spheres);
+        Some(Traced {
+            hit,
+            sp,
+            ray,
+            at,
+            seen,
+        })
+    }
+
+    /// An eye-relative surface point in world space and f64.
+    pub(super) fn world<R: Real>(&self, sp: &SurfacePoint<R>) -> SurfacePoint<f64> {
+        let v = |v: R::V3| DVec3::from(v.to_array().map(R::wide));
+        SurfacePoint {
+            p: self.accel.origin() + v(sp.p),
+            n: v(sp.n),
+            ng: v(sp.ng),
+            uv: sp.uv,
+            color: sp.color,
+            material: sp.material,
+            back_facing: sp.back_facing,
+            prim_id: sp.prim_id,
+        }
+    }
+}
