@@ -7,7 +7,6 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
-use crate::modes::FogDistance;
 use crate::real::{Real, Vector};
 use crate::render::shading::Shading;
 use crate::scene::{bytes_text, Scene};
@@ -64,6 +63,7 @@ pub fn error_line(message: &str) -> String {
 #[serde(deny_unknown_fields)]
 struct QueryIn {
     position: [f64; 3],
+    /// Normalised by the query, unless of unit length to within a few roundings already.
     normal: [f64; 3],
     material: String,
     #[serde(default)]
@@ -130,35 +130,30 @@ impl<'a, R: Real + Serialize> Shader<'a, R> {
         if scale == 0.0 {
             return Err("the normal is zero".into());
         }
-        let n = (n / scale).normalize();
+        // A normal of unit length to within a few roundings of `R` (the renderer's, as
+        // `render --pixel` prints them) is taken as it is: normalised again it may move by a
+        // unit in the last place, which a high shininess magnifies beyond 1e-6.
+        let given = R::V3::of(q.normal);
+        let unit = (given.length().wide() - 1.0).abs() <= 4.0 * R::epsilon().wide();
+        let n = if unit {
+            given
+        } else {
+            R::V3::of((n / scale).normalize().to_array())
+        };
         let p = DVec3::from(q.position) - self.camera.eye;
         if p.length() == 0.0 && matches!(self.shading.model.viewer, Viewer::Local(_)) {
             return Err("the point is at the eye: V is undefined for a local viewer".into());
         }
-        let back = q.back && self.scene.shading.two_sided;
-        let material = &self.shading.materials[index][back as usize];
-        let n = if back { -n } else { n };
-        let c: Components<R> = self.shading.lights.shade(
-            R::V3::of(p.to_array()),
-            R::V3::of(n.to_array()),
-            material,
-            &self.shading.model,
-        );
+        let p = R::V3::of(p.to_array());
+        let (n, material) = self.shading.side(n, index as u32, q.back, None);
+        let c: Components<R> = self.shading.light(p, n, &material);
         let alpha = material.alpha;
         let [r, g, b] = c.total().to_array();
-        let depth_cued = self.scene.depth_cue.as_ref().map(|cue| {
-            let z = match cue.distance {
-                FogDistance::Planar => p.dot(self.camera.forward).abs(),
-                FogDistance::Radial => p.length(),
-            };
-            let g_ = R::of(cue.factor(z));
-            let [br, bg, bb, _] = self.scene.image.background;
-            let fog = cue
-                .color
-                .unwrap_or([br as f64, bg as f64, bb as f64])
-                .map(R::of);
-            let mix = |x: R, f: R| g_ * x + (R::one() - g_) * f;
-            [mix(r, fog[0]), mix(g, fog[1]), mix(b, fog[2]), alpha]
+        let depth_cued = self.scene.depth_cue.is_some().then(|| {
+            let [r, g, b] = (self.shading)
+                .fog::<R>(c.total(), p, self.shading.depth(p))
+                .to_array();
+            [r, g, b, alpha]
         });
         Ok(QueryOut {
             color: [r, g, b, alpha],
