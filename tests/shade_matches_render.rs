@@ -52,16 +52,21 @@ where
         .unwrap_or_else(|| panic!("no {label:?} in:\n{stdout}"));
     let rest = &line[line.find(label).unwrap() + label.len()..];
     let inner = &rest[rest.find('[').unwrap() + 1..rest.find(']').unwrap()];
-    inner.split(',').map(|x| x.trim().parse().unwrap()).collect()
+    inner
+        .split(',')
+        .map(|x| x.trim().parse().unwrap())
+        .collect()
 }
 
 /// What `--pixel X,Y` prints of a hit, as a `raylit shade` query; `None` for a miss.
 fn probe_query(scene: &Path, size: &[String], [x, y]: [u32; 2], two_sided: bool) -> Option<Value> {
-    let out = run(raylit()
-        .arg("render")
-        .arg(scene)
-        .args(size)
-        .args(["--samples", "1", "--quiet", "--pixel", &format!("{x},{y}")]));
+    let out = run(raylit().arg("render").arg(scene).args(size).args([
+        "--samples",
+        "1",
+        "--quiet",
+        "--pixel",
+        &format!("{x},{y}"),
+    ]));
     assert_success(&out);
     let stdout = String::from_utf8(out.stdout).unwrap();
     if stdout.contains("no hit") {
@@ -93,9 +98,14 @@ fn shade_at_a_pixels_hit_gives_the_pixels_colour() {
         scenes.iter().map(|s| &s.0).collect::<Vec<_>>()
     );
     let dir = tempfile::tempdir().unwrap();
-    let size: Vec<String> = ["--width", &SIZE[0].to_string(), "--height", &SIZE[1].to_string()]
-        .map(String::from)
-        .to_vec();
+    let size: Vec<String> = [
+        "--width",
+        &SIZE[0].to_string(),
+        "--height",
+        &SIZE[1].to_string(),
+    ]
+    .map(String::from)
+    .to_vec();
     for (scene, table) in &scenes {
         let two_sided = table
             .get("shading")

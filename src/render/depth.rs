@@ -31,8 +31,16 @@ impl Span {
     #[inline]
     pub(super) fn union(self, other: Span) -> Span {
         Span {
-            lo: if other.lo < self.lo { other.lo } else { self.lo },
-            hi: if other.hi > self.hi { other.hi } else { self.hi },
+            lo: if other.lo < self.lo {
+                other.lo
+            } else {
+                self.lo
+            },
+            hi: if other.hi > self.hi {
+                other.hi
+            } else {
+                self.hi
+            },
         }
     }
 
@@ -212,6 +220,7 @@ impl Renderer<'_> {
         let mut film = Film::new(image.width, image.height, false);
         film.quantity = vec![f32::NAN; film.color.len() * image.samples as usize];
         let region = [0, 0, image.width, image.height];
-        self.render_bands_in(region, &mut film, None, &|_| {}).range()
+        self.render_bands_in(region, &mut film, None, &|_| {})
+            .range()
     }
 }

@@ -20,10 +20,9 @@ use std::path::{Path, PathBuf};
 use crate::camera::{CameraDesc, Projection};
 use crate::error::{Error, Result};
 use crate::geometry::{Sphere, Triangles};
-use crate::modes::{DepthCue, DepthShading, FogMode};
+use crate::modes::{DepthCue, DepthShading, FogMode, Mode};
 use crate::output::Tonemap;
 use crate::real::{Real, Vector};
-use crate::modes::Mode;
 use crate::shade::{self, Emitter, SpecularModel};
 use crate::texture::Texture;
 
