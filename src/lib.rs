@@ -74,7 +74,7 @@ pub mod texture;
 pub use error::{Error, Result};
 pub use film::Film;
 pub use render::{Mode, Precision, Renderer};
-pub use scene::Scene;
+pub use scene::{MeshFormat, Scene};
 pub use shade::shade;
 
 /// Renders `scene` with the automatic BVH preset on the current rayon pool.

@@ -419,6 +419,31 @@ fn info(path: &Path, bvh: Option<BvhPreset>) -> Result<()> {
         t.colors.len()
     );
     println!("spheres     {}", scene.spheres.len());
+    for (i, m) in scene.meshes.iter().enumerate() {
+        let count = |n: usize, what: &str| format!("{n} {what}{}", if n == 1 { "" } else { "s" });
+        println!(
+            "mesh[{i}]     {} {}: {}, {}, {}",
+            m.format.name(),
+            m.file.display(),
+            count(m.objects.len(), "object"),
+            count(m.materials.len(), "material"),
+            count(m.lights, "light")
+        );
+        // A long list (an OBJ of thousands of groups) is cut after its first ten; material
+        // names are quoted, objects are descriptions (which quote their names).
+        let materials: Vec<String> = m.materials.iter().map(|n| format!("{n:?}")).collect();
+        for (what, names) in [("objects", &m.objects), ("materials", &materials)] {
+            if names.is_empty() {
+                continue;
+            }
+            let shown: Vec<&str> = names.iter().take(10).map(String::as_str).collect();
+            let more = match names.len() {
+                n if n > 10 => format!(" and {} more", n - 10),
+                _ => String::new(),
+            };
+            println!("  {what:<9} {}{more}", shown.join(", "));
+        }
+    }
     println!(
         "lights      {} ({} enabled)",
         scene.lights.len(),

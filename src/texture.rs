@@ -73,6 +73,19 @@ impl Texture {
         })
     }
 
+    /// A texture of `width` x `height` linear RGBA texels, row 0 at the image's top (both
+    /// at least 1); `path` names where it came from.
+    #[must_use]
+    pub fn from_texels(path: PathBuf, width: usize, height: usize, texels: Vec<Vec4>) -> Texture {
+        assert!(width > 0 && height > 0 && texels.len() == width * height);
+        Texture {
+            path,
+            width,
+            height,
+            texels,
+        }
+    }
+
     /// Bilinear sample at `uv` (OBJ convention: v = 0 at the bottom), wrapping (repeat);
     /// texel centres at `((i + 0.5) / w, (j + 0.5) / h)`. A `uv` that is not finite samples
     /// `(0, 0)`.

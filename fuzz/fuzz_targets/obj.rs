@@ -57,24 +57,7 @@ fuzz_target!(|data: &[u8]| {
     }
     let scene = ["auto", "smooth", "flat"][data.len() % 3];
     if let Ok(mut scene) = raylit::Scene::load(dir.join(format!("{scene}.toml"))) {
-        frame(&mut scene);
+        common::frame(&mut scene);
         common::render_checked(&mut scene);
     }
 });
-
-/// Points the camera at the mesh's finite vertices, from +z.
-fn frame(scene: &mut raylit::Scene) {
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in scene.triangles.positions.iter().filter(|p| p.is_finite()) {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    let c = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
-    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-    if c.iter().all(|x| x.is_finite()) && extent.is_finite() {
-        scene.camera.look_at = c;
-        scene.camera.position = [c[0], c[1], c[2] + 2.0 * extent + 1.0];
-    }
-}

@@ -290,6 +290,9 @@ pub struct MeshFile {
     pub rotate: Numbers<3>,
     #[serde(default = "unit_scale")]
     pub scale: Scale,
+    /// Whether the file's lights (glTF `KHR_lights_punctual`) are added.
+    #[serde(default = "yes")]
+    pub lights: bool,
 }
 
 fn unit_scale() -> Scale {

@@ -5,8 +5,13 @@
 mod coincident;
 mod diagnose;
 mod file;
+mod gltf;
 mod memory;
+mod mesh;
+mod meshfile;
 mod obj;
+mod ply;
+mod stl;
 
 use diagnose::{explain, line_column, name_override, ParseError};
 pub use memory::available_memory;
@@ -28,6 +33,8 @@ use crate::shade::{self, Emitter, SpecularModel};
 use crate::texture::Texture;
 
 pub use file::{LightType, Normals};
+pub use mesh::MeshArrays;
+pub use meshfile::{MeshFormat, MeshInfo};
 
 /// A loaded, validated scene: settings plus world-space geometry.
 #[derive(Debug)]
@@ -56,6 +63,8 @@ pub struct Scene {
     pub depth_cue: Option<DepthCue>,
     /// `[depth_shading]`.
     pub depth_shading: DepthShading,
+    /// The mesh files read, in `[[mesh]]` order.
+    pub meshes: Vec<MeshInfo>,
     /// Things that were odd but not fatal (missing MTL, skipped degenerate faces, ...).
     pub warnings: Vec<String>,
 }
@@ -645,6 +654,7 @@ impl Validator<'_> {
                 .map(|d| self.depth_cue(d))
                 .transpose()?,
             depth_shading: self.depth_shading(&f.depth_shading)?,
+            meshes: Vec::new(),
             warnings: Vec::new(),
         };
         for (i, m) in f.meshes.iter().enumerate() {
@@ -652,15 +662,13 @@ impl Validator<'_> {
             let material = find(&format!("{key}.material"), &m.material)?;
             let transform = self.transform(&key, m)?;
             let file = self.resolve(&m.file);
-            obj::load(
-                &mut scene,
-                &file,
+            let placement = meshfile::Placement {
                 transform,
-                m.normals,
+                normals: m.normals,
                 material,
-                &self.budget,
-            )
-            .map_err(|e| {
+                lights: m.lights,
+            };
+            meshfile::load(&mut scene, &file, placement, &self.budget).map_err(|e| {
                 self.invalid(
                     format!("{key}.file"),
                     format!("{}: {}", written_and_resolved(&m.file, &file), cause(&e)),

@@ -11,13 +11,14 @@ use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use glam::{DAffine3, DMat3, DVec3, Vec2, Vec3};
+use glam::{DAffine3, Vec2};
 
+use super::mesh::{MeshArrays, MeshLoad};
+use super::meshfile::Summary;
 use super::{
     bytes_text, default_material, MaterialDesc, MaterialValues, MemoryBudget, Normals, Scene, BOM,
 };
 use crate::error::{Error, Result};
-use crate::geometry::{Face, NONE};
 use crate::texture::Texture;
 
 /// Longest line accepted in an OBJ or MTL file. Real files have lines of tens of bytes; a
@@ -38,7 +39,7 @@ pub(super) fn load(
     normals: Normals,
     material: Option<u32>,
     budget: &MemoryBudget,
-) -> Result<()> {
+) -> Result<Summary> {
     let asset = |message: String| Error::Asset {
         path: path.to_path_buf(),
         message,
@@ -136,149 +137,36 @@ pub(super) fn load(
         }
     }
     let mtl_count = scene.materials.len() as u32 - mtl_base;
-    let normal_matrix: DMat3 = transform.matrix3.inverse().transpose();
-    let mut face_count = 0;
-    let mut bad_uvs = 0;
-    let mut bad_colors = 0;
-    let first_position = scene.triangles.positions.len();
-    let first_face = scene.triangles.faces.len();
+    let mut load = MeshLoad::start(scene);
     for model in &models {
         let m = &model.mesh;
-        let t = &mut scene.triangles;
-        let p_base = t.positions.len() as u32;
-        let vertex_count = (m.positions.len() / 3) as u32;
-        check_indices(&m.indices, vertex_count, "vertex").map_err(&asset)?;
-        t.positions.extend(m.positions.chunks_exact(3).map(|p| {
-            transform.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
-        }));
-        let colored = m.vertex_color.len() == m.positions.len() && !m.vertex_color.is_empty();
-        if colored {
-            t.colors.resize(p_base as usize, Vec3::ZERO);
-            t.colors.extend(m.vertex_color.chunks_exact(3).map(|c| {
-                let c = Vec3::new(c[0], c[1], c[2]);
-                if c.is_finite() {
-                    c.max(Vec3::ZERO)
-                } else {
-                    bad_colors += 1;
-                    Vec3::ONE
-                }
-            }));
-        }
-        let tri_count = m.indices.len() / 3;
-        let file_normals = !m.normals.is_empty() && m.normal_indices.len() == m.indices.len();
-        let n_base = t.normals.len() as u32;
-        let normal_index: Option<&[u32]> = match normals {
-            Normals::Flat => None,
-            Normals::Auto if file_normals => {
-                check_indices(&m.normal_indices, (m.normals.len() / 3) as u32, "normal")
-                    .map_err(&asset)?;
-                t.normals.extend(m.normals.chunks_exact(3).map(|n| {
-                    (normal_matrix * DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64))
-                        .normalize_or_zero()
-                }));
-                Some(&m.normal_indices)
-            }
-            Normals::Auto | Normals::Smooth => {
-                let mut acc = vec![DVec3::ZERO; vertex_count as usize];
-                for tri in m.indices.chunks_exact(3) {
-                    let [a, b, c] = [0, 1, 2].map(|k| t.positions[(p_base + tri[k]) as usize]);
-                    let area_normal = (b - a).cross(c - a);
-                    if area_normal.is_finite() {
-                        for &k in tri {
-                            acc[k as usize] += area_normal;
-                        }
-                    }
-                }
-                t.normals
-                    .extend(acc.into_iter().map(DVec3::normalize_or_zero));
-                Some(&m.indices)
-            }
-        };
-        let uvs = !m.texcoords.is_empty() && m.texcoord_indices.len() == m.indices.len();
-        let uv_base = t.uvs.len() as u32;
-        if uvs {
-            check_indices(
-                &m.texcoord_indices,
-                (m.texcoords.len() / 2) as u32,
-                "texture",
-            )
-            .map_err(&asset)?;
-            t.uvs.extend(m.texcoords.chunks_exact(2).map(|uv| {
-                let uv = Vec2::new(uv[0], uv[1]);
-                if uv.is_finite() {
-                    uv
-                } else {
-                    bad_uvs += 1;
-                    Vec2::ZERO
-                }
-            }));
-        }
         let face_material = match (material, m.material_id) {
             (Some(id), _) => id,
             (None, Some(id)) if (id as u32) < mtl_count => mtl_base + id as u32,
             _ => default_material(&mut scene.materials),
         };
-        let t = &mut scene.triangles;
-        for i in 0..tri_count {
-            let corner = |idx: &[u32], base: u32| [0, 1, 2].map(|k| base + idx[3 * i + k]);
-            t.faces.push(Face {
-                p: corner(&m.indices, p_base),
-                n: normal_index.map_or([NONE; 3], |idx| corner(idx, n_base)),
-                uv: if uvs {
-                    corner(&m.texcoord_indices, uv_base)
-                } else {
-                    [NONE; 3]
-                },
-                colored,
-                material: face_material,
-            });
-        }
-        face_count += tri_count;
+        let part = MeshArrays {
+            positions: &m.positions,
+            indices: &m.indices,
+            normals: &m.normals,
+            normal_indices: Some(&m.normal_indices),
+            uvs: &m.texcoords,
+            uv_indices: Some(&m.texcoord_indices),
+            colors: &m.vertex_color,
+        };
+        load.add(scene, &part, transform, normals, face_material)
+            .map_err(&asset)?;
     }
-    if face_count == 0 {
-        scene
-            .warnings
-            .push(format!("{}: the file has no faces", path.display()));
-    }
-    let bad = scene.triangles.positions[first_position..]
-        .iter()
-        .filter(|p| !p.as_vec3().is_finite())
-        .count();
-    let t = &scene.triangles;
-    let degenerate = t.faces[first_face..]
-        .iter()
-        .filter(|f| {
-            let [a, b, c] = t.corners(f);
-            let n = (b - a).cross(c - a);
-            a.is_finite() && b.is_finite() && c.is_finite() && n.length_squared() == 0.0
-        })
-        .count();
-    if degenerate > 0 {
-        scene.warnings.push(format!(
-            "{}: {degenerate} faces have no area (repeated or collinear vertices); they are left out",
-            path.display()
-        ));
-    }
-    if bad > 0 {
-        scene.warnings.push(format!(
-            "{}: {bad} vertices are not finite numbers (in f32, after the mesh's transform); \
-             their faces are left out",
-            path.display()
-        ));
-    }
-    if bad_uvs > 0 {
-        scene.warnings.push(format!(
-            "{}: {bad_uvs} texture coordinates are not finite numbers; (0, 0) is used instead",
-            path.display()
-        ));
-    }
-    if bad_colors > 0 {
-        scene.warnings.push(format!(
-            "{}: {bad_colors} vertex colours are not finite numbers; white is used instead",
-            path.display()
-        ));
-    }
-    Ok(())
+    load.finish(scene, path);
+    let summary = Summary {
+        objects: models.iter().map(|m| m.name.clone()).collect(),
+        materials: scene.materials[mtl_base as usize..]
+            .iter()
+            .map(|m| m.name.clone())
+            .collect(),
+        lights: 0,
+    };
+    Ok(summary)
 }
 
 /// Warns of each material name `usemtl` gives (`ObjStream::usemtl`) that the MTL
@@ -314,16 +202,6 @@ fn unknown_materials(
             "{}: line {line}: `usemtl {name}`: {why}; the default material is used",
             path.display()
         ));
-    }
-}
-
-fn check_indices(indices: &[u32], count: u32, what: &str) -> std::result::Result<(), String> {
-    match indices.iter().find(|&&i| i >= count) {
-        Some(i) => Err(format!(
-            "a face refers to {what} {} but the file has only {count}",
-            i + 1
-        )),
-        None => Ok(()),
     }
 }
 
