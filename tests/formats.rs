@@ -183,6 +183,29 @@ fn strips_fans_small_indices_colours_sparse_and_materials_match() {
 }
 
 #[test]
+fn embedded_textures_are_decoded_and_their_transform_applied() {
+    let s = scene("textured.glb", "", "");
+    let want = expected("textured.glb");
+    let t = &s.triangles;
+    let uvs: Vec<f64> = (t.faces.iter())
+        .flat_map(|f| f.uv.map(|i| t.uvs[i as usize]))
+        .flat_map(|c| c.to_array().map(f64::from))
+        .collect();
+    close(&uvs, &numbers(&want["uvs"]), 0.0, "uvs");
+    let m = &s.materials[t.faces[0].material as usize];
+    let [scale, offset] = m.uv_transform.expect("a texture transform");
+    let got = [scale.x, scale.y, offset.x, offset.y].map(f64::from);
+    close(&got, &numbers(&want["uv_transform"]), 1e-7, "uv transform");
+    let texture = &s.textures[m.texture.expect("a texture")];
+    for texel in want["texels"].as_array().unwrap() {
+        let at = numbers(&texel[0]);
+        let c = texture.sample(glam::Vec2::new(at[0] as f32, at[1] as f32));
+        let got = [c.x, c.y, c.z].map(f64::from);
+        close(&got, &numbers(&texel[1]), 1e-6, "texel");
+    }
+}
+
+#[test]
 fn big_endian_and_ascii_ply_quads_with_float_colours_and_uvs() {
     let texture = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/models/spot_texture.png");
     let tail = format!(

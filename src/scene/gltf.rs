@@ -70,6 +70,13 @@ pub(super) fn load(
         .map_err(|e| format!("not a valid glTF file: {e}"))?;
     drop(bytes);
     let folder = path.parent().unwrap_or(Path::new(""));
+    for buffer in document.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
+            let len =
+                external(folder, uri).map_err(|e| format!("buffer {}: {e}", buffer.index()))?;
+            reserve(budget, len)?;
+        }
+    }
     let buffers = gltf::import_buffers(&document, Some(folder), blob).map_err(|e| match e {
         gltf::Error::BufferLength {
             buffer,
@@ -122,13 +129,14 @@ pub(super) fn load(
                 mesh.name().map(|n| format!(" \"{n}\"")).unwrap_or_default()
             )
         };
+        let primitives = mesh.primitives().len();
         objects.push(format!(
-            "node {}{}: mesh {}{} ({} primitives)",
+            "node {}{}: mesh {}{} ({primitives} primitive{})",
             node.index(),
             node.name().map(|n| format!(" \"{n}\"")).unwrap_or_default(),
             mesh.index(),
             mesh.name().map(|n| format!(" \"{n}\"")).unwrap_or_default(),
-            mesh.primitives().len()
+            if primitives == 1 { "" } else { "s" }
         ));
         for primitive in mesh.primitives() {
             let what = name(primitive.index());
@@ -198,6 +206,31 @@ pub(super) fn load(
         materials,
         lights,
     })
+}
+
+/// Checks a buffer's or image's URI before the gltf crate reads it (whole, whatever it
+/// is: a FIFO, a device): a file beside `folder` (or a `file:` URI) must be a regular
+/// file; returns its length (0 for a `data:` URI, which is in the file already read).
+fn external(folder: &Path, uri: &str) -> Result<u64, String> {
+    if uri.starts_with("data:") {
+        return Ok(0);
+    }
+    let decoded = urlencoding::decode(uri).map_err(|e| format!("\"{uri}\": {e}"))?;
+    let file = match decoded.strip_prefix("file://") {
+        Some(absolute) => std::path::PathBuf::from(absolute),
+        None if decoded.contains("://") => return Ok(0),
+        None => folder.join(&*decoded),
+    };
+    std::fs::metadata(&file)
+        .ok()
+        .filter(|m| m.is_file())
+        .map(|m| m.len())
+        .ok_or_else(|| {
+            format!(
+                "\"{uri}\" (resolved: {}) is not a readable regular file",
+                file.display()
+            )
+        })
 }
 
 /// The nodes of the default scene (else the first), each with its transform to the file's
@@ -585,6 +618,9 @@ impl Materials<'_> {
     /// Decodes a texture's image (embedded or beside the file), sRGB to linear.
     fn texture(&self, t: &gltf::Texture) -> Result<Texture, String> {
         let image = t.source();
+        if let gltf::image::Source::Uri { uri, .. } = image.source() {
+            external(self.folder, uri).map_err(|e| format!("image {}: {e}", image.index()))?;
+        }
         let data = gltf::image::Data::from_source(image.source(), Some(self.folder), self.buffers)
             .map_err(|e| format!("cannot read image {}: {e}", image.index()))?;
         let (w, h) = (data.width as usize, data.height as usize);

@@ -15,6 +15,7 @@ values the Rust tests check are computed here in float64 with NumPy and written 
 import json
 import os
 import struct
+import zlib
 
 import numpy as np
 import trimesh
@@ -321,6 +322,46 @@ for m in materials:
                  "specular": s.tolist(), "shininess": n,
                  "emission": (f32(m.get("emissiveFactor", [0, 0, 0])) * strength).tolist()})
 expected["primitives.glb"] = {"triangles": tris, "colors": tri_colors, "materials": mats}
+
+# A textured quad: an embedded 2x2 PNG as baseColorTexture with KHR_texture_transform.
+def png(width, height, rows):
+    raw = b"".join(b"\0" + bytes(c for px in row for c in px) for row in rows)
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
+texels = [[(255, 0, 0), (0, 255, 0)], [(0, 0, 255), (128, 128, 128)]]  # row 0 is the top
+buf = Buffer()
+quad = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], np.float32)
+quad_uvs = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)  # glTF: v = 0 at the top
+prim = {"attributes": {"POSITION": buf.accessor(quad, 5126, "VEC3"),
+                       "TEXCOORD_0": buf.accessor(quad_uvs, 5126, "VEC2")},
+        "indices": buf.accessor(np.array([0, 1, 2, 0, 2, 3], np.uint16), 5123, "SCALAR"),
+        "material": 0}
+image_view = buf.view(png(2, 2, texels))
+doc = {"scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}], "meshes": [{"primitives": [prim]}],
+       "images": [{"bufferView": image_view, "mimeType": "image/png"}],
+       "textures": [{"source": 0}],
+       "materials": [{"name": "checker", "pbrMetallicRoughness": {
+           "baseColorTexture": {"index": 0, "extensions": {"KHR_texture_transform": {
+               "offset": [0.25, 0.125], "scale": [2.0, 0.5]}}}, "metallicFactor": 0.0}}],
+       "extensionsUsed": ["KHR_texture_transform"]}
+write_glb("textured.glb", doc, buf)
+expected["textured.glb"] = {
+    # Per corner of the two triangles, in raylit's convention (v = 0 at the bottom).
+    "uvs": [[u, 1.0 - v] for t in [[0, 1, 2], [0, 2, 3]] for u, v in f32(quad_uvs)[t].tolist()],
+    # uv' = uv * scale + offset in that convention: v' = 1 - (o + s (1 - v)).
+    "uv_transform": [[2.0, 0.5], [0.25, 1.0 - 0.125 - 0.5]],
+    # The texel centres, (u, v) in raylit's convention, and their linear colours.
+    "texels": [[[0.25, 0.75], srgb_to_linear(np.array(texels[0][0]) / 255.0).tolist()],
+               [[0.75, 0.75], srgb_to_linear(np.array(texels[0][1]) / 255.0).tolist()],
+               [[0.25, 0.25], srgb_to_linear(np.array(texels[1][0]) / 255.0).tolist()],
+               [[0.75, 0.25], srgb_to_linear(np.array(texels[1][1]) / 255.0).tolist()]],
+}
 
 # ---------------------------------------------------------------------------------------
 # Hand-written PLY: big endian, quads and a pentagon, uchar list counts with int indices,
