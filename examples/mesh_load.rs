@@ -13,8 +13,10 @@ use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (Some(rounds), true) = (args.first().and_then(|r| r.parse::<usize>().ok()), args.len() > 1)
-    else {
+    let (Some(rounds), true) = (
+        args.first().and_then(|r| r.parse::<usize>().ok()),
+        args.len() > 1,
+    ) else {
         eprintln!("usage: mesh_load ROUNDS SCENE.toml [SCENE.toml ...]");
         exit(2)
     };

@@ -13,7 +13,7 @@ use crate::geometry::{Face, NONE};
 /// coordinates. Flat arrays: three numbers a position, normal or colour, two a texture
 /// coordinate. Empty `normals`, `uvs` or `colors`: the part has none.
 #[derive(Clone, Copy, Debug)]
-pub struct MeshArrays<'a, P> {
+pub(crate) struct MeshArrays<'a, P> {
     /// x y z per vertex (f32 or f64).
     pub positions: &'a [P],
     /// Three indices into the vertices a triangle, counter-clockwise seen from the front.
@@ -32,7 +32,7 @@ pub struct MeshArrays<'a, P> {
 
 impl<'a, P> MeshArrays<'a, P> {
     /// A part of positions and triangles only.
-    pub fn new(positions: &'a [P], indices: &'a [u32]) -> Self {
+    pub(crate) fn new(positions: &'a [P], indices: &'a [u32]) -> Self {
         MeshArrays {
             positions,
             indices,

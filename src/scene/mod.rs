@@ -33,7 +33,6 @@ use crate::shade::{self, Emitter, SpecularModel};
 use crate::texture::Texture;
 
 pub use file::{LightType, Normals};
-pub use mesh::MeshArrays;
 pub use meshfile::{MeshFormat, MeshInfo};
 
 /// A loaded, validated scene: settings plus world-space geometry.
