@@ -40,6 +40,8 @@ pub struct Scene {
     pub depth_cue: Option<DepthCue>,
     /// `[depth_shading]`.
     pub depth_shading: DepthShading,
+    /// The mesh files read, in `[[mesh]]` order.
+    pub meshes: Vec<super::MeshInfo>,
     /// Things that were odd but not fatal (missing MTL, skipped degenerate faces, ...).
     pub warnings: Vec<String>,
 }

@@ -1,16 +1,22 @@
 //! Scene description and loading: the file is parsed (`file`), changed by the `--set`
 //! overrides (`overrides`), validated into plain settings with every value checked and
 //! every default filled in (`validate`, into the types of `desc` and `light`), and its
-//! meshes are read into world-space triangles (`obj`).
+//! meshes are read into world-space triangles (`meshfile` picks the reader: `obj`, `gltf`,
+//! `ply`, `stl`; each fills the arrays through `mesh`).
 
 mod coincident;
 mod desc;
 mod diagnose;
 mod file;
+mod gltf;
 mod light;
 mod memory;
+mod mesh;
+mod meshfile;
 mod obj;
 mod overrides;
+mod ply;
+mod stl;
 mod validate;
 
 pub(crate) use desc::default_material;
@@ -21,6 +27,7 @@ pub use light::{LightDesc, LightType};
 pub use memory::available_memory;
 pub(crate) use memory::bytes_text;
 use memory::MemoryBudget;
+pub use meshfile::{MeshFormat, MeshInfo};
 pub use overrides::Overrides;
 
 use std::io::Read;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::memory::{available_memory, bytes_text, MemoryBudget};
 use super::{
-    coincident, default_material, diagnose, file, obj, ImageDesc, LightDesc, LightType,
+    coincident, default_material, diagnose, file, meshfile, ImageDesc, LightDesc, LightType,
     MaterialDesc, MaterialValues, OutputDesc, Scene, ShadingDesc,
 };
 use crate::camera::{CameraDesc, Projection};
@@ -320,6 +320,7 @@ impl Validator<'_> {
                 .map(|d| self.depth_cue(d))
                 .transpose()?,
             depth_shading: self.depth_shading(&f.depth_shading)?,
+            meshes: Vec::new(),
             warnings: Vec::new(),
         };
         for (i, m) in f.meshes.iter().enumerate() {
@@ -327,15 +328,13 @@ impl Validator<'_> {
             let material = find(&format!("{key}.material"), &m.material)?;
             let transform = self.transform(&key, m)?;
             let file = self.resolve(&m.file);
-            obj::load(
-                &mut scene,
-                &file,
+            let placement = meshfile::Placement {
                 transform,
-                m.normals,
+                normals: m.normals,
                 material,
-                &self.budget,
-            )
-            .map_err(|e| {
+                lights: m.lights,
+            };
+            meshfile::load(&mut scene, &file, placement, &self.budget).map_err(|e| {
                 self.invalid(
                     format!("{key}.file"),
                     format!("{}: {}", written_and_resolved(&m.file, &file), cause(&e)),
@@ -698,11 +697,11 @@ const DEPTH_BYTES_PER_SAMPLE: u64 = 4;
 
 /// Largest magnitude of a coordinate or length (positions, radii, fog distances): the
 /// renderer works in f32, where the square of a distance must stay finite.
-const MAX_COORD: f64 = 1e18;
+pub(super) const MAX_COORD: f64 = 1e18;
 
 /// Largest colour component (of lights, materials, the background): sums of products of
 /// colours over lights and samples must stay finite in f32.
-const MAX_COLOUR: f64 = 1e6;
+pub(super) const MAX_COLOUR: f64 = 1e6;
 
 /// The spot cutoff, in degrees, of a spot without a cone: a scene file's default, and
 /// OpenGL's.
