@@ -167,6 +167,12 @@ impl Band<'_> {
         self.set_layers(i, s.hit.as_ref());
     }
 
+    /// Whether the film has normal and component layers.
+    #[inline]
+    pub(crate) fn has_layers(&self) -> bool {
+        !self.normal.is_empty()
+    }
+
     /// Stores the layers (if the film has them) of the band's pixel index `i` from the hit
     /// of its one sample (`None` for a miss), as [`Band::set_sample`] stores them.
     #[inline]

@@ -9,7 +9,7 @@ use super::hit::f32s;
 use super::tile::{Kernel, Output, Shaded, Sink, Traced};
 use super::trace::Trace;
 use super::Renderer;
-use crate::film::{Band, Film, PixelSum, Sample, SampleHit};
+use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::Hit;
 use crate::modes::{DepthQuantity, Ramp};
 
@@ -60,21 +60,47 @@ pub(super) struct Quantity {
 }
 
 /// A depth-shaded sample: its colour (the ramp's, unresolved: a pixel of one sample is
-/// this colour as it is) and its hit's layers.
+/// this colour as it is), its planar depth (NaN for a miss) and, for a film's normal layer,
+/// the normal of the side seen.
 #[derive(Clone, Copy, Debug, Default)]
-pub(super) struct DepthSample(Sample);
+pub(super) struct DepthSample {
+    color: [f32; 4],
+    depth: f32,
+    normal: Vec3,
+}
+
+impl DepthSample {
+    /// The sample as a hit's layers hold it: its normal, no components.
+    #[inline]
+    fn hit(&self) -> Option<SampleHit> {
+        (!self.depth.is_nan()).then(|| SampleHit {
+            depth: self.depth,
+            normal: self.normal,
+            ..SampleHit::default()
+        })
+    }
+}
 
 impl Shaded for DepthSample {
     #[inline]
     fn store(&self, band: &mut Band, i: usize) {
-        let hit = self.0.hit.as_ref();
-        band.color[i] = self.0.color;
-        band.depth[i] = hit.map_or(f32::INFINITY, |h| h.depth);
-        band.set_layers(i, hit);
+        band.color[i] = self.color;
+        band.depth[i] = if self.depth.is_nan() {
+            f32::INFINITY
+        } else {
+            self.depth
+        };
+        if band.has_layers() {
+            band.set_layers(i, self.hit().as_ref());
+        }
     }
     #[inline]
-    fn sample(&self) -> &Sample {
-        &self.0
+    fn add_to(&self, pixel: &mut PixelSum, layers: Option<&mut LayerSum>) {
+        let sample = Sample {
+            color: self.color,
+            hit: self.hit(),
+        };
+        sample.add_to(pixel, layers);
     }
 }
 
@@ -108,8 +134,8 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
     ) {
         let traced = block.rays.iter().zip(block.hits).zip(block.samples);
         for (k, ((ray, hit), s)) in traced.enumerate() {
-            let (q, hit) = match hit {
-                None => (f32::NAN, None),
+            let (q, depth, normal) = match hit {
+                None => (f32::NAN, f32::NAN, Vec3::ZERO),
                 Some(hit) => {
                     let Quantity { q, depth } = r.depth_quantity(R::point(r, hit, ray));
                     self.span = self.span.union(Span { lo: q, hi: q });
@@ -118,12 +144,7 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
                     } else {
                         Vec3::ZERO
                     };
-                    let hit = SampleHit {
-                        depth,
-                        normal,
-                        ..SampleHit::default()
-                    };
-                    (q, Some(hit))
+                    (q, depth, normal)
                 }
             };
             let color = match &self.ramp {
@@ -133,7 +154,12 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
                     [0.0; 4]
                 }
             };
-            sink.put(s.slot(k), DepthSample(Sample { color, hit }));
+            let sample = DepthSample {
+                color,
+                depth,
+                normal,
+            };
+            sink.put(s.slot(k), sample);
         }
     }
 

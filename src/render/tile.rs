@@ -97,8 +97,8 @@ pub(super) trait Kernel<'a, R: Trace> {
 pub(super) trait Shaded: Copy + Default {
     /// Stores pixel `i` of `band` from this, its one sample.
     fn store(&self, band: &mut Band, i: usize);
-    /// The sample, as its pixel's sums add it.
-    fn sample(&self) -> &Sample;
+    /// Adds this to its pixel's sums (`layers` when the film has them).
+    fn add_to(&self, pixel: &mut PixelSum, layers: Option<&mut LayerSum>);
 }
 
 impl Shaded for Sample {
@@ -107,8 +107,11 @@ impl Shaded for Sample {
         band.set_sample(i, self);
     }
     #[inline]
-    fn sample(&self) -> &Sample {
-        self
+    fn add_to(&self, pixel: &mut PixelSum, layers: Option<&mut LayerSum>) {
+        pixel.add(self);
+        if let Some(l) = layers {
+            l.add(self);
+        }
     }
 }
 
@@ -158,10 +161,7 @@ impl Output for Sums {
         for (shaded, at) in shaded.chunks_exact(spp).zip(samples.chunks_exact(spp)) {
             let (mut pixel, mut layers) = (PixelSum::default(), LayerSum::default());
             for s in shaded {
-                pixel.add(s.sample());
-                if self.layers {
-                    layers.add(s.sample());
-                }
+                s.add_to(&mut pixel, self.layers.then_some(&mut layers));
             }
             band.set(at[0].pixel as usize, &pixel, self.layers.then_some(&layers));
         }
@@ -228,7 +228,9 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                     // sample: 10 instructions per sample fewer, callgrind, 960x540 terrain
                     // depth).
                     let (seen, ..) = r.view_of(bx, y);
-                    let centre = |x| Vec2::new(x as f32, y as f32) + pattern.offset(x, y, 0);
+                    // A pixel's one sample is at its centre (`pattern.offset` of one sample,
+                    // without the call).
+                    let centre = |x| Vec2::new(x as f32, y as f32) + Vec2::splat(0.5);
                     at.extend(xs.clone().map(centre));
                     samples.extend(xs.map(|x| SampleAt {
                         pixel: pixel(x),
