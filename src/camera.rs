@@ -432,6 +432,46 @@ fn rand_float(mut i: u32, p: u32) -> f32 {
     (i as f32 * (1.0 / 4_294_967_808.0)).min(0.999_999_9)
 }
 
+/// The intrinsics of a pinhole camera in pixels (OpenCV's `K` without skew).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Intrinsics {
+    /// Focal lengths in pixels, `K[0][0]` and `K[1][1]`, non-zero.
+    pub focal: [f64; 2],
+    /// Principal point in pixels (`K[0][2]`, `K[1][2]`), each non-zero; pixel `(i, j)` spans
+    /// `[i, i + 1] x [j, j + 1]`, row 0 at the top.
+    pub center: [f64; 2],
+}
+
+impl Camera {
+    /// A pinhole camera from intrinsics and a rigid camera-to-world pose in OpenCV's
+    /// convention: `right`, `down` and `forward` are the unit columns of its rotation (camera
+    /// x, y, z in world space), `eye` its translation. The ray through image position
+    /// `(x, y)` has the direction `forward + right (x - cx) / fx + down (y - cy) / fy`
+    /// (normalised), that of `K^-1 [x, y, 1]`.
+    ///
+    /// The fields of [`Camera::new`] express this exactly: a view `2 cx` by `2 cy` pixels
+    /// centred on the principal point, with half extents `cx / fx` and `cy / fy`.
+    #[must_use]
+    pub fn from_intrinsics(
+        k: Intrinsics,
+        eye: DVec3,
+        [right, down, forward]: [DVec3; 3],
+    ) -> Camera {
+        let [fx, fy] = k.focal;
+        let [cx, cy] = k.center;
+        Camera {
+            eye,
+            forward,
+            right,
+            up: -down,
+            projection: Projection::Perspective,
+            half: [cx / fx, cy / fy],
+            size: [2.0 * cx, 2.0 * cy],
+            scale: [1.0 / cx, 1.0 / cy],
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -637,5 +677,56 @@ mod tests {
                 assert!((o.as_dvec3() - eo).abs().max_element() <= ulp * scale);
             }
         }
+    }
+
+    /// `K^-1 [x, y, 1]` rotated to world space, in f64: the definition, independent of
+    /// the camera's fields.
+    fn intrinsics_ray(k: [[f64; 3]; 3], r: [DVec3; 3], x: f64, y: f64) -> DVec3 {
+        let (fx, cx, fy, cy) = (k[0][0], k[0][2], k[1][1], k[1][2]);
+        let c = DVec3::new((x - cx) / fx, (y - cy) / fy, 1.0);
+        (r[0] * c.x + r[1] * c.y + r[2] * c.z).normalize()
+    }
+
+    #[test]
+    fn intrinsics_rays_are_k_inverse_rotated() {
+        // An off-centre principal point, unequal focal lengths, a rotated pose.
+        let k = [[610.0, 0.0, 301.7], [0.0, 575.5, 260.2], [0.0, 0.0, 1.0]];
+        let q = glam::DQuat::from_euler(glam::EulerRot::YXZ, 0.7, -0.4, 0.25);
+        let r = [q * DVec3::X, q * DVec3::Y, q * DVec3::Z];
+        let eye = DVec3::new(0.5, -1.0, 3.0);
+        let intrinsics = Intrinsics {
+            focal: [k[0][0], k[1][1]],
+            center: [k[0][2], k[1][2]],
+        };
+        let cam = Camera::from_intrinsics(intrinsics, eye, r);
+        let at: Vec<Vec2> = (0..997u32)
+            .map(|n| Vec2::new((n * 37 % 640) as f32 + 0.5, (n * 11 % 480) as f32 + 0.25))
+            .collect();
+        let mut rays = Vec::new();
+        cam.rays(&at, |o, d| rays.push((o, d)));
+        for (&(o, d), p) in rays.iter().zip(&at) {
+            let want = intrinsics_ray(k, r, f64::from(p.x), f64::from(p.y));
+            let (o64, d64) = cam.ray_f64(f64::from(p.x), f64::from(p.y));
+            assert!(
+                (d64 - want).abs().max_element() < 1e-14,
+                "{p}: {d64} vs {want}"
+            );
+            assert!(
+                (d.as_dvec3() - want).abs().max_element() < 4e-7,
+                "{p}: {d} vs {want}"
+            );
+            assert_eq!((o, o64), (Vec3A::ZERO, DVec3::ZERO));
+        }
+        // Projection is the inverse of the ray: the point 2 units along a ray lands on its
+        // image position.
+        let p = intrinsics_ray(k, r, 100.25, 400.75) * 2.0;
+        let (a, _) = cam.project_edges([p, p + DVec3::X * 1e-9, p + DVec3::Y * 1e-9])[0]
+            .expect("in front of the eye");
+        assert!(
+            (a - DVec2::new(100.25, 400.75)).abs().max_element() < 1e-9,
+            "{a}"
+        );
+        // One pixel at depth z is z / fy world units.
+        assert!((cam.pixel_size(r[2] * 4.0) - 4.0 / 575.5).abs() < 1e-15);
     }
 }

@@ -273,8 +273,20 @@ impl<'a> Renderer<'a> {
     /// eye is the origin.
     #[must_use]
     pub fn new(scene: &'a Scene, preset: Option<BvhPreset>, precision: Precision) -> Renderer<'a> {
+        let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height);
+        Renderer::with_camera(scene, camera, preset, precision)
+    }
+
+    /// [`Renderer::new`] seeing the scene through `camera` (for the scene's image size)
+    /// instead of the scene's `[camera]` (which components mode's quadrants still use).
+    #[must_use]
+    pub fn with_camera(
+        scene: &'a Scene,
+        camera: Camera,
+        preset: Option<BvhPreset>,
+        precision: Precision,
+    ) -> Renderer<'a> {
         let image = &scene.image;
-        let camera = Camera::new(&scene.camera, image.width, image.height);
         let started = Instant::now();
         // The rays of one render of the scene (a caller rendering many frames may pick a
         // preset for them).

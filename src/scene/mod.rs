@@ -2,6 +2,7 @@
 //! settings with every value checked and every default filled in (this module), and its
 //! meshes are read into world-space triangles (`obj`).
 
+pub mod arrays;
 mod coincident;
 mod diagnose;
 mod file;

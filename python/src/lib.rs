@@ -1,0 +1,1434 @@
+//! The native half of the `raylit` Python package: a scene built from its document and
+//! parts, cameras, renders, ray casts and shading, arrays in and out. The friendly API
+//! (dicts, dtype conversion, trimesh) is `raylit/__init__.py`.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use glam::{DAffine3, DMat3, DVec3, Vec2, Vec3A};
+use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+
+use raylit::camera::{Camera as LibCamera, CameraDesc, Intrinsics, Projection, SamplePattern};
+use raylit::geometry::{Accel, BvhPreset, Hit};
+use raylit::output::Tonemap;
+use raylit::scene::arrays::MeshArrays;
+use raylit::{Error, Mode, Precision, Renderer, Scene};
+
+create_exception!(
+    _raylit,
+    SceneError,
+    PyValueError,
+    "A scene, mesh, camera or array raylit refuses; the message names the file or argument and the key, line or row."
+);
+
+/// A scene file of a camera alone.
+const EMPTY: &str = "camera = { position = [0, 0, 5], look_at = [0, 0, 0] }";
+
+/// `INVALID_ID`: the id of a miss in `cast_rays` (Open3D's `RaycastingScene.INVALID_ID`).
+const INVALID_ID: u32 = u32::MAX;
+
+fn to_py(e: Error) -> PyErr {
+    match e {
+        Error::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => SceneError::new_err(e.to_string()),
+    }
+}
+
+fn scene_error(message: impl Into<String>) -> PyErr {
+    SceneError::new_err(message.into())
+}
+
+/// Runs `f` with the GIL released, turning a panic into a `RuntimeError` (a defect).
+fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> PyResult<T> + Send) -> PyResult<T> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
+        .unwrap_or_else(|panic| {
+            let what = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
+            Err(PyRuntimeError::new_err(format!(
+                "raylit panicked (a defect, please report it): {what}"
+            )))
+        })
+}
+
+/// Runs `f` on a pool of `threads` workers (all cores for `None`).
+fn on_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    let pool = raylit::render::thread_pool(threads).map_err(to_py)?;
+    Ok(pool.install(f))
+}
+
+/// A 4x4 row-major matrix as an affine map, refusing a projective last row.
+fn affine(what: &str, m: &[[f64; 4]; 4]) -> PyResult<DAffine3> {
+    if m[3] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(scene_error(format!(
+            "{what}: the last row must be [0, 0, 0, 1], got {:?}",
+            m[3]
+        )));
+    }
+    let col = |j: usize| DVec3::new(m[0][j], m[1][j], m[2][j]);
+    Ok(DAffine3::from_mat3_translation(
+        DMat3::from_cols(col(0), col(1), col(2)),
+        col(3),
+    ))
+}
+
+/// The scene-file document as text for `Scene::from_str`: JSON as it is, else TOML.
+fn document_text(json: &serde_json::Value, path: &Path) -> PyResult<String> {
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if is_json {
+        return Ok(json.to_string());
+    }
+    let value =
+        toml::Value::try_from(json).map_err(|e| scene_error(format!("{}: {e}", path.display())))?;
+    toml::to_string(&value).map_err(|e| scene_error(format!("{}: {e}", path.display())))
+}
+
+/// What one geometry id stands for.
+enum Part {
+    /// `mesh[i]` of the document.
+    DocMesh(usize),
+    /// A mesh file added by `add_file`.
+    File {
+        path: PathBuf,
+        material: Option<String>,
+        transform: DAffine3,
+    },
+    /// Arrays added by `add_mesh`.
+    Arrays(OwnedMesh),
+    /// `sphere[i]` of the document.
+    Sphere(usize),
+}
+
+struct OwnedMesh {
+    positions: Vec<[f32; 3]>,
+    faces: Vec<[i64; 3]>,
+    normals: Option<Vec<[f32; 3]>>,
+    uvs: Option<Vec<[f32; 2]>>,
+    colors: Option<Vec<[f32; 3]>>,
+    transform: DAffine3,
+    material: Option<String>,
+}
+
+impl OwnedMesh {
+    fn arrays(&self, material: u32) -> MeshArrays<'_> {
+        MeshArrays {
+            positions: &self.positions,
+            faces: &self.faces,
+            normals: self.normals.as_deref(),
+            uvs: self.uvs.as_deref(),
+            colors: self.colors.as_deref(),
+            transform: self.transform,
+            material,
+        }
+    }
+}
+
+fn rows<const N: usize, T: numpy::Element + Copy>(
+    what: &str,
+    a: &PyReadonlyArray2<'_, T>,
+) -> PyResult<Vec<[T; N]>> {
+    let v = a.as_array();
+    if v.ncols() != N {
+        return Err(scene_error(format!(
+            "{what}: expected shape (n, {N}), got {:?}",
+            v.shape()
+        )));
+    }
+    Ok(v.rows()
+        .into_iter()
+        .map(|r| std::array::from_fn(|k| r[k]))
+        .collect())
+}
+
+/// The loaded scene with, per face and per sphere, its geometry id and its index within
+/// the geometry as given; the ray-cast BVH once built.
+struct Built {
+    scene: Scene,
+    face_geometry: Vec<u32>,
+    face_index: Vec<u32>,
+    sphere_geometry: Vec<u32>,
+    cast: Option<Accel>,
+}
+
+impl Built {
+    /// Geometry id and primitive index of the renderer's `prim_id`.
+    fn ids(&self, prim: u32) -> (u32, u32) {
+        let faces = self.face_geometry.len();
+        let p = prim as usize;
+        if p < faces {
+            (self.face_geometry[p], self.face_index[p])
+        } else {
+            (self.sphere_geometry[p - faces], 0)
+        }
+    }
+}
+
+/// A scene ready to render: built by `raylit.Scene` from its document and parts.
+#[pyclass(module = "raylit._raylit", frozen)]
+struct NativeScene {
+    state: Mutex<Built>,
+    geometry_count: usize,
+}
+
+fn material_named(scene: &Scene, what: &str, name: &Option<String>) -> PyResult<Option<u32>> {
+    match name {
+        None => Ok(None),
+        Some(n) => scene
+            .material_index(n)
+            .map(|i| Some(i as u32))
+            .ok_or_else(|| {
+                let known: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+                scene_error(format!(
+                    "{what}: material: no material is named \"{n}\" (defined: {known:?})"
+                ))
+            }),
+    }
+}
+
+/// The document of one mesh entry `entry` with the document's materials.
+fn mesh_document(doc: &serde_json::Value, entry: serde_json::Value) -> serde_json::Value {
+    let mut one = serde_json::Map::new();
+    for key in ["camera", "material"] {
+        if let Some(m) = doc.get(key) {
+            one.insert(key.into(), m.clone());
+        }
+    }
+    one.insert("mesh".into(), serde_json::Value::Array(vec![entry]));
+    serde_json::Value::Object(one)
+}
+
+fn build(
+    doc: serde_json::Value,
+    path: &Path,
+    overrides: &[(String, String)],
+    parts: &[Part],
+) -> raylit::Result<Result<Built, PyErr>> {
+    let mut base_doc = doc.clone();
+    let meshes: Vec<serde_json::Value> =
+        match base_doc.as_object_mut().and_then(|o| o.remove("mesh")) {
+            Some(serde_json::Value::Array(m)) => m,
+            Some(other) => vec![other],
+            None => Vec::new(),
+        };
+    let (mesh_overrides, base_overrides): (Vec<_>, Vec<_>) = overrides
+        .iter()
+        .cloned()
+        .partition(|(k, _)| k == "mesh" || k.starts_with("mesh."));
+    let text = match document_text(&base_doc, path) {
+        Ok(t) => t,
+        Err(e) => return Ok(Err(e)),
+    };
+    let mut scene = Scene::from_str(&text, path, &base_overrides)?;
+    let shared_materials = scene.materials.len();
+    let shared_textures = scene.textures.len();
+    // Materials added by the meshes come after the shared ones, spheres' default material
+    // included: `append_scene` maps indices below `shared_materials` to themselves.
+    let mut ranges: Vec<(u32, std::ops::Range<usize>)> = Vec::new();
+    let mut sphere_geometry = vec![0u32; scene.spheres.len()];
+    for (id, part) in parts.iter().enumerate() {
+        let id = id as u32;
+        match part {
+            Part::DocMesh(i) => {
+                let Some(entry) = meshes.get(*i) else {
+                    return Ok(Err(scene_error(format!("mesh[{i}]: no such mesh"))));
+                };
+                let one = mesh_document(&doc, entry.clone());
+                let prefix = format!("mesh.{i}.");
+                let mine: Vec<(String, String)> = base_overrides
+                    .iter()
+                    .filter(|(k, _)| k.starts_with("material"))
+                    .cloned()
+                    .chain(mesh_overrides.iter().filter_map(|(k, v)| {
+                        k.strip_prefix(&prefix)
+                            .map(|rest| (format!("mesh.0.{rest}"), v.clone()))
+                    }))
+                    .collect();
+                let text = match document_text(&one, path) {
+                    Ok(t) => t,
+                    Err(e) => return Ok(Err(e)),
+                };
+                let part = Scene::from_str(&text, path, &mine)
+                    .map_err(|e| rename_key(e, "mesh[0]", &format!("mesh[{i}]")))?;
+                ranges.push((
+                    id,
+                    scene.append_scene(part, shared_materials, shared_textures, DAffine3::IDENTITY),
+                ));
+            }
+            Part::File {
+                path: file,
+                material,
+                transform,
+            } => {
+                let mut entry = serde_json::Map::new();
+                entry.insert(
+                    "file".into(),
+                    serde_json::Value::String(file.to_string_lossy().into_owned()),
+                );
+                if let Some(m) = material {
+                    entry.insert("material".into(), serde_json::Value::String(m.clone()));
+                }
+                let one = mesh_document(&doc, serde_json::Value::Object(entry));
+                let text = match document_text(&one, path) {
+                    Ok(t) => t,
+                    Err(e) => return Ok(Err(e)),
+                };
+                let part = Scene::from_str(&text, path, &[]).map_err(|e| {
+                    rename_key(e, "mesh[0]", &format!("add_file({})", file.display()))
+                })?;
+                ranges.push((
+                    id,
+                    scene.append_scene(part, shared_materials, shared_textures, *transform),
+                ));
+            }
+            Part::Arrays(mesh) => {
+                let material = match material_named(&scene, "add_mesh", &mesh.material) {
+                    Ok(Some(m)) => m,
+                    Ok(None) => default_material(&mut scene),
+                    Err(e) => return Ok(Err(e)),
+                };
+                let range = scene.append_arrays(Path::new("add_mesh"), &mesh.arrays(material))?;
+                ranges.push((id, range));
+            }
+            Part::Sphere(i) => {
+                if let Some(g) = sphere_geometry.get_mut(*i) {
+                    *g = id;
+                }
+            }
+        }
+    }
+    let face_count = scene.triangles.faces.len();
+    let mut given_geometry = vec![0u32; face_count];
+    let mut given_index = vec![0u32; face_count];
+    for (id, range) in &ranges {
+        for (k, f) in range.clone().enumerate() {
+            given_geometry[f] = *id;
+            given_index[f] = k as u32;
+        }
+    }
+    let (kept_faces, kept_spheres) = scene.drop_coincident(path);
+    let pick = |given: &[u32], kept: &[bool]| -> Vec<u32> {
+        given
+            .iter()
+            .zip(kept)
+            .filter(|(_, &k)| k)
+            .map(|(&g, _)| g)
+            .collect()
+    };
+    Ok(Ok(Built {
+        face_geometry: pick(&given_geometry, &kept_faces),
+        face_index: pick(&given_index, &kept_faces),
+        sphere_geometry: pick(&sphere_geometry, &kept_spheres),
+        scene,
+        cast: None,
+    }))
+}
+
+fn default_material(scene: &mut Scene) -> u32 {
+    const NAME: &str = "(default)";
+    if let Some(i) = scene.materials.iter().position(|m| m.name == NAME) {
+        return i as u32;
+    }
+    scene.materials.push(raylit::scene::MaterialDesc {
+        name: NAME.into(),
+        front: Default::default(),
+        back: Default::default(),
+        texture: None,
+        uv_transform: None,
+    });
+    (scene.materials.len() - 1) as u32
+}
+
+/// An error of a one-mesh document named as the caller knows it.
+fn rename_key(e: Error, from: &str, to: &str) -> Error {
+    match e {
+        Error::Invalid { path, key, message } => Error::Invalid {
+            path,
+            key: key.replacen(from, to, 1),
+            message,
+        },
+        other => other,
+    }
+}
+
+#[pymethods]
+impl NativeScene {
+    /// Builds the scene: `doc` the scene-file document as JSON text, `path` the file it is
+    /// (or stands for: its folder resolves relative paths, its extension picks TOML or JSON
+    /// for messages), `overrides` as the CLI's `--set`, `parts` the geometry in id order.
+    #[new]
+    #[pyo3(signature = (doc, path, overrides, parts, original=None))]
+    fn new(
+        py: Python<'_>,
+        doc: &str,
+        path: PathBuf,
+        overrides: Vec<(String, String)>,
+        parts: Vec<Bound<'_, PyAny>>,
+        original: Option<String>,
+    ) -> PyResult<Self> {
+        let doc: serde_json::Value = serde_json::from_str(doc)
+            .map_err(|e| scene_error(format!("{}: {e}", path.display())))?;
+        let mut owned = Vec::with_capacity(parts.len());
+        for p in &parts {
+            let kind: String = p.get_item(0)?.extract()?;
+            owned.push(match kind.as_str() {
+                "doc_mesh" => Part::DocMesh(p.get_item(1)?.extract()?),
+                "sphere" => Part::Sphere(p.get_item(1)?.extract()?),
+                "file" => Part::File {
+                    path: p.get_item(1)?.extract()?,
+                    material: p.get_item(2)?.extract()?,
+                    transform: affine("transform", &p.get_item(3)?.extract()?)?,
+                },
+                "arrays" => {
+                    let positions: PyReadonlyArray2<f32> = p.get_item(1)?.extract()?;
+                    let faces: PyReadonlyArray2<i64> = p.get_item(2)?.extract()?;
+                    let opt3 = |k: usize, what: &str| -> PyResult<Option<Vec<[f32; 3]>>> {
+                        let item = p.get_item(k)?;
+                        if item.is_none() {
+                            return Ok(None);
+                        }
+                        let a: PyReadonlyArray2<f32> = item.extract()?;
+                        rows::<3, f32>(what, &a).map(Some)
+                    };
+                    let uvs = {
+                        let item = p.get_item(4)?;
+                        if item.is_none() {
+                            None
+                        } else {
+                            let a: PyReadonlyArray2<f32> = item.extract()?;
+                            Some(rows::<2, f32>("uvs", &a)?)
+                        }
+                    };
+                    Part::Arrays(OwnedMesh {
+                        positions: rows::<3, f32>("vertices", &positions)?,
+                        faces: rows::<3, i64>("faces", &faces)?,
+                        normals: opt3(3, "normals")?,
+                        uvs,
+                        colors: opt3(5, "colors")?,
+                        transform: affine("transform", &p.get_item(6)?.extract()?)?,
+                        material: p.get_item(7)?.extract()?,
+                    })
+                }
+                other => return Err(PyValueError::new_err(format!("unknown part {other}"))),
+            });
+        }
+        let geometry_count = owned.len();
+        let path2 = path.clone();
+        let built = detached(py, move || {
+            match build(doc, &path2, &overrides, &owned) {
+                Ok(b) => b,
+                Err(e) => {
+                    // The file as the CLI reads it gives the CLI's message (line, column).
+                    if let Some(text) = original {
+                        if let Err(own) = Scene::from_str(&text, &path2, &overrides) {
+                            return Err(to_py(own));
+                        }
+                    }
+                    Err(to_py(e))
+                }
+            }
+        })?;
+        Ok(NativeScene {
+            state: Mutex::new(built),
+            geometry_count,
+        })
+    }
+
+    /// Number of geometry ids.
+    #[getter]
+    fn geometry_count(&self) -> usize {
+        self.geometry_count
+    }
+
+    /// The warnings of loading (missing MTL, faces without area, ...).
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.state.lock().unwrap().scene.warnings.clone()
+    }
+
+    /// `(width, height, samples)` of the scene's `[image]`.
+    #[getter]
+    fn image(&self) -> (u32, u32, u32) {
+        let s = &self.state.lock().unwrap().scene;
+        (s.image.width, s.image.height, s.image.samples)
+    }
+
+    /// The scene file's camera with its image size.
+    fn camera(&self) -> Camera {
+        let s = &self.state.lock().unwrap().scene;
+        Camera::from_desc(s.camera, s.image.width, s.image.height)
+    }
+
+    /// Triangles and spheres in the scene.
+    #[getter]
+    fn counts(&self) -> (usize, usize) {
+        let s = &self.state.lock().unwrap().scene;
+        (s.triangles.faces.len(), s.spheres.len())
+    }
+
+    /// Renders through `camera` (the scene's when None); returns a dict of arrays.
+    #[pyo3(signature = (camera, outputs, samples=None, mode=None, threads=None, precision="f32"))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        camera: Option<PyRef<'py, Camera>>,
+        outputs: Vec<String>,
+        samples: Option<u32>,
+        mode: Option<String>,
+        threads: Option<usize>,
+        precision: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let cams = vec![camera.map(|c| c.clone())];
+        let mut frames = self.render_many(py, cams, &outputs, samples, mode, threads, precision)?;
+        frames.pop().expect("one frame").into_dict(py, None)
+    }
+
+    /// Renders through each camera; returns a dict of arrays with a leading batch axis.
+    #[pyo3(signature = (cameras, outputs, samples=None, mode=None, threads=None, precision="f32"))]
+    fn render_batch<'py>(
+        &self,
+        py: Python<'py>,
+        cameras: Vec<PyRef<'py, Camera>>,
+        outputs: Vec<String>,
+        samples: Option<u32>,
+        mode: Option<String>,
+        threads: Option<usize>,
+        precision: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if cameras.is_empty() {
+            return Err(scene_error("render_batch: no cameras"));
+        }
+        let (w, h) = (cameras[0].width, cameras[0].height);
+        if let Some(c) = cameras.iter().find(|c| (c.width, c.height) != (w, h)) {
+            return Err(scene_error(format!(
+                "render_batch: every camera must have one image size: {w}x{h} and {}x{}",
+                c.width, c.height
+            )));
+        }
+        let n = cameras.len();
+        let cams = cameras.iter().map(|c| Some(Camera::clone(c))).collect();
+        let frames = self.render_many(py, cams, &outputs, samples, mode, threads, precision)?;
+        Frame::stack(frames).into_dict(py, Some(n))
+    }
+
+    /// Open3D's `cast_rays`: `rays` (n, 6) float32 -> dict of arrays (n, ...).
+    #[pyo3(signature = (rays, threads=None))]
+    fn cast_rays<'py>(
+        &self,
+        py: Python<'py>,
+        rays: PyReadonlyArray2<'py, f32>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let view = rays.as_array();
+        if view.ncols() != 6 {
+            return Err(scene_error(format!(
+                "rays: expected shape (..., 6), got (..., {})",
+                view.ncols()
+            )));
+        }
+        let rays: &[f32] = rays
+            .as_slice()
+            .map_err(|_| scene_error("rays: not contiguous"))?;
+        let n = rays.len() / 6;
+        let out = detached(py, || {
+            let mut guard = self.state.lock().unwrap();
+            let state: &mut Built = &mut guard;
+            on_pool(threads, || cast(state, rays, n))
+        })?;
+        let d = PyDict::new(py);
+        d.set_item("t_hit", out.t.into_pyarray(py))?;
+        d.set_item("geometry_ids", out.geometry.into_pyarray(py))?;
+        d.set_item("primitive_ids", out.primitive.into_pyarray(py))?;
+        d.set_item(
+            "primitive_uvs",
+            Array2::from_shape_vec((n, 2), out.uvs)
+                .unwrap()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "primitive_normals",
+            Array2::from_shape_vec((n, 3), out.normals)
+                .unwrap()
+                .into_pyarray(py),
+        )?;
+        Ok(d)
+    }
+
+    /// The shading query of `raylit shade` at each point: positions and normals (n, 3)
+    /// float64.
+    #[pyo3(signature = (positions, normals, material, back=false, precision="f32"))]
+    fn shade<'py>(
+        &self,
+        py: Python<'py>,
+        positions: PyReadonlyArray2<'py, f64>,
+        normals: PyReadonlyArray2<'py, f64>,
+        material: String,
+        back: bool,
+        precision: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let p = rows::<3, f64>("positions", &positions)?;
+        let nrm = rows::<3, f64>("normals", &normals)?;
+        if p.len() != nrm.len() {
+            return Err(scene_error(format!(
+                "normals: {} rows, but there are {} positions",
+                nrm.len(),
+                p.len()
+            )));
+        }
+        let precision = parse_precision(precision)?;
+        let (values, invalid) = detached(py, || {
+            let state = self.state.lock().unwrap();
+            let scene = &state.scene;
+            if scene.material_index(&material).is_none() {
+                let known: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+                return Err(scene_error(format!(
+                    "material: no [[material]] is named \"{material}\" (defined: {known:?})"
+                )));
+            }
+            Ok(shade_points(scene, &p, &nrm, &material, back, precision))
+        })?;
+        let n = p.len();
+        let d = PyDict::new(py);
+        for (k, (name, width)) in SHADE_KEYS.iter().enumerate() {
+            let a: Vec<f32> = values
+                .iter()
+                .flat_map(|v| v[k][..*width].to_vec())
+                .collect();
+            d.set_item(
+                *name,
+                Array2::from_shape_vec((n, *width), a)
+                    .unwrap()
+                    .into_pyarray(py),
+            )?;
+        }
+        d.set_item("invalid", Array1::from_vec(invalid).into_pyarray(py))?;
+        Ok(d)
+    }
+}
+
+const SHADE_KEYS: [(&str, usize); 5] = [
+    ("color", 4),
+    ("emission", 3),
+    ("ambient", 3),
+    ("diffuse", 3),
+    ("specular", 3),
+];
+
+/// Each point's answer of the shading query (exactly `raylit shade`'s), NaN where the
+/// query refuses the point; and the indices of those.
+fn shade_points(
+    scene: &Scene,
+    p: &[[f64; 3]],
+    n: &[[f64; 3]],
+    material: &str,
+    back: bool,
+    precision: Precision,
+) -> (Vec<[[f32; 4]; 5]>, Vec<i64>) {
+    let answer: Box<dyn Fn(&str) -> String + Sync + '_> = match precision {
+        Precision::F32 => {
+            let s = raylit::query::Shader::<f32>::new(scene);
+            Box::new(move |l| s.answer(l))
+        }
+        Precision::F64 => {
+            let s = raylit::query::Shader::<f64>::new(scene);
+            Box::new(move |l| s.answer(l))
+        }
+    };
+    let values: Vec<Option<[[f32; 4]; 5]>> = p
+        .par_iter()
+        .zip(n)
+        .map(|(p, n)| {
+            let line =
+                serde_json::json!({"position": p, "normal": n, "material": material, "back": back});
+            let out: serde_json::Value = serde_json::from_str(&answer(&line.to_string())).ok()?;
+            let mut v = [[f32::NAN; 4]; 5];
+            for (k, (name, width)) in SHADE_KEYS.iter().enumerate() {
+                let a = out.get(name)?.as_array()?;
+                for c in 0..*width {
+                    v[k][c] = a.get(c)?.as_f64()? as f32;
+                }
+            }
+            Some(v)
+        })
+        .collect();
+    let invalid = values
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_none())
+        .map(|(i, _)| i as i64)
+        .collect();
+    (
+        values
+            .into_iter()
+            .map(|v| v.unwrap_or([[f32::NAN; 4]; 5]))
+            .collect(),
+        invalid,
+    )
+}
+
+struct CastOut {
+    t: Vec<f32>,
+    geometry: Vec<u32>,
+    primitive: Vec<u32>,
+    uvs: Vec<f32>,
+    normals: Vec<f32>,
+}
+
+fn cast(state: &mut Built, rays: &[f32], n: usize) -> CastOut {
+    if state.cast.is_none() {
+        let s = &state.scene;
+        let prims = s.triangles.faces.len() + s.spheres.len();
+        let preset = BvhPreset::auto(prims, 1920 * 1080);
+        state.cast = Some(Accel::build(&s.triangles, &s.spheres, DVec3::ZERO, preset));
+    }
+    let state = &*state;
+    let accel = state.cast.as_ref().expect("built above");
+    let mut out = CastOut {
+        t: vec![f32::INFINITY; n],
+        geometry: vec![INVALID_ID; n],
+        primitive: vec![INVALID_ID; n],
+        uvs: vec![0.0; 2 * n],
+        normals: vec![0.0; 3 * n],
+    };
+    const CHUNK: usize = 4096;
+    out.t
+        .par_chunks_mut(CHUNK)
+        .zip(out.geometry.par_chunks_mut(CHUNK))
+        .zip(out.primitive.par_chunks_mut(CHUNK))
+        .zip(out.uvs.par_chunks_mut(2 * CHUNK))
+        .zip(out.normals.par_chunks_mut(3 * CHUNK))
+        .zip(rays.par_chunks(6 * CHUNK))
+        .for_each(|(((((t, g), p), uv), nrm), rays)| {
+            let mut traced: Vec<(Vec3A, Vec3A)> = Vec::with_capacity(rays.len() / 6);
+            let mut which: Vec<(usize, f32)> = Vec::with_capacity(rays.len() / 6);
+            for (k, r) in rays.chunks_exact(6).enumerate() {
+                let o = Vec3A::new(r[0], r[1], r[2]);
+                let d = Vec3A::new(r[3], r[4], r[5]);
+                let len = d.length();
+                if o.is_finite() && d.is_finite() && len > 0.0 && len.is_finite() {
+                    traced.push((o, d / len));
+                    which.push((k, len));
+                }
+            }
+            let mut hits: Vec<Option<Hit<f32>>> = vec![None; traced.len()];
+            accel.closest_hits(&traced, &mut hits);
+            for ((&(o, d), hit), &(k, len)) in traced.iter().zip(&hits).zip(&which) {
+                let Some(hit) = hit else { continue };
+                let sp = accel.surface_unshaded::<f32>(
+                    hit,
+                    o.into(),
+                    d.into(),
+                    &state.scene.triangles,
+                    &state.scene.spheres,
+                );
+                let (geometry, index) = state.ids(sp.prim_id);
+                t[k] = hit.t / len;
+                g[k] = geometry;
+                p[k] = index;
+                uv[2 * k..2 * k + 2].copy_from_slice(&hit.b);
+                nrm[3 * k..3 * k + 3].copy_from_slice(&sp.ng.to_array());
+            }
+        });
+    out
+}
+
+fn parse_precision(p: &str) -> PyResult<Precision> {
+    Precision::ALL
+        .into_iter()
+        .find(|x| x.name() == p)
+        .ok_or_else(|| scene_error(format!("precision: expected \"f32\" or \"f64\", got {p:?}")))
+}
+
+/// One render's arrays, each `None` when not asked for.
+#[derive(Default)]
+struct Frame {
+    width: usize,
+    height: usize,
+    color: Option<Vec<f32>>,
+    depth: Option<Vec<f32>>,
+    distance: Option<Vec<f32>>,
+    normal: Option<Vec<f32>>,
+    position: Option<Vec<f32>>,
+    geometry_id: Option<Vec<i32>>,
+    primitive_id: Option<Vec<i32>>,
+    components: [Option<Vec<f32>>; 4],
+}
+
+const COMPONENTS: [&str; 4] = ["emission", "ambient", "diffuse", "specular"];
+const OUTPUTS: [&str; 11] = [
+    "color",
+    "depth",
+    "distance",
+    "normal",
+    "position",
+    "geometry_id",
+    "primitive_id",
+    "ambient",
+    "diffuse",
+    "specular",
+    "emission",
+];
+
+impl Frame {
+    fn stack(frames: Vec<Frame>) -> Frame {
+        fn cat<T>(
+            frames: &mut [Frame],
+            get: impl Fn(&mut Frame) -> &mut Option<Vec<T>>,
+        ) -> Option<Vec<T>> {
+            let mut all = Vec::new();
+            for f in frames.iter_mut() {
+                all.extend(get(f).take()?);
+            }
+            Some(all)
+        }
+        let mut frames = frames;
+        let (width, height) = (frames[0].width, frames[0].height);
+        Frame {
+            width,
+            height,
+            color: cat(&mut frames, |f| &mut f.color),
+            depth: cat(&mut frames, |f| &mut f.depth),
+            distance: cat(&mut frames, |f| &mut f.distance),
+            normal: cat(&mut frames, |f| &mut f.normal),
+            position: cat(&mut frames, |f| &mut f.position),
+            geometry_id: cat(&mut frames, |f| &mut f.geometry_id),
+            primitive_id: cat(&mut frames, |f| &mut f.primitive_id),
+            components: [0, 1, 2, 3].map(|k| cat(&mut frames, |f| &mut f.components[k])),
+        }
+    }
+
+    fn into_dict(self, py: Python<'_>, batch: Option<usize>) -> PyResult<Bound<'_, PyDict>> {
+        let d = PyDict::new(py);
+        let (h, w) = (self.height, self.width);
+        let shape = |c: usize| -> Vec<usize> {
+            let mut s: Vec<usize> = batch.into_iter().collect();
+            s.extend([h, w]);
+            if c > 0 {
+                s.push(c);
+            }
+            s
+        };
+        fn put<'py, T: numpy::Element>(
+            py: Python<'py>,
+            d: &Bound<'py, PyDict>,
+            key: &str,
+            v: Option<Vec<T>>,
+            shape: Vec<usize>,
+        ) -> PyResult<()> {
+            if let Some(v) = v {
+                let a: Bound<'py, PyArrayDyn<T>> = ArrayD::from_shape_vec(IxDyn(&shape), v)
+                    .expect("sized")
+                    .into_pyarray(py);
+                d.set_item(key, a)?;
+            }
+            Ok(())
+        }
+        put(py, &d, "color", self.color, shape(4))?;
+        put(py, &d, "depth", self.depth, shape(0))?;
+        put(py, &d, "distance", self.distance, shape(0))?;
+        put(py, &d, "normal", self.normal, shape(3))?;
+        put(py, &d, "position", self.position, shape(3))?;
+        put(py, &d, "geometry_id", self.geometry_id, shape(0))?;
+        put(py, &d, "primitive_id", self.primitive_id, shape(0))?;
+        for (k, c) in self.components.into_iter().enumerate() {
+            put(py, &d, COMPONENTS[k], c, shape(3))?;
+        }
+        Ok(d)
+    }
+}
+
+impl NativeScene {
+    #[allow(clippy::too_many_arguments)]
+    fn render_many(
+        &self,
+        py: Python<'_>,
+        cameras: Vec<Option<Camera>>,
+        outputs: &[String],
+        samples: Option<u32>,
+        mode: Option<String>,
+        threads: Option<usize>,
+        precision: &str,
+    ) -> PyResult<Vec<Frame>> {
+        for o in outputs {
+            if !OUTPUTS.contains(&o.as_str()) {
+                return Err(scene_error(format!(
+                    "outputs: unknown output {o:?} (known: {OUTPUTS:?})"
+                )));
+            }
+        }
+        let want = |k: &str| outputs.iter().any(|o| o == k);
+        let precision = parse_precision(precision)?;
+        let mode =
+            match mode {
+                None => None,
+                Some(m) => Some(Mode::ALL.into_iter().find(|x| x.name() == m).ok_or_else(
+                    || {
+                        let names: Vec<&str> = Mode::ALL.iter().map(|m| m.name()).collect();
+                        scene_error(format!("mode: expected one of {names:?}, got {m:?}"))
+                    },
+                )?),
+            };
+        if let Some(s) = samples {
+            if !(1..=4096).contains(&s) {
+                return Err(scene_error(format!(
+                    "samples: expected an integer in 1..=4096, got {s}"
+                )));
+            }
+        }
+        let layers = want("normal") || COMPONENTS.iter().any(|c| want(c));
+        let hits =
+            want("distance") || want("position") || want("geometry_id") || want("primitive_id");
+        let (want_color, want_depth) = (want("color"), want("depth"));
+        let want_c: [bool; 4] = COMPONENTS.map(|c| want(c));
+        let (want_n, want_d, want_p, want_g, want_pr) = (
+            want("normal"),
+            want("distance"),
+            want("position"),
+            want("geometry_id"),
+            want("primitive_id"),
+        );
+        detached(py, move || {
+            let mut guard = self.state.lock().unwrap();
+            let state: &mut Built = &mut guard;
+            on_pool(threads, || {
+                let mut frames = Vec::with_capacity(cameras.len());
+                for cam in &cameras {
+                    let built: &mut Built = &mut *state;
+                    let scene = &mut built.scene;
+                    if let Some(c) = cam {
+                        scene.image.width = c.width;
+                        scene.image.height = c.height;
+                        if let Some(desc) = c.desc {
+                            scene.camera = desc;
+                        }
+                    }
+                    if let Some(s) = samples {
+                        scene.image.samples = s;
+                    }
+                    if let Some(m) = mode {
+                        scene.shading.mode = m;
+                    }
+                    let built: &Built = built;
+                    let scene = &built.scene;
+                    let (w, h) = (scene.image.width, scene.image.height);
+                    let lib_camera = match cam {
+                        Some(c) => c.camera,
+                        None => LibCamera::new(&scene.camera, w, h),
+                    };
+                    let renderer = Renderer::with_camera(scene, lib_camera, None, precision)
+                        .with_layers(layers);
+                    let film = renderer.render(&|_| {});
+                    let mut frame = Frame {
+                        width: w as usize,
+                        height: h as usize,
+                        ..Frame::default()
+                    };
+                    let floats = |v: Vec<glam::Vec3>| -> Vec<f32> { bytemuck::cast_vec(v) };
+                    let raylit::Film {
+                        color,
+                        depth,
+                        normal,
+                        components,
+                        ..
+                    } = film;
+                    if want_color {
+                        frame.color = Some(bytemuck::cast_vec(color));
+                    }
+                    if want_n {
+                        frame.normal = Some(floats(normal));
+                    }
+                    for (k, c) in components.into_iter().enumerate() {
+                        if want_c[k] {
+                            frame.components[k] = Some(floats(c));
+                        }
+                    }
+                    if hits {
+                        let n = w as usize * h as usize;
+                        let mut hit: Vec<Option<(DVec3, u32, u32)>> = vec![None; n];
+                        let pattern = SamplePattern::new(scene.image.samples);
+                        let samples = scene.image.samples;
+                        let eye = lib_camera.eye;
+                        let forward = lib_camera.forward;
+                        hit.par_chunks_mut(w as usize)
+                            .enumerate()
+                            .for_each(|(y, row)| {
+                                for (x, px) in row.iter_mut().enumerate() {
+                                    let mut best: Option<(f64, DVec3, u32)> = None;
+                                    for k in 0..samples {
+                                        let offset: Vec2 = pattern.offset(x as u32, y as u32, k);
+                                        if let Some(sp) =
+                                            renderer.surface_at(x as u32, y as u32, offset)
+                                        {
+                                            let p = DVec3::from(sp.p.to_array());
+                                            let z = (p - eye).dot(forward).abs();
+                                            if best.is_none_or(|b| z < b.0) {
+                                                best = Some((z, p, sp.prim_id));
+                                            }
+                                        }
+                                    }
+                                    *px = best.map(|(_, p, prim)| {
+                                        let (g, i) = built.ids(prim);
+                                        (p, g, i)
+                                    });
+                                }
+                            });
+                        if want_d {
+                            frame.distance = Some(
+                                hit.iter()
+                                    .map(|h| {
+                                        h.map_or(f32::INFINITY, |(p, _, _)| {
+                                            (p - eye).length() as f32
+                                        })
+                                    })
+                                    .collect(),
+                            );
+                        }
+                        if want_p {
+                            frame.position = Some(
+                                hit.iter()
+                                    .flat_map(|h| {
+                                        h.map_or([f32::NAN; 3], |(p, _, _)| p.as_vec3().to_array())
+                                    })
+                                    .collect(),
+                            );
+                        }
+                        if want_g {
+                            frame.geometry_id = Some(
+                                hit.iter()
+                                    .map(|h| h.map_or(-1, |(_, g, _)| g as i32))
+                                    .collect(),
+                            );
+                        }
+                        if want_pr {
+                            frame.primitive_id = Some(
+                                hit.iter()
+                                    .map(|h| h.map_or(-1, |(_, _, i)| i as i32))
+                                    .collect(),
+                            );
+                        }
+                    }
+                    if want_depth {
+                        frame.depth = Some(depth);
+                    }
+                    frames.push(frame);
+                }
+                frames
+            })
+        })
+    }
+}
+
+/// A camera and the image size it renders: `look_at`, `orthographic` (the scene file's
+/// `[camera]`) or `from_intrinsics` (a pinhole `K` and a camera-to-world pose).
+#[pyclass(module = "raylit._raylit", frozen)]
+#[derive(Clone)]
+struct Camera {
+    camera: LibCamera,
+    /// The scene-file camera, when it is one.
+    desc: Option<CameraDesc>,
+    /// Image width in pixels.
+    #[pyo3(get)]
+    width: u32,
+    /// Image height in pixels.
+    #[pyo3(get)]
+    height: u32,
+}
+
+impl Camera {
+    fn from_desc(desc: CameraDesc, width: u32, height: u32) -> Camera {
+        Camera {
+            camera: LibCamera::new(&desc, width, height),
+            desc: Some(desc),
+            width,
+            height,
+        }
+    }
+
+    /// Validated as the scene file's `[camera]` and `[image]` are, with their messages.
+    fn validated(camera: serde_json::Value, width: i64, height: i64) -> PyResult<Camera> {
+        let doc = serde_json::json!({
+            "camera": camera,
+            "image": {"width": width, "height": height},
+        });
+        let scene =
+            Scene::from_str(&doc.to_string(), Path::new("camera.json"), &[]).map_err(to_py)?;
+        Ok(Camera::from_desc(
+            scene.camera,
+            scene.image.width,
+            scene.image.height,
+        ))
+    }
+}
+
+fn check_size(width: i64, height: i64) -> PyResult<(u32, u32)> {
+    for (what, v) in [("width", width), ("height", height)] {
+        if !(1..=32768).contains(&v) {
+            return Err(scene_error(format!(
+                "{what}: expected an integer in 1..=32768, got {v}"
+            )));
+        }
+    }
+    Ok((width as u32, height as u32))
+}
+
+#[pymethods]
+impl Camera {
+    /// A perspective camera at `position` looking at `look_at`, `fov` the vertical field
+    /// of view in degrees (0 < fov < 180), `width` x `height` pixels.
+    #[staticmethod]
+    #[pyo3(signature = (position, look_at, up=[0.0, 1.0, 0.0], fov=45.0, width=640, height=480))]
+    fn look_at(
+        position: [f64; 3],
+        look_at: [f64; 3],
+        up: [f64; 3],
+        fov: f64,
+        width: i64,
+        height: i64,
+    ) -> PyResult<Camera> {
+        Camera::validated(
+            serde_json::json!({"position": position, "look_at": look_at, "up": up, "fov": fov}),
+            width,
+            height,
+        )
+    }
+
+    /// An orthographic camera: parallel rays along `look_at - position`, the view
+    /// `view_height` world units tall (the `[camera]` key `height`).
+    #[staticmethod]
+    #[pyo3(signature = (position, look_at, up=[0.0, 1.0, 0.0], view_height=2.0, width=640, height=480))]
+    fn orthographic(
+        position: [f64; 3],
+        look_at: [f64; 3],
+        up: [f64; 3],
+        view_height: f64,
+        width: i64,
+        height: i64,
+    ) -> PyResult<Camera> {
+        Camera::validated(
+            serde_json::json!({"type": "orthographic", "position": position,
+                               "look_at": look_at, "up": up, "height": view_height}),
+            width,
+            height,
+        )
+    }
+
+    /// A pinhole camera from the 3x3 matrix `K` (pixels, no skew) and the 4x4
+    /// camera-to-world `pose` (rigid) in `convention` "opencv" (x right, y down, z
+    /// forward) or "opengl" (x right, y up, looking along -z).
+    #[staticmethod]
+    #[pyo3(signature = (k, width, height, pose, convention="opencv"))]
+    fn from_intrinsics(
+        k: [[f64; 3]; 3],
+        width: i64,
+        height: i64,
+        pose: [[f64; 4]; 4],
+        convention: &str,
+    ) -> PyResult<Camera> {
+        let (width, height) = check_size(width, height)?;
+        if !k.iter().flatten().all(|x| x.is_finite()) {
+            return Err(scene_error(format!(
+                "K: expected finite numbers, got {k:?}"
+            )));
+        }
+        if k[1][0] != 0.0 || k[2] != [0.0, 0.0, 1.0] {
+            return Err(scene_error(format!(
+                "K: expected [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {k:?}"
+            )));
+        }
+        if k[0][1] != 0.0 {
+            return Err(scene_error(format!(
+                "K: a skew K[0][1] = {} is not supported (expected 0)",
+                k[0][1]
+            )));
+        }
+        if !(k[0][0] > 0.0 && k[1][1] > 0.0) {
+            return Err(scene_error(format!(
+                "K: the focal lengths fx = K[0][0] and fy = K[1][1] must be > 0, got {} and {}",
+                k[0][0], k[1][1]
+            )));
+        }
+        if k[0][2] == 0.0 || k[1][2] == 0.0 {
+            return Err(scene_error(
+                "K: a principal point on the image's left or top edge (cx or cy = 0) is not supported",
+            ));
+        }
+        if !pose.iter().flatten().all(|x| x.is_finite()) {
+            return Err(scene_error("pose: expected finite numbers"));
+        }
+        let m = affine("pose", &pose)?;
+        let r = m.matrix3;
+        let err = (r.transpose() * r - DMat3::IDENTITY)
+            .to_cols_array()
+            .iter()
+            .fold(0.0f64, |a, x| a.max(x.abs()));
+        if err > 1e-6 || r.determinant() < 0.0 {
+            return Err(scene_error(format!(
+                "pose: the rotation part must be a rotation (orthonormal, determinant +1): \
+                 |R^T R - I| = {err:.3e}, det R = {:.6}; pose is camera-to-world, without scale",
+                r.determinant()
+            )));
+        }
+        let (right, y, z) = (r.x_axis, r.y_axis, r.z_axis);
+        let [down, forward] = match convention {
+            "opencv" => [y, z],
+            "opengl" => [-y, -z],
+            other => {
+                return Err(scene_error(format!(
+                    "convention: expected \"opencv\" or \"opengl\", got {other:?}"
+                )))
+            }
+        };
+        let camera = LibCamera::from_intrinsics(
+            Intrinsics {
+                focal: [k[0][0], k[1][1]],
+                center: [k[0][2], k[1][2]],
+            },
+            m.translation,
+            [right, down, forward],
+        );
+        Ok(Camera {
+            camera,
+            desc: None,
+            width,
+            height,
+        })
+    }
+
+    /// The eye, world space.
+    #[getter]
+    fn position(&self) -> [f64; 3] {
+        self.camera.eye.to_array()
+    }
+
+    /// Unit view direction, world space.
+    #[getter]
+    fn forward(&self) -> [f64; 3] {
+        self.camera.forward.to_array()
+    }
+
+    /// Whether the projection is orthographic.
+    #[getter]
+    fn is_orthographic(&self) -> bool {
+        self.camera.projection() == Projection::Orthographic
+    }
+
+    /// The (origin, unit direction) of the ray through image position (x, y) in pixels, f64.
+    fn ray(&self, x: f64, y: f64) -> ([f64; 3], [f64; 3]) {
+        let (o, d) = self.camera.ray_f64(x, y);
+        ((o + self.camera.eye).to_array(), d.to_array())
+    }
+
+    fn __repr__(&self) -> String {
+        let [x, y, z] = self.camera.eye.to_array();
+        format!(
+            "Camera({}x{}, eye=({x}, {y}, {z}){})",
+            self.width,
+            self.height,
+            if self.desc.is_some() {
+                ""
+            } else {
+                ", intrinsics"
+            }
+        )
+    }
+}
+
+/// Checks mesh arrays as `add_mesh` will use them, raising a `SceneError` naming the
+/// first bad row.
+#[pyfunction]
+#[pyo3(signature = (vertices, faces, normals=None, uvs=None, colors=None, transform=None))]
+fn check_mesh(
+    vertices: PyReadonlyArray2<'_, f32>,
+    faces: PyReadonlyArray2<'_, i64>,
+    normals: Option<PyReadonlyArray2<'_, f32>>,
+    uvs: Option<PyReadonlyArray2<'_, f32>>,
+    colors: Option<PyReadonlyArray2<'_, f32>>,
+    transform: Option<[[f64; 4]; 4]>,
+) -> PyResult<()> {
+    let positions = rows::<3, f32>("vertices", &vertices)?;
+    let faces = rows::<3, i64>("faces", &faces)?;
+    let normals = normals.map(|a| rows::<3, f32>("normals", &a)).transpose()?;
+    let uvs = uvs.map(|a| rows::<2, f32>("uvs", &a)).transpose()?;
+    let colors = colors.map(|a| rows::<3, f32>("colors", &a)).transpose()?;
+    let transform = match transform {
+        Some(t) => affine("transform", &t)?,
+        None => DAffine3::IDENTITY,
+    };
+    let mut scene = Scene::from_str(EMPTY, Path::new("add_mesh.toml"), &[]).map_err(to_py)?;
+    let material = default_material(&mut scene);
+    let mesh = MeshArrays {
+        positions: &positions,
+        faces: &faces,
+        normals: normals.as_deref(),
+        uvs: uvs.as_deref(),
+        colors: colors.as_deref(),
+        transform,
+        material,
+    };
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        scene
+            .append_arrays(Path::new("add_mesh"), &mesh)
+            .map(|_| ())
+    }));
+    match result {
+        Ok(r) => r.map_err(|e| scene_error(e.to_string().replacen("positions[", "vertices[", 1))),
+        Err(_) => Err(PyRuntimeError::new_err(
+            "raylit panicked checking a mesh (a defect)",
+        )),
+    }
+}
+
+/// `color` (..., 4) float32 linear RGBA as the PNG's 8-bit sRGB RGBA.
+#[pyfunction]
+#[pyo3(signature = (color, tonemap="clamp", exposure=0.0))]
+fn to_srgb8<'py>(
+    py: Python<'py>,
+    color: PyReadonlyArrayDyn<'py, f32>,
+    tonemap: &str,
+    exposure: f64,
+) -> PyResult<Bound<'py, PyArrayDyn<u8>>> {
+    let map = parse_tonemap(tonemap)?;
+    let shape = color.as_array().shape().to_vec();
+    if shape.last() != Some(&4) {
+        return Err(scene_error(format!(
+            "color: expected shape (..., 4), got {shape:?}"
+        )));
+    }
+    let v: Vec<f32> = color.as_array().iter().copied().collect();
+    let gain = 2f64.powf(exposure) as f32;
+    let out = detached(py, || {
+        Ok(v.par_chunks(4)
+            .flat_map_iter(|c| {
+                let rgb = [0, 1, 2].map(|k| {
+                    raylit::output::encode_srgb(raylit::output::tonemap(c[k] * gain, map))
+                });
+                [
+                    rgb[0],
+                    rgb[1],
+                    rgb[2],
+                    (c[3].clamp(0.0, 1.0) * 255.0).round() as u8,
+                ]
+            })
+            .collect::<Vec<u8>>())
+    })?;
+    Ok(ArrayD::from_shape_vec(IxDyn(&shape), out)
+        .expect("sized")
+        .into_pyarray(py))
+}
+
+fn parse_tonemap(t: &str) -> PyResult<Tonemap> {
+    match t {
+        "clamp" => Ok(Tonemap::Clamp),
+        "reinhard" => Ok(Tonemap::Reinhard),
+        "aces" => Ok(Tonemap::Aces),
+        other => Err(scene_error(format!(
+            "tonemap: expected \"clamp\", \"reinhard\" or \"aces\", got {other:?}"
+        ))),
+    }
+}
+
+/// Writes one render (H, W) as `.exr` (every layer given) or `.png` (colour), atomically.
+#[pyfunction]
+#[pyo3(signature = (path, color, depth=None, normal=None, components=None, tonemap="clamp", exposure=0.0))]
+#[allow(clippy::too_many_arguments)]
+fn write(
+    py: Python<'_>,
+    path: PathBuf,
+    color: PyReadonlyArrayDyn<'_, f32>,
+    depth: Option<PyReadonlyArrayDyn<'_, f32>>,
+    normal: Option<PyReadonlyArrayDyn<'_, f32>>,
+    components: Option<[PyReadonlyArrayDyn<'_, f32>; 4]>,
+    tonemap: &str,
+    exposure: f64,
+) -> PyResult<()> {
+    let map = parse_tonemap(tonemap)?;
+    let shape = color.as_array().shape().to_vec();
+    if shape.len() != 3 || shape[2] != 4 {
+        return Err(scene_error(format!(
+            "color: expected shape (H, W, 4), got {shape:?}"
+        )));
+    }
+    let (h, w) = (shape[0], shape[1]);
+    let layers = normal.is_some() || components.is_some();
+    let mut film = raylit::Film::new(w as u32, h as u32, layers);
+    let flat = |a: &PyReadonlyArrayDyn<'_, f32>, what: &str, c: usize| -> PyResult<Vec<f32>> {
+        let want: Vec<usize> = if c == 1 { vec![h, w] } else { vec![h, w, c] };
+        if a.as_array().shape() != want.as_slice() {
+            return Err(scene_error(format!(
+                "{what}: expected shape {want:?}, got {:?}",
+                a.as_array().shape()
+            )));
+        }
+        Ok(a.as_array().iter().copied().collect())
+    };
+    let c = flat(&color, "color", 4)?;
+    for (px, v) in film.color.iter_mut().zip(c.chunks_exact(4)) {
+        *px = [v[0], v[1], v[2], v[3]];
+    }
+    match &depth {
+        Some(d) => film.depth = flat(d, "depth", 1)?,
+        None => film.depth.fill(f32::INFINITY),
+    }
+    let vec3s = |v: Vec<f32>| -> Vec<glam::Vec3> {
+        v.chunks_exact(3).map(glam::Vec3::from_slice).collect()
+    };
+    if let Some(n) = &normal {
+        film.normal = vec3s(flat(n, "normal", 3)?);
+    }
+    if let Some(cs) = &components {
+        for (k, c) in cs.iter().enumerate() {
+            film.components[k] = vec3s(flat(c, COMPONENTS[k], 3)?);
+        }
+    }
+    detached(py, move || {
+        raylit::output::write_all(&film, &[path], map, exposure).map_err(to_py)
+    })
+}
+
+/// Reads a scene file as the CLI does: its document as JSON text, and its text.
+#[pyfunction]
+fn read_document(py: Python<'_>, path: PathBuf) -> PyResult<(String, String)> {
+    detached(py, || {
+        let failed = || match Scene::load(&path) {
+            Err(e) => to_py(e),
+            Ok(_) => scene_error(format!("{}: cannot be read as a document", path.display())),
+        };
+        let bytes = std::fs::read(&path).map_err(|_| failed())?;
+        let text = std::str::from_utf8(&bytes).map_err(|_| failed())?;
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text).to_string();
+        let is_json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let json = if is_json {
+            serde_json::from_str::<serde_json::Value>(&text).map_err(|_| failed())?
+        } else {
+            let value: toml::Value = toml::from_str(&text).map_err(|_| failed())?;
+            serde_json::to_value(value).map_err(|_| failed())?
+        };
+        Ok((json.to_string(), text))
+    })
+}
+
+/// The native module; `raylit` re-exports what users call.
+#[pymodule]
+fn _raylit(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SceneError", m.py().get_type::<SceneError>())?;
+    m.add("INVALID_ID", INVALID_ID)?;
+    m.add_class::<NativeScene>()?;
+    m.add_class::<Camera>()?;
+    m.add_function(wrap_pyfunction!(check_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(to_srgb8, m)?)?;
+    m.add_function(wrap_pyfunction!(write, m)?)?;
+    m.add_function(wrap_pyfunction!(read_document, m)?)?;
+    Ok(())
+}
