@@ -204,10 +204,19 @@ class Scene:
         uv = None if uvs is None else _rows("uvs", uvs, 2, np.float32)
         c = _colors(colors, len(v))
         t = _matrix("transform", transform)
+        self._check_material("add_mesh", material)
         _raylit.check_mesh(v, f, n, uv, c, t)
         self._parts.append(("arrays", v, f, n, uv, c, t or _IDENTITY, material))
         self._changed()
         return len(self._parts) - 1
+
+    def _check_material(self, what: str, name: Optional[str]) -> None:
+        materials = self._doc.get("material", [])
+        known = [m.get("name") for m in materials if isinstance(m, dict)]
+        if name is not None and name not in known:
+            raise SceneError(
+                f'{what}: material: no [[material]] is named "{name}" (defined: {known})'
+            )
 
     def add_file(
         self, path: PathLike, *, material: Optional[str] = None, transform: Any = None
