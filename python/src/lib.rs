@@ -959,9 +959,55 @@ impl NativeScene {
                         let samples = scene.image.samples;
                         let eye = lib_camera.eye;
                         let forward = lib_camera.forward;
+                        let packets =
+                            precision == Precision::F32 && scene.shading.mode != Mode::Components;
                         hit.par_chunks_mut(w as usize)
                             .enumerate()
                             .for_each(|(y, row)| {
+                                if packets {
+                                    // The renderer's f32 rays and packet traversal, for the
+                                    // samples of one row at once.
+                                    let spp = samples as usize;
+                                    let at: Vec<Vec2> = (0..row.len() * spp)
+                                        .map(|i| {
+                                            let (x, k) = ((i / spp) as u32, (i % spp) as u32);
+                                            Vec2::new(x as f32, y as f32)
+                                                + pattern.offset(x, y as u32, k)
+                                        })
+                                        .collect();
+                                    let mut rays = Vec::with_capacity(at.len());
+                                    lib_camera.rays(&at, |o, d| rays.push((o, d)));
+                                    let accel = renderer.accel();
+                                    let mut hits: Vec<Option<Hit<f32>>> = vec![None; rays.len()];
+                                    accel.closest_hits(&rays, &mut hits);
+                                    for (x, px) in row.iter_mut().enumerate() {
+                                        let mut best: Option<(f64, DVec3, usize)> = None;
+                                        for i in x * spp..(x + 1) * spp {
+                                            if let Some(h) = &hits[i] {
+                                                let (o, d) = rays[i];
+                                                let p = accel.point(h, o, d);
+                                                let z = p.dot(forward).abs();
+                                                if best.is_none_or(|b| z < b.0) {
+                                                    best = Some((z, p, i));
+                                                }
+                                            }
+                                        }
+                                        *px = best.map(|(_, p, i)| {
+                                            let (o, d) = rays[i];
+                                            let h = hits[i].as_ref().expect("a hit");
+                                            let sp = accel.surface_unshaded::<f32>(
+                                                h,
+                                                o.into(),
+                                                d.into(),
+                                                &scene.triangles,
+                                                &scene.spheres,
+                                            );
+                                            let (g, k) = built.ids(sp.prim_id);
+                                            (p + accel.origin(), g, k)
+                                        });
+                                    }
+                                    return;
+                                }
                                 for (x, px) in row.iter_mut().enumerate() {
                                     let mut best: Option<(f64, DVec3, u32)> = None;
                                     for k in 0..samples {
