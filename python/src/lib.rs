@@ -478,6 +478,7 @@ impl NativeScene {
 
     /// Renders through `camera` (the scene's when None); returns a dict of arrays.
     #[pyo3(signature = (camera, outputs, samples=None, mode=None, threads=None, precision="f32"))]
+    #[allow(clippy::too_many_arguments)] // the Python signature
     fn render<'py>(
         &self,
         py: Python<'py>,
@@ -495,6 +496,7 @@ impl NativeScene {
 
     /// Renders through each camera; returns a dict of arrays with a leading batch axis.
     #[pyo3(signature = (cameras, outputs, samples=None, mode=None, threads=None, precision="f32"))]
+    #[allow(clippy::too_many_arguments)] // the Python signature
     fn render_batch<'py>(
         &self,
         py: Python<'py>,
@@ -654,8 +656,11 @@ fn shade_points(
             let mut v = [[f32::NAN; 4]; 5];
             for (k, (name, width)) in SHADE_KEYS.iter().enumerate() {
                 let a = out.get(name)?.as_array()?;
-                for c in 0..*width {
-                    v[k][c] = a.get(c)?.as_f64()? as f32;
+                if a.len() != *width {
+                    return None;
+                }
+                for (slot, x) in v[k].iter_mut().zip(a) {
+                    *slot = x.as_f64()? as f32;
                 }
             }
             Some(v)
@@ -889,7 +894,7 @@ impl NativeScene {
         let hits =
             want("distance") || want("position") || want("geometry_id") || want("primitive_id");
         let (want_color, want_depth) = (want("color"), want("depth"));
-        let want_c: [bool; 4] = COMPONENTS.map(|c| want(c));
+        let want_c: [bool; 4] = COMPONENTS.map(&want);
         let (want_n, want_d, want_p, want_g, want_pr) = (
             want("normal"),
             want("distance"),
