@@ -75,7 +75,8 @@ impl BvhPreset {
     /// (bunny 1080p: 32.6 against 33.3 ms; sphere80k none) for about 1.4 µs more build per
     /// primitive (bunny: 126 against 33 ms), so it pays from about 4096 rays per primitive
     /// (the bunny at 1080p and 140 samples per pixel); a one-off render of a bundled scene
-    /// builds `medium` (bunny 640x640, 4 samples: 0.20 -> 0.12 s in all).
+    /// builds `medium` (for the bunny at 640x640 and 4 samples, `very_slow`'s longer build
+    /// would cost more than its tree saves).
     #[must_use]
     pub fn auto(primitives: usize, rays: u64) -> BvhPreset {
         let few = (1..=300_000).contains(&primitives);
@@ -88,8 +89,8 @@ impl BvhPreset {
 
     /// obvhs's parameters of the preset, with leaves of at most four primitives: one
     /// four-lane block of the leaf test, which costs the same for one triangle as for four
-    /// (obvhs's presets allow eight: bare traversal 5 to 8 % faster with four, bunny,
-    /// sphere80k and terrain, fourth session).
+    /// (obvhs's presets allow eight; with four, bare traversal of the bunny, sphere80k and
+    /// terrain is 5 to 8 % faster, `cargo bench --bench traversal`).
     fn params(self) -> BvhBuildParams {
         let params = match self {
             BvhPreset::Fastest => BvhBuildParams::fastest_build(),

@@ -7,7 +7,8 @@ use std::path::Path;
 
 use glam::{DAffine3, DMat3, DVec3, Vec2, Vec3};
 
-use super::{coincident, Scene, MAX_COORD};
+use super::validate::MAX_COORD;
+use super::{coincident, Scene};
 use crate::error::{Error, Result};
 use crate::geometry::{Face, NONE};
 
