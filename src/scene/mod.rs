@@ -4,6 +4,7 @@
 //! meshes are read into world-space triangles (`meshfile` picks the reader: `obj`, `gltf`,
 //! `ply`, `stl`; each fills the arrays through `mesh`).
 
+pub mod arrays;
 mod coincident;
 mod desc;
 mod diagnose;
