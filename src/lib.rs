@@ -70,6 +70,7 @@ pub mod render;
 pub mod scene;
 pub mod shade;
 pub mod texture;
+pub mod views;
 
 pub use error::{Error, Result};
 pub use film::Film;

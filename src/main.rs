@@ -54,6 +54,9 @@ enum Command {
         #[arg(long, value_parser = named(&BvhPreset::ALL, BvhPreset::name))]
         bvh: Option<BvhPreset>,
     },
+    /// Generate views files (JSON lines of cameras) for `render --views`.
+    #[command(subcommand)]
+    Views(ViewsCommand),
     /// Speed against error: time, Mrays/s and error against the f64 reference per variant.
     Bench {
         /// Scene files (default: the built-in suite, which needs no file).
@@ -70,13 +73,41 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum ViewsCommand {
+    /// A turntable: views evenly spaced around a centre, on stdout.
+    Orbit {
+        /// The scene file (.toml or .json): its bounds give the default centre and radius.
+        scene: PathBuf,
+        /// Number of views.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        count: u32,
+        /// Degrees above the horizontal (y-up) plane, -90 < DEG < 90.
+        #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
+        elevation: f64,
+        /// Distance from the centre (default: the bounding sphere just fills the fov).
+        #[arg(long)]
+        radius: Option<f64>,
+        /// The point looked at (default: the centre of the scene's bounding box).
+        #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_negative_numbers = true)]
+        center: Option<[f64; 3]>,
+        /// Vertical field of view in degrees (default: the scene camera's, else 45).
+        #[arg(long)]
+        fov: Option<f64>,
+    },
+}
+
 #[derive(clap::Args)]
 struct RenderArgs {
     /// The scene file (.toml or .json).
     scene: PathBuf,
-    /// Output file, .png or .exr; may be given several times.
+    /// Output file, .png or .exr; may be given several times. With --views a template:
+    /// `{index}`, `{index:04}` (zero-padded) and `{name}` are the view's.
     #[arg(short, long = "output")]
     output: Vec<PathBuf>,
+    /// Render every camera of this JSON-lines file (one BVH build); -o gives templates.
+    #[arg(long, value_name = "VIEWS.jsonl", conflicts_with_all = ["crop", "pixel"])]
+    views: Option<PathBuf>,
     /// Image width in pixels (overrides [image] width).
     #[arg(long)]
     width: Option<u32>,
@@ -145,6 +176,18 @@ fn parse_pixel(s: &str) -> Result<[u32; 2], String> {
     numbers::<2>(s)
 }
 
+fn parse_point(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{s:?}: {e}"))?;
+    match <[f64; 3]>::try_from(v) {
+        Ok(p) if p.iter().all(|x| x.is_finite()) => Ok(p),
+        _ => Err(format!("{s:?}: expected 3 comma-separated finite numbers")),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -156,6 +199,14 @@ fn main() -> ExitCode {
         } => shade(&scene, input.as_deref(), precision),
         Command::Compare { test, reference } => compare(&test, &reference),
         Command::Info { scene, bvh } => info(&scene, bvh),
+        Command::Views(ViewsCommand::Orbit {
+            scene,
+            count,
+            elevation,
+            radius,
+            center,
+            fov,
+        }) => orbit(&scene, count, elevation, radius, center, fov),
         Command::Bench {
             scenes,
             out,
@@ -201,6 +252,9 @@ fn render(args: &RenderArgs) -> Result<()> {
         overrides.push((k.trim().into(), v.trim().into()));
     }
     let scene = load(&args.scene, &overrides)?;
+    if let Some(views) = &args.views {
+        return render_views(args, &scene, views);
+    }
     let (w, h) = (scene.image.width, scene.image.height);
     let region = match (args.crop, args.pixel) {
         (Some(c), _) => c,
@@ -285,6 +339,144 @@ fn render(args: &RenderArgs) -> Result<()> {
             (pixels * spp as u64) as f64 / seconds / 1e6,
         );
     }
+    Ok(())
+}
+
+/// `render --views`: every view checked and every output path known before the first
+/// renders; one renderer (one BVH build) for all.
+fn render_views(args: &RenderArgs, scene: &Scene, views_path: &Path) -> Result<()> {
+    use raylit::views;
+    anyhow::ensure!(
+        scene.shading.mode != Mode::Components,
+        "{}: --views does not render components mode (its quadrants use the scene's camera)",
+        args.scene.display()
+    );
+    let views = views::read_views(views_path, scene)?;
+    anyhow::ensure!(!views.is_empty(), "{}: no views", views_path.display());
+    anyhow::ensure!(
+        !args.output.is_empty(),
+        "--views needs at least one -o template, e.g. -o 'out/{{index:04}}.png'"
+    );
+    let templates = (args.output.iter())
+        .map(|t| views::Template::parse(&t.to_string_lossy()))
+        .collect::<raylit::Result<Vec<_>>>()?;
+    let paths = views::output_paths(&templates, &views)?;
+    let inputs: Vec<&Path> = [args.scene.as_path(), views_path]
+        .into_iter()
+        .chain(scene.textures.iter().map(|t| t.path.as_path()))
+        .collect();
+    for path in paths.iter().flatten() {
+        output::check_writable(path)?;
+        if let Some(input) = inputs.iter().find(|i| output::same_file(path, i)) {
+            anyhow::bail!(
+                "{}: the output would replace {}, which the render reads",
+                path.display(),
+                input.display()
+            );
+        }
+    }
+    static STOP: AtomicBool = AtomicBool::new(false);
+    // Failing to install it (another handler exists) only costs the clean stop.
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    let pool = raylit::render::thread_pool(args.threads)?;
+    let exr = (paths.iter().flatten())
+        .any(|p| output::Format::of(p).is_ok_and(|f| f == output::Format::Exr));
+    let started = Instant::now();
+    let (bvh, rendering, triangles) = pool.install(|| -> Result<_> {
+        let mut renderer = Renderer::with_camera(scene, views[0].camera, args.bvh, args.precision)
+            .with_layers(exr)
+            .with_stop(&STOP);
+        let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+            indicatif::ProgressBar::new(views.len() as u64).with_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} views {elapsed} / {eta}",
+                )
+                .expect("valid template"),
+            )
+        });
+        let rendering = views::render_views(
+            &mut renderer,
+            &views,
+            &paths,
+            (scene.output.tonemap, scene.output.exposure),
+            Some(&STOP),
+            &|n| {
+                if let Some(b) = &bar {
+                    b.set_position(n as u64);
+                }
+            },
+        )?;
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        Ok((renderer.bvh_time, rendering, renderer.triangle_count()))
+    })?;
+    anyhow::ensure!(
+        !STOP.load(Ordering::Relaxed),
+        "interrupted: the views rendered before the interruption are written, no others"
+    );
+    if !args.quiet {
+        let seconds = started.elapsed().as_secs_f64();
+        eprintln!(
+            "rendered {} views of {}x{}, {} spp, {triangles} triangles, bvh {:.3} s (built once), render {rendering:.3} s, total {seconds:.3} s, {:.1} views/s",
+            views.len(),
+            scene.image.width,
+            scene.image.height,
+            scene.image.samples,
+            bvh.as_secs_f64(),
+            views.len() as f64 / seconds,
+        );
+    }
+    Ok(())
+}
+
+/// `views orbit`: a turntable's views file on stdout.
+fn orbit(
+    path: &Path,
+    count: u32,
+    elevation: f64,
+    radius: Option<f64>,
+    center: Option<[f64; 3]>,
+    fov: Option<f64>,
+) -> Result<()> {
+    anyhow::ensure!(
+        elevation.abs() < 90.0,
+        "--elevation {elevation}: expected -90 < DEG < 90 (up is +y)"
+    );
+    let scene = load(path, &[])?;
+    let fov = fov.unwrap_or(match scene.camera.projection {
+        raylit::camera::Projection::Perspective => scene.camera.fov,
+        raylit::camera::Projection::Orthographic => 45.0,
+    });
+    anyhow::ensure!(
+        fov > 0.0 && fov < 180.0,
+        "--fov {fov}: expected 0 < fov < 180"
+    );
+    let bounds = raylit::views::bounding_sphere(&scene);
+    let centre = match (center, bounds) {
+        (Some(c), _) => glam::DVec3::from(c),
+        (None, Some((c, _))) => c,
+        (None, None) => anyhow::bail!(
+            "{}: no geometry to orbit: give --center and --radius",
+            path.display()
+        ),
+    };
+    let radius = match (radius, bounds) {
+        (Some(r), _) => r,
+        // The bounding sphere around the centre just inside the vertical field of view.
+        (None, Some((c, r))) => (r + c.distance(centre)) / (fov.to_radians() / 2.0).sin(),
+        (None, None) => anyhow::bail!("{}: no geometry: give --radius", path.display()),
+    };
+    anyhow::ensure!(
+        radius > 0.0 && radius.is_finite(),
+        "--radius {radius}: expected a finite distance > 0"
+    );
+    let out = std::io::stdout();
+    let mut out = std::io::BufWriter::new(out.lock());
+    for view in raylit::views::orbit(centre, radius, elevation, count as usize, fov) {
+        writeln!(out, "{view}")?;
+    }
+    out.flush()?;
     Ok(())
 }
 

@@ -319,6 +319,18 @@ impl<'a> Renderer<'a> {
         }
     }
 
+    /// Sees the scene through `camera` (for the scene's image size) from now on, as
+    /// [`Renderer::with_camera`] would, without building the BVH again: it is rebased to
+    /// the new eye ([`Accel::rebase`]). Components mode's quadrants keep the scene's
+    /// `[camera]`.
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.accel
+            .rebase(&self.scene.triangles, &self.scene.spheres, camera.eye);
+        self.shading32 = Shading::new(self.scene, &camera);
+        self.shading64 = Shading::new(self.scene, &camera);
+        self.camera = camera;
+    }
+
     /// A flag that, once set (e.g. by a Ctrl-C handler), makes the render skip every tile
     /// not yet started: the film is then incomplete and should be thrown away.
     #[must_use]

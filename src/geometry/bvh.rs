@@ -225,6 +225,70 @@ impl Accel {
         }
     }
 
+    /// The same tree with its leaf data relative to `origin` instead: every primitive
+    /// rounded to f32 from `origin` exactly as [`Accel::build`] rounds it, and the node
+    /// bounds refitted to those corners (a new eye without a new build). Hits are those of
+    /// a tree built at `origin` but for which of two primitives at exactly the same
+    /// distance is reported. Runs on the current rayon pool.
+    pub fn rebase(&mut self, tris: &Triangles, spheres: &[Sphere], origin: DVec3) {
+        let local = |p: DVec3| Vec3A::from((p - origin).as_vec3());
+        // A primitive from its reference: its shape and its index among faces or spheres.
+        let shape = |r: u32| match Leaves::unpack(r) {
+            Ok(face) => (
+                Shape::Triangle(tris.corners(&tris.faces[face as usize]).map(local)),
+                face,
+            ),
+            Err(s) => (
+                Shape::Sphere {
+                    center: local(spheres[s as usize].center),
+                    radius: spheres[s as usize].radius as f32,
+                },
+                s,
+            ),
+        };
+        let mut leaf_nodes: Vec<usize> = (0..self.bvh.nodes.len())
+            .filter(|&n| self.bvh.nodes[n].is_leaf())
+            .collect();
+        leaf_nodes.sort_unstable_by_key(|&n| self.bvh.nodes[n].first_index);
+        let refs: Vec<&[u32]> = (leaf_nodes.iter())
+            .map(|&n| {
+                let node = &self.bvh.nodes[n];
+                let first = node.first_index as usize;
+                self.leaves.refs(first..first + node.prim_count as usize)
+            })
+            .collect();
+        let (leaves, _, firsts) = Leaves::build(&refs, |r| {
+            let (s, index) = shape(r);
+            (s, index, ())
+        });
+        let bounds: Vec<Aabb> = (leaf_nodes.par_iter().zip(&firsts))
+            .map(|(&n, &first)| {
+                let count = self.bvh.nodes[n].prim_count as usize;
+                (first as usize..first as usize + count).fold(Aabb::empty(), |b, slot| {
+                    b.union(&match leaves.get(slot).0 {
+                        Shape::Triangle([a, b, c]) => Triangle {
+                            v0: a,
+                            v1: b,
+                            v2: c,
+                        }
+                        .aabb(),
+                        Shape::Sphere { center, radius } => {
+                            Aabb::new(center - radius, center + radius)
+                        }
+                    })
+                })
+            })
+            .collect();
+        for ((&n, first), b) in leaf_nodes.iter().zip(firsts).zip(bounds) {
+            debug_assert_eq!(self.bvh.nodes[n].first_index, first);
+            self.bvh.nodes[n].set_aabb(b);
+        }
+        self.bvh.refit_all();
+        self.bvh4 = Bvh4::from_bvh2(&self.bvh);
+        self.leaves = leaves;
+        self.origin = origin;
+    }
+
     /// The world-space point that traced coordinates are relative to.
     #[must_use]
     pub fn origin(&self) -> DVec3 {

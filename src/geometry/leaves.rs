@@ -115,6 +115,23 @@ impl Leaves {
         }
     }
 
+    /// The references of `slots`: each an index among the faces, or `SPHERE |` an index
+    /// among the spheres (read with [`Leaves::unpack`]).
+    #[must_use]
+    pub fn refs(&self, slots: std::ops::Range<usize>) -> &[u32] {
+        &self.refs[slots]
+    }
+
+    /// A reference of [`Leaves::refs`]: `Ok(face)` or `Err(sphere)`.
+    #[must_use]
+    pub fn unpack(r: u32) -> Result<u32, u32> {
+        if r & SPHERE == 0 {
+            Ok(r)
+        } else {
+            Err(r & !SPHERE)
+        }
+    }
+
     /// The corners of the triangle in `slot`, widened to f64; `None` for a sphere.
     #[inline(always)]
     #[must_use]
