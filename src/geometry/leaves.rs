@@ -123,7 +123,6 @@ impl Leaves {
     }
 
     /// A reference of [`Leaves::refs`]: `Ok(face)` or `Err(sphere)`.
-    #[must_use]
     pub fn unpack(r: u32) -> Result<u32, u32> {
         if r & SPHERE == 0 {
             Ok(r)
