@@ -671,7 +671,7 @@ impl Validator<'_> {
     }
 }
 
-/// `"models/x.obj" (resolved: /home/me/scenes/models/x.obj)`: a path as the scene file
+/// `"models/x.obj" (resolved: scenes/models/x.obj)`: a path as the scene file
 /// gives it and as it was looked for.
 fn written_and_resolved(written: &str, resolved: &Path) -> String {
     let absolute = std::path::absolute(resolved).unwrap_or_else(|_| resolved.to_path_buf());
