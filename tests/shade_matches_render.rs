@@ -30,11 +30,13 @@ fn lit_scenes() -> Vec<(PathBuf, toml::Table)> {
                 .get("shading")
                 .and_then(|s| s.get("mode"))
                 .and_then(|m| m.as_str());
-            let textured = t
-                .get("material")
-                .and_then(|m| m.as_array())
-                .is_some_and(|ms| ms.iter().any(|m| m.get("texture").is_some()));
-            mode.unwrap_or("lit") == "lit" && !textured
+            mode.unwrap_or("lit") == "lit"
+        })
+        // The query takes no texture coordinates and no vertex colours: scenes whose
+        // meshes bring either (a texture, `COLOR_0`, PLY colours) are left out.
+        .filter(|(p, _)| {
+            let scene = raylit::Scene::load(p).unwrap();
+            scene.textures.is_empty() && scene.triangles.colors.is_empty()
         })
         .collect();
     scenes.sort_by(|a, b| a.0.cmp(&b.0));
