@@ -232,6 +232,8 @@ fn build(
     let mut scene = Scene::from_str(&text, path, &base_overrides)?;
     let shared_materials = scene.materials.len();
     let shared_textures = scene.textures.len();
+    // A part's document has no `[[light]]` (`mesh_document`): all its lights are its mesh's.
+    let shared_lights = 0;
     // Materials added by the meshes come after the shared ones, spheres' default material
     // included: `append_scene` maps indices below `shared_materials` to themselves.
     let mut ranges: Vec<(u32, std::ops::Range<usize>)> = Vec::new();
@@ -262,7 +264,13 @@ fn build(
                     .map_err(|e| rename_key(e, "mesh[0]", &format!("mesh[{i}]")))?;
                 ranges.push((
                     id,
-                    scene.append_scene(part, shared_materials, shared_textures, DAffine3::IDENTITY),
+                    scene.append_scene(
+                        part,
+                        shared_materials,
+                        shared_textures,
+                        shared_lights,
+                        DAffine3::IDENTITY,
+                    ),
                 ));
             }
             Part::File {
@@ -288,7 +296,13 @@ fn build(
                 })?;
                 ranges.push((
                     id,
-                    scene.append_scene(part, shared_materials, shared_textures, *transform),
+                    scene.append_scene(
+                        part,
+                        shared_materials,
+                        shared_textures,
+                        shared_lights,
+                        *transform,
+                    ),
                 ));
             }
             Part::Arrays(mesh) => {

@@ -176,18 +176,44 @@ impl Scene {
         Ok(first..tris.faces.len())
     }
 
-    /// Appends `other`'s triangles (transformed by `transform`), materials, textures and
-    /// warnings, where `other` was loaded with the same first `shared_materials` materials
-    /// and `shared_textures` textures as this scene (its `[[material]]`s): those are this
-    /// scene's, the rest are appended. `other`'s spheres and settings are not used. Returns
-    /// the new faces' indices.
+    /// Appends `other`'s triangles (transformed by `transform`), materials, textures,
+    /// lights its mesh files bring (transformed too), mesh records and warnings, where
+    /// `other` was loaded with the same first `shared_materials` materials,
+    /// `shared_textures` textures and `shared_lights` lights as this scene (its
+    /// `[[material]]`s and `[[light]]`s): those are this scene's, the rest are appended.
+    /// `other`'s spheres and settings are not used. Returns the new faces' indices.
     pub fn append_scene(
         &mut self,
         other: Scene,
         shared_materials: usize,
         shared_textures: usize,
+        shared_lights: usize,
         transform: DAffine3,
     ) -> Range<usize> {
+        for mut l in other.lights.into_iter().skip(shared_lights) {
+            let point =
+                |p: &mut [f64; 3]| *p = transform.transform_point3(DVec3::from(*p)).to_array();
+            let axis = |d: &mut [f64; 3]| {
+                *d = transform
+                    .transform_vector3(DVec3::from(*d))
+                    .normalize_or(DVec3::from(*d))
+                    .to_array();
+            };
+            match &mut l.kind {
+                super::LightType::Directional { direction } => axis(direction),
+                super::LightType::Point { position, .. } => point(position),
+                super::LightType::Spot {
+                    position,
+                    direction,
+                    ..
+                } => {
+                    point(position);
+                    axis(direction);
+                }
+            }
+            self.lights.push(l);
+        }
+        self.meshes.extend(other.meshes);
         let material_base = self.materials.len() as u32;
         let texture_base = self.textures.len();
         let material = |m: u32| {
