@@ -15,7 +15,7 @@ mod scenes;
 // Shared with the criterion benches, whose settings (`config`) this one does not use.
 #[allow(dead_code)]
 mod support;
-use scenes::{bunny, name, size, sphere, terrain, traversal};
+use scenes::{bunny, bunny_embree, name, size, sphere, sphere_llvmpipe, terrain, traversal};
 use support::quick;
 
 /// A frame of `renderer` into a reused film.
@@ -84,7 +84,7 @@ fn row(what: &str, over: &str, target: Option<f64>, [a, b]: &[Vec<f64>; 2]) {
 /// The cases, each run in a process of its own (`--case N`): measured one after another in
 /// one process, a later case ran up to 15 % slower, its bare traversal too (the heap the
 /// earlier ones left behind), so each starts from a fresh one.
-const CASES: usize = 6;
+const CASES: usize = 9;
 
 fn main() {
     let case = std::env::args()
@@ -169,8 +169,68 @@ fn run(case: usize) {
             let t = side_by_side(rounds, frame(&r), bare(&r, &unlit));
             row("bunny unlit", "traversal", None, &t);
         }
-        _ => sphere_case(size, rounds),
+        5 => sphere_case(size, rounds),
+        6 | 7 => {
+            // The frames against Embree's, on one thread: the lit frame over the
+            // depth frame, and the depth frame over bare traversal.
+            let depth = bunny_embree("depth", size);
+            let depth_r = lean(&depth);
+            let pool = pool(1);
+            if case == 6 {
+                let lit = bunny_embree("lit", size);
+                let r = lean(&lit);
+                let t = pool.install(|| side_by_side(rounds, frame(&r), frame(&depth_r)));
+                row(
+                    "bunny lit (Embree's 4), 1 thr.",
+                    "bunny depth, 1 thr.",
+                    None,
+                    &t,
+                );
+                mrays("bunny lit (Embree's 4), 1 thread", size, &t[0]);
+            } else {
+                let t =
+                    pool.install(|| side_by_side(rounds, frame(&depth_r), bare(&depth_r, &depth)));
+                row("bunny depth (range), 1 thr.", "traversal, 1 thr.", None, &t);
+                mrays("bunny depth (range), 1 thread", size, &t[0]);
+            }
+        }
+        _ => {
+            // llvmpipe-bench's sphere80k on 2 threads, against its frames per second.
+            let scene = sphere_llvmpipe(size);
+            let r = lean(&scene);
+            let t = pool(2).install(|| side_by_side(rounds, frame(&r), bare(&r, &scene)));
+            row(
+                "sphere80k llvmpipe's lit, 2 thr.",
+                "traversal, 2 threads",
+                None,
+                &t,
+            );
+            println!(
+                "sphere80k llvmpipe's lit, 2 threads: {:.1} frames/s (median {:.1})",
+                1.0 / min(&t[0]),
+                1.0 / median(&t[0])
+            );
+        }
     }
+}
+
+/// A pool of `threads` worker threads.
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+}
+
+/// Prints the camera rays per second of the fastest and the median of `times` (seconds per
+/// frame of `size`), to set beside embree-bench's Mrays/s.
+fn mrays(what: &str, (w, h): (u32, u32), times: &[f64]) {
+    let rays = f64::from(w) * f64::from(h) / 1e6;
+    println!(
+        "{what}: {:.1} Mrays/s (median {:.1})",
+        rays / min(times),
+        rays / median(times)
+    );
 }
 
 /// The sphere on 2 threads: frames per second against the 25 of the target (a frame of at
@@ -178,11 +238,7 @@ fn run(case: usize) {
 fn sphere_case(size: (u32, u32), rounds: usize) {
     let scene = sphere(size);
     let r = lean(&scene);
-    let two = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .expect("a thread pool");
-    let t = two.install(|| side_by_side(rounds, frame(&r), bare(&r, &scene)));
+    let t = pool(2).install(|| side_by_side(rounds, frame(&r), bare(&r, &scene)));
     row(
         "sphere80k lit (4 lights), 2 thr.",
         "traversal, 2 threads",

@@ -167,6 +167,19 @@ impl Band<'_> {
         self.set_layers(i, s.hit.as_ref());
     }
 
+    /// Stores the band's pixel index `i` as a miss of one sample whose resolved colour is
+    /// `color`: what [`Band::set_sample`] stores for it, bit for bit.
+    #[inline]
+    pub(crate) fn set_miss(&mut self, i: usize, color: [f32; 4]) {
+        (self.color[i], self.depth[i]) = (color, f32::INFINITY);
+        if let Some(normal) = self.normal.get_mut(i) {
+            *normal = Vec3::ZERO;
+            for layer in &mut self.components {
+                layer[i] = Vec3::ZERO;
+            }
+        }
+    }
+
     /// Whether the film has normal and component layers.
     #[inline]
     pub(crate) fn has_layers(&self) -> bool {

@@ -326,15 +326,18 @@ fn render(args: &RenderArgs) -> Result<()> {
         !STOP.load(Ordering::Relaxed),
         "interrupted: nothing was written"
     );
+    let written = Instant::now();
     output::write_all(&film, &outputs, scene.output.tonemap, scene.output.exposure)?;
+    let written = written.elapsed().as_secs_f64();
     if !args.quiet {
         let lights = scene.lights.iter().filter(|l| l.enabled).count();
         eprintln!(
-            "rendered {}x{}, {spp} spp, {} triangles, {lights} light{}, bvh {:.3} s, render {seconds:.3} s, {:.2} Mrays/s",
+            "rendered {}x{}, {spp} spp, {} triangles, {lights} light{}, bvh {} {:.3} s, render {seconds:.3} s, {:.2} Mrays/s, write {written:.3} s",
             region[2] - region[0],
             region[3] - region[1],
             renderer.triangle_count(),
             if lights == 1 { "" } else { "s" },
+            renderer.preset.preset.name(),
             renderer.bvh_time.as_secs_f64(),
             (pixels * spp as u64) as f64 / seconds / 1e6,
         );

@@ -399,7 +399,7 @@ fn summary_line_reports_size_samples_triangles_and_lights() {
         .find(|l| l.starts_with("rendered "))
         .unwrap_or_else(|| panic!("no summary line in:\n{err}"));
     let fields: Vec<&str> = line.split(", ").collect();
-    assert_eq!(fields.len(), 7, "{line}");
+    assert_eq!(fields.len(), 8, "{line}");
     assert_eq!(
         fields[..4],
         ["rendered 30x20", "2 spp", "8 triangles", "2 lights"],
@@ -412,10 +412,15 @@ fn summary_line_reports_size_samples_triangles_and_lights() {
             .and_then(|s| s.parse().ok())
             .unwrap_or_else(|| panic!("bad field {field:?} in {line}"))
     };
-    let bvh = number(fields[4], "bvh ", " s");
+    // Eight triangles, 600 rays: the automatic preset builds `very_fast`.
+    let bvh = number(fields[4], "bvh very_fast ", " s");
     let render = number(fields[5], "render ", " s");
     let mrays = number(fields[6], "", " Mrays/s");
-    assert!(bvh >= 0.0 && render >= 0.0 && mrays > 0.0, "{line}");
+    let write = number(fields[7], "write ", " s");
+    assert!(
+        bvh >= 0.0 && render >= 0.0 && mrays > 0.0 && write >= 0.0,
+        "{line}"
+    );
 }
 
 #[test]
@@ -814,6 +819,7 @@ fn bench_without_scenes_runs_the_built_in_suite_from_any_directory() {
         "components",
         "lights-spot",
         "sphere-mesh",
+        "sphere80k",
         "torus",
         "heightfield",
     ];

@@ -85,6 +85,85 @@ pub fn bunny(mode: &str, size: (u32, u32), extra: usize) -> Scene {
     Scene::from_str(&text, &path, &overrides(size, &extra)).expect("the bunny scene loads")
 }
 
+/// Embree-bench's 4 default point lights as `[[light]]` tables for a mesh whose bounding box
+/// has centre `c` and half diagonal `r`: at `c + r L_k`, diffuse = specular = intensity,
+/// attenuation `1 / (1 + 0.09 s + 0.032 s²)` of `s = distance / r`.
+fn embree_lights(c: [f64; 3], r: f64) -> String {
+    const LIGHTS: [[f64; 6]; 4] = [
+        [2.0, 3.0, 3.0, 0.90, 0.85, 0.80],
+        [-3.0, 2.0, 1.0, 0.30, 0.40, 0.80],
+        [1.0, 4.0, -2.0, 0.50, 0.50, 0.40],
+        [-1.0, 1.0, 4.0, 0.30, 0.30, 0.30],
+    ];
+    let mut t = String::new();
+    for [x, y, z, red, green, blue] in LIGHTS {
+        let p = [c[0] + r * x, c[1] + r * y, c[2] + r * z];
+        let i = [red, green, blue];
+        let (kl, kq) = (0.09 / r, 0.032 / (r * r));
+        writeln!(
+            t,
+            "[[light]]\ntype = \"point\"\nposition = {p:?}\ndiffuse = {i:?}\nspecular = {i:?}\nattenuation = [1, {kl}, {kq}]"
+        )
+        .expect("writing to a String");
+    }
+    t
+}
+
+/// The issue's bunny frames against Embree (`embree-bench --lit 16 --smooth`): the
+/// traversal bench's camera, embree-bench's 4 attenuated point lights about the bunny's
+/// bounding box ([`embree_lights`]), material diffuse = ambient = (0.8, 0.7, 0.6), specular
+/// 0.3, shininess 32, global ambient 0.05, Blinn, local viewer, smooth normals. In `depth`
+/// the range is `[d - R, d + R]` (d the eye's distance to the box centre, R its half
+/// diagonal).
+pub fn bunny_embree(mode: &str, size: (u32, u32)) -> Scene {
+    let path = Path::new(ROOT).join("scenes/models/stanford-bunny.obj");
+    let (eye, at) = ([-0.017, 0.11, 0.22], [-0.017, 0.11, 0.0]);
+    let text = |lights: &str, depth: &str| {
+        format!(
+            r#"
+[camera]
+position = {eye:?}
+look_at = {at:?}
+fov = 45
+
+[shading]
+mode = "{mode}"
+model = "blinn"
+local_viewer = true
+ambient = [0.05, 0.05, 0.05]
+{depth}
+{lights}
+[[material]]
+name = "embree"
+ambient = [0.8, 0.7, 0.6]
+diffuse = [0.8, 0.7, 0.6]
+specular = [0.3, 0.3, 0.3]
+shininess = 32
+
+[[mesh]]
+file = {:?}
+material = "embree"
+normals = "smooth"
+"#,
+            path.display().to_string()
+        )
+    };
+    let toml = Path::new(ROOT).join("scenes/bunny-embree.toml");
+    let load = |text: &str| {
+        Scene::from_str(text, &toml, &overrides(size, &[])).expect("the bunny scene loads")
+    };
+    // The box of the mesh as loaded, for the lights and the range.
+    let bare = load(&text("", ""));
+    let (lo, hi) = bare.triangles.positions.iter().fold(
+        (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let (c, r) = ((lo + hi) * 0.5, 0.5 * (hi - lo).length());
+    let d = glam::DVec3::from(eye).distance(c);
+    let range = format!("[depth_shading]\nrange = [{}, {}]\n", d - r, d + r);
+    load(&text(&embree_lights(c.to_array(), r), &range))
+}
+
 /// Writes a unit UV sphere as an OBJ with exact vertex normals: `slices` around the y
 /// axis, `stacks` from pole to pole, `2 slices (stacks - 1)` triangles (fans at the
 /// poles), counter-clockwise seen from outside.
@@ -157,6 +236,62 @@ shininess = 40
 [[mesh]]
 file = {:?}
 material = "glossy"
+"#,
+        obj.display().to_string()
+    );
+    Scene::from_str(&text, &dir.path().join("sphere80k.toml"), &[]).expect("the sphere scene loads")
+}
+
+/// llvmpipe-bench's `sphere80k` (its mesh, camera, lights and material): a unit UV sphere
+/// of 200 slices and 201 stacks (the same vertices and triangles as llvmpipe-bench's, exact
+/// normals where it interpolates area-weighted ones), the eye at (0, 0, 2.2), fov 45, lit by
+/// its 4 point lights without falloff, Blinn-Phong with diffuse (0.8, 0.7, 0.6), specular
+/// 0.3, shininess 32 and ambient 0.05 of the diffuse colour, local viewer.
+pub fn sphere_llvmpipe((w, h): (u32, u32)) -> Scene {
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let obj = dir.path().join("sphere80k.obj");
+    write_sphere(&obj, 200, 201).expect("the sphere's OBJ is written");
+    let lights: String = [
+        ([2.0, 3.0, 3.0], [0.60, 0.55, 0.50]),
+        ([-3.0, 2.0, 1.0], [0.20, 0.25, 0.50]),
+        ([1.0, 4.0, -2.0], [0.30, 0.30, 0.25]),
+        ([-1.0, 1.0, 4.0], [0.15, 0.15, 0.15]),
+    ]
+    .iter()
+    .map(|(p, i)| {
+        format!(
+            "[[light]]\ntype = \"point\"\nposition = {p:?}\ndiffuse = {i:?}\nspecular = {i:?}\n"
+        )
+    })
+    .collect();
+    let text = format!(
+        r#"
+[image]
+width = {w}
+height = {h}
+samples = 1
+
+[camera]
+position = [0, 0, 2.2]
+look_at = [0, 0, 0]
+fov = 45
+
+[shading]
+mode = "lit"
+model = "blinn"
+local_viewer = true
+ambient = [0.05, 0.05, 0.05]
+{lights}
+[[material]]
+name = "llvmpipe"
+ambient = [0.8, 0.7, 0.6]
+diffuse = [0.8, 0.7, 0.6]
+specular = [0.3, 0.3, 0.3]
+shininess = 32
+
+[[mesh]]
+file = {:?}
+material = "llvmpipe"
 "#,
         obj.display().to_string()
     );

@@ -94,7 +94,7 @@ def main():
                  "--threads", str(threads)],
                 capture_output=True, text=True, check=True,
             ).stderr
-            m = re.search(r"bvh ([\d.]+) s, render ([\d.]+) s", line)
+            m = re.search(r"bvh \w+ ([\d.]+) s, render ([\d.]+) s", line)
             cli.append(float(m.group(1)) + float(m.group(2)))
     a, b = statistics.median(py), statistics.median(cli)
     print(f"render scenes/bunny.toml (640x640, 4 spp), {threads} threads: Python {a:.3f} s, "

@@ -21,7 +21,7 @@ pub struct Builtin {
 }
 
 /// The suite, in the order of its rows.
-pub const SUITE: [Builtin; 5] = [
+pub const SUITE: [Builtin; 6] = [
     Builtin {
         name: "components",
         text: || include_str!("../../scenes/components.toml").to_string(),
@@ -36,6 +36,11 @@ pub const SUITE: [Builtin; 5] = [
         name: "sphere-mesh",
         text: || SPHERE_MESH.to_string(),
         meshes: || vec![(uv_sphere(400, 101), "glossy")],
+    },
+    Builtin {
+        name: "sphere80k",
+        text: || SPHERE80K.to_string(),
+        meshes: || vec![(uv_sphere(200, 201), "llvmpipe")],
     },
     Builtin {
         name: "torus",
@@ -292,6 +297,56 @@ specular = [0.6, 0.6, 0.6]
 shininess = 40
 "#;
 
+/// llvmpipe-bench's `sphere80k` (its mesh as `uv_sphere(200, 201)`: the same vertices and
+/// triangles, exact normals; its camera, 4 point lights without falloff and Blinn-Phong
+/// material, ambient 0.05 of the diffuse colour, local viewer).
+const SPHERE80K: &str = r#"
+[image]
+width = 480
+height = 270
+
+[camera]
+position = [0, 0, 2.2]
+look_at = [0, 0, 0]
+fov = 45
+
+[shading]
+model = "blinn"
+local_viewer = true
+ambient = [0.05, 0.05, 0.05]
+
+[[light]]
+type = "point"
+position = [2, 3, 3]
+diffuse = [0.6, 0.55, 0.5]
+specular = [0.6, 0.55, 0.5]
+
+[[light]]
+type = "point"
+position = [-3, 2, 1]
+diffuse = [0.2, 0.25, 0.5]
+specular = [0.2, 0.25, 0.5]
+
+[[light]]
+type = "point"
+position = [1, 4, -2]
+diffuse = [0.3, 0.3, 0.25]
+specular = [0.3, 0.3, 0.25]
+
+[[light]]
+type = "point"
+position = [-1, 1, 4]
+diffuse = [0.15, 0.15, 0.15]
+specular = [0.15, 0.15, 0.15]
+
+[[material]]
+name = "llvmpipe"
+ambient = [0.8, 0.7, 0.6]
+diffuse = [0.8, 0.7, 0.6]
+specular = [0.3, 0.3, 0.3]
+shininess = 32
+"#;
+
 /// A torus of 24,576 triangles under two spot lights and a directional fill, Phong with
 /// a viewer at infinity.
 const TORUS: &str = r#"
@@ -404,6 +459,7 @@ mod tests {
     fn generated_meshes_have_their_shape() {
         let sphere = uv_sphere(400, 101);
         assert_eq!(sphere.faces.len(), 80_000);
+        assert_eq!(uv_sphere(200, 201).faces.len(), 80_000);
         assert!(sphere
             .positions
             .iter()

@@ -69,21 +69,24 @@ impl BvhPreset {
     /// Rays per primitive from which [`BvhPreset::auto`] picks `very_slow`.
     pub const VERY_SLOW_RAYS_PER_PRIMITIVE: u64 = 4096;
 
-    /// The preset raylit picks for `primitives` primitives and `rays` to trace with the tree:
-    /// `very_slow` when its build stays under about a second on two cores (1 to 300k primitives)
-    /// and pays for itself, else `medium`. Its tree traces at most a few per cent faster
+    /// The preset raylit picks for `primitives` primitives and `rays` to trace with the tree,
+    /// the one of least build plus trace cost: `very_slow` when its build stays under about a
+    /// second on two cores (1 to 300k primitives) and pays for itself, else `very_fast`.
+    /// `very_fast` builds in half the work of `medium` and its tree traces as fast
+    /// (callgrind, 1 thread, 480x270 frames: bunny `depth` build 99 against 204 M
+    /// instructions, frame 75.6 against 75.0 M; llvmpipe's 80k sphere `lit` build 120
+    /// against 257 M, frame 114.6 against 119.3 M), so no frame of one render repays
+    /// `medium`'s longer build. `very_slow`'s tree traces at most a few per cent faster
     /// (bunny 1080p: 32.6 against 33.3 ms; sphere80k none) for about 1.4 µs more build per
     /// primitive (bunny: 126 against 33 ms), so it pays from about 4096 rays per primitive
-    /// (the bunny at 1080p and 140 samples per pixel); a one-off render of a bundled scene
-    /// builds `medium` (for the bunny at 640x640 and 4 samples, `very_slow`'s longer build
-    /// would cost more than its tree saves).
+    /// (the bunny at 1080p and 140 samples per pixel).
     #[must_use]
     pub fn auto(primitives: usize, rays: u64) -> BvhPreset {
         let few = (1..=300_000).contains(&primitives);
         if few && rays / Self::VERY_SLOW_RAYS_PER_PRIMITIVE >= primitives as u64 {
             BvhPreset::VerySlow
         } else {
-            BvhPreset::Medium
+            BvhPreset::VeryFast
         }
     }
 
@@ -864,7 +867,7 @@ mod tests {
         let per = BvhPreset::VERY_SLOW_RAYS_PER_PRIMITIVE;
         // The bunny: 1080p at 4 samples is 119 rays per primitive; at 140 samples 4180.
         let bunny = 69_451;
-        assert_eq!(BvhPreset::auto(bunny, 1920 * 1080 * 4), BvhPreset::Medium);
+        assert_eq!(BvhPreset::auto(bunny, 1920 * 1080 * 4), BvhPreset::VeryFast);
         assert_eq!(
             BvhPreset::auto(bunny, 1920 * 1080 * 140),
             BvhPreset::VerySlow
@@ -875,13 +878,13 @@ mod tests {
         );
         assert_eq!(
             BvhPreset::auto(bunny, bunny as u64 * per - 1),
-            BvhPreset::Medium
+            BvhPreset::VeryFast
         );
         // Above 300k primitives the build would take over a second: never.
-        assert_eq!(BvhPreset::auto(300_001, u64::MAX), BvhPreset::Medium);
+        assert_eq!(BvhPreset::auto(300_001, u64::MAX), BvhPreset::VeryFast);
         assert_eq!(BvhPreset::auto(300_000, u64::MAX), BvhPreset::VerySlow);
         // Nothing to build: nothing to gain.
-        assert_eq!(BvhPreset::auto(0, 1920 * 1080), BvhPreset::Medium);
+        assert_eq!(BvhPreset::auto(0, 1920 * 1080), BvhPreset::VeryFast);
     }
 
     #[test]

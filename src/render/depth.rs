@@ -95,6 +95,10 @@ impl Shaded for DepthSample {
         }
     }
     #[inline]
+    fn miss_color(&self) -> [f32; 4] {
+        self.color
+    }
+    #[inline]
     fn add_to(&self, pixel: &mut PixelSum, layers: Option<&mut LayerSum>) {
         let sample = Sample {
             color: self.color,
@@ -126,31 +130,43 @@ impl DepthKernel {
 impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
     type Shaded = DepthSample;
 
+    fn miss(&self, r: &Renderer) -> DepthSample {
+        DepthSample {
+            // Without a ramp the colour is made later, from the quantity.
+            color: match self.ramp {
+                Some(_) => r.scene.image.background,
+                None => [0.0; 4],
+            },
+            depth: f32::NAN,
+            normal: Vec3::ZERO,
+        }
+    }
+
     fn shade<O: Output>(
         &mut self,
         r: &Renderer,
         block: &Traced<'_, 'a, R>,
         sink: &mut Sink<'_, '_, DepthSample, O>,
     ) {
-        let traced = block.rays.iter().zip(block.hits).zip(block.samples);
-        for (k, ((ray, hit), s)) in traced.enumerate() {
-            let (q, depth, normal) = match hit {
-                None => (f32::NAN, f32::NAN, Vec3::ZERO),
-                Some(hit) => {
-                    let Quantity { q, depth } = r.depth_quantity(R::point(r, hit, ray));
-                    self.span = self.span.union(Span { lo: q, hi: q });
-                    let normal = if self.layers {
-                        r.seen_normal(hit, ray)
-                    } else {
-                        Vec3::ZERO
-                    };
-                    (q, depth, normal)
+        for t in block.each() {
+            let Some(hit) = t.hit else {
+                if self.ramp.is_none() {
+                    sink.defer(t.at, f32::NAN);
                 }
+                sink.put_miss(t.slot());
+                continue;
+            };
+            let Quantity { q, depth } = r.depth_quantity(R::point(r, hit, t.ray));
+            self.span = self.span.union(Span { lo: q, hi: q });
+            let normal = if self.layers {
+                r.seen_normal(hit, t.ray)
+            } else {
+                Vec3::ZERO
             };
             let color = match &self.ramp {
                 Some(ramp) => r.depth_color(q, ramp),
                 None => {
-                    sink.defer(s, q);
+                    sink.defer(t.at, q);
                     [0.0; 4]
                 }
             };
@@ -159,7 +175,7 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
                 depth,
                 normal,
             };
-            sink.put(s.slot(k), sample);
+            sink.put(t.slot(), sample);
         }
     }
 

@@ -30,6 +30,10 @@ impl PerHit {
 impl<'a, R: Trace> Kernel<'a, R> for PerHit {
     type Shaded = Sample;
 
+    fn miss(&self, r: &Renderer) -> Sample {
+        r.miss()
+    }
+
     fn shade<O: Output>(
         &mut self,
         r: &Renderer,
@@ -37,24 +41,19 @@ impl<'a, R: Trace> Kernel<'a, R> for PerHit {
         sink: &mut Sink<'_, '_, Sample, O>,
     ) {
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
-        let miss = r.miss();
-        let traced = (block.rays.iter().zip(block.hits))
-            .zip(block.at)
-            .zip(block.samples);
-        for (k, (((ray, hit), &at), s)) in traced.enumerate() {
-            let sample = match hit {
-                None => miss,
-                Some(hit) => {
-                    let (org, dir) = R::ends(ray);
-                    let sp = if self.shading_normal {
-                        r.accel.surface(hit, org, dir, tris, spheres)
-                    } else {
-                        r.accel.surface_unshaded(hit, org, dir, tris, spheres)
-                    };
-                    r.sample(&sp, org, dir, at, &s.seen, None)
-                }
+        for t in block.each() {
+            let Some(hit) = t.hit else {
+                sink.put_miss(t.slot());
+                continue;
             };
-            sink.put(s.slot(k), sample);
+            let (org, dir) = R::ends(t.ray);
+            let sp = if self.shading_normal {
+                r.accel.surface(hit, org, dir, tris, spheres)
+            } else {
+                r.accel.surface_unshaded(hit, org, dir, tris, spheres)
+            };
+            let sample = r.sample(&sp, org, dir, t.pos, &t.at.seen, None);
+            sink.put(t.slot(), sample);
         }
     }
 }

@@ -87,6 +87,10 @@ impl<R: Trace> LitTotals<R> {
 impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
     type Shaded = Sample;
 
+    fn miss(&self, r: &Renderer) -> Sample {
+        r.miss()
+    }
+
     fn shade<O: Output>(
         &mut self,
         r: &Renderer,
@@ -95,18 +99,16 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
     ) {
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
         let prepared = R::shading(r);
-        let miss = r.miss();
-        let traced = block.rays.iter().zip(block.hits).zip(block.samples);
-        for (k, ((ray, hit), s)) in traced.enumerate() {
-            let Some(hit) = hit else {
-                sink.put(s.slot(k), miss);
+        for t in block.each() {
+            let Some(hit) = t.hit else {
+                sink.put_miss(t.slot());
                 continue;
             };
-            let (org, dir) = R::ends(ray);
+            let (org, dir) = R::ends(t.ray);
             let sp = r.accel.surface(hit, org, dir, tris, spheres);
             let (n, material) = prepared.side(sp.n, sp.material, sp.back_facing, sp.color);
             let l = self.len;
-            (self.p[l], self.n[l], self.slot[l]) = (sp.p, n, s.slot(k));
+            (self.p[l], self.n[l], self.slot[l]) = (sp.p, n, t.slot());
             self.materials[l] = material;
             self.len += 1;
             if self.len == TOTALS {
@@ -185,6 +187,10 @@ impl<R: Trace> LitTerms<'_, R> {
 impl<'a, R: Trace> Kernel<'a, R> for LitTerms<'a, R> {
     type Shaded = Sample;
 
+    fn miss(&self, r: &Renderer) -> Sample {
+        r.miss()
+    }
+
     fn shade<O: Output>(
         &mut self,
         r: &Renderer,
@@ -192,20 +198,16 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTerms<'a, R> {
         sink: &mut Sink<'_, '_, Sample, O>,
     ) {
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
-        let miss = r.miss();
-        let traced = (block.rays.iter().zip(block.hits))
-            .zip(block.at)
-            .zip(block.samples);
-        for (k, (((ray, hit), &at), s)) in traced.enumerate() {
-            let Some(hit) = hit else {
-                sink.put(s.slot(k), miss);
+        for t in block.each() {
+            let Some(hit) = t.hit else {
+                sink.put_miss(t.slot());
                 continue;
             };
-            let (org, dir) = R::ends(ray);
+            let (org, dir) = R::ends(t.ray);
             self.waiting[self.len] = Some(Waiting {
-                slot: s.slot(k),
-                at,
-                seen: s.seen,
+                slot: t.slot(),
+                at: t.pos,
+                seen: t.at.seen,
                 sp: r.accel.surface(hit, org, dir, tris, spheres),
                 ends: (org, dir),
             });

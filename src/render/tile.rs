@@ -66,10 +66,53 @@ impl<R: Trace, S> Default for Block<'_, R, S> {
 /// A block's traced samples, as a kernel shades them: sample `k` is taken at `samples[k]`,
 /// image position `at[k]`, along `rays[k]`, and meets `hits[k]`.
 pub(super) struct Traced<'b, 'a, R: Trace> {
-    pub(super) samples: &'b [SampleAt<'a>],
-    pub(super) at: &'b [Vec2],
-    pub(super) rays: &'b [R::Ray],
-    pub(super) hits: &'b [Option<Hit<R>>],
+    samples: &'b [SampleAt<'a>],
+    at: &'b [Vec2],
+    rays: &'b [R::Ray],
+    hits: &'b [Option<Hit<R>>],
+}
+
+/// One traced sample of a block ([`Traced::each`]).
+pub(super) struct TracedSample<'b, 'a, R: Trace> {
+    /// Its index in the block.
+    k: usize,
+    /// Where it was taken.
+    pub(super) at: &'b SampleAt<'a>,
+    /// Its image position in the image of `at`'s camera, pixels.
+    pub(super) pos: Vec2,
+    pub(super) ray: &'b R::Ray,
+    /// Its hit (`None` for a miss).
+    pub(super) hit: Option<&'b Hit<R>>,
+}
+
+impl<R: Trace> TracedSample<'_, '_, R> {
+    /// The slot its shaded sample goes to.
+    #[inline]
+    pub(super) fn slot(&self) -> Slot {
+        self.at.slot(self.k)
+    }
+}
+
+impl<'b, 'a, R: Trace> Traced<'b, 'a, R> {
+    /// The block's samples in order, each with its position, ray and hit.
+    #[inline]
+    pub(super) fn each(&self) -> impl Iterator<Item = TracedSample<'b, 'a, R>> {
+        let n = self.samples.len();
+        // One length for all four: no bounds check per sample.
+        let (samples, at, rays, hits) = (
+            self.samples,
+            &self.at[..n],
+            &self.rays[..n],
+            &self.hits[..n],
+        );
+        (0..n).map(move |k| TracedSample {
+            k,
+            at: &samples[k],
+            pos: at[k],
+            ray: &rays[k],
+            hit: hits[k].as_ref(),
+        })
+    }
 }
 
 /// A per-mode kernel: shades a block's traced samples (taken through cameras that live
@@ -77,6 +120,8 @@ pub(super) struct Traced<'b, 'a, R: Trace> {
 pub(super) trait Kernel<'a, R: Trace> {
     /// What a sample shades to.
     type Shaded: Shaded;
+    /// What a sample that hits nothing shades to in `r`'s frame.
+    fn miss(&self, r: &Renderer) -> Self::Shaded;
     /// Shades every sample of `block`, misses too, into `sink` (some may wait in the kernel
     /// for others to be shaded with, until [`Kernel::flush`]).
     fn shade<O: Output>(
@@ -99,6 +144,9 @@ pub(super) trait Shaded: Copy + Default {
     fn store(&self, band: &mut Band, i: usize);
     /// Adds this to its pixel's sums (`layers` when the film has them).
     fn add_to(&self, pixel: &mut PixelSum, layers: Option<&mut LayerSum>);
+    /// The colour [`Shaded::store`] writes for this, a miss (it writes an infinite depth
+    /// and zero layers besides).
+    fn miss_color(&self) -> [f32; 4];
 }
 
 impl Shaded for Sample {
@@ -113,6 +161,18 @@ impl Shaded for Sample {
             l.add(self);
         }
     }
+    #[inline]
+    fn miss_color(&self) -> [f32; 4] {
+        self.resolve().0
+    }
+}
+
+/// A frame's miss: what a sample that hits nothing shades to, and the colour its pixel
+/// stores when it is the pixel's one sample ([`Shaded::miss_color`]), made once per tile.
+#[derive(Clone, Copy)]
+pub(super) struct Miss<S> {
+    sample: S,
+    color: [f32; 4],
 }
 
 /// How shaded samples reach the film.
@@ -122,6 +182,8 @@ pub(super) trait Output: Copy + Sync {
     /// Takes the sample of `slot`, shaded to `s`; `shaded` has one entry per sample of the
     /// block when [`Output::PER_BLOCK`].
     fn put<S: Shaded>(self, band: &mut Band, shaded: &mut [S], slot: Slot, s: S);
+    /// [`Output::put`] of a miss.
+    fn put_miss<S: Shaded>(self, band: &mut Band, shaded: &mut [S], slot: Slot, miss: &Miss<S>);
     /// Writes the block's pixels, once all its `samples` are put.
     fn end_block<S: Shaded>(self, band: &mut Band, shaded: &[S], samples: &[SampleAt]);
 }
@@ -135,6 +197,10 @@ impl Output for Direct {
     #[inline]
     fn put<S: Shaded>(self, band: &mut Band, _: &mut [S], slot: Slot, s: S) {
         s.store(band, slot.pixel as usize);
+    }
+    #[inline]
+    fn put_miss<S: Shaded>(self, band: &mut Band, _: &mut [S], slot: Slot, miss: &Miss<S>) {
+        band.set_miss(slot.pixel as usize, miss.color);
     }
     fn end_block<S: Shaded>(self, _: &mut Band, _: &[S], _: &[SampleAt]) {}
 }
@@ -156,6 +222,10 @@ impl Output for Sums {
     fn put<S: Shaded>(self, _: &mut Band, shaded: &mut [S], slot: Slot, s: S) {
         shaded[slot.sample as usize] = s;
     }
+    #[inline]
+    fn put_miss<S: Shaded>(self, _: &mut Band, shaded: &mut [S], slot: Slot, miss: &Miss<S>) {
+        shaded[slot.sample as usize] = miss.sample;
+    }
     fn end_block<S: Shaded>(self, band: &mut Band, shaded: &[S], samples: &[SampleAt]) {
         let spp = self.spp;
         for (shaded, at) in shaded.chunks_exact(spp).zip(samples.chunks_exact(spp)) {
@@ -174,6 +244,7 @@ pub(super) struct Sink<'s, 'b, S, O> {
     output: O,
     pub(super) band: &'s mut Band<'b>,
     shaded: &'s mut [S],
+    miss: Miss<S>,
     spp: usize,
 }
 
@@ -182,6 +253,13 @@ impl<S: Shaded, O: Output> Sink<'_, '_, S, O> {
     #[inline]
     pub(super) fn put(&mut self, slot: Slot, s: S) {
         self.output.put(self.band, self.shaded, slot, s);
+    }
+
+    /// Takes the sample of `slot`, a miss.
+    #[inline]
+    pub(super) fn put_miss(&mut self, slot: Slot) {
+        self.output
+            .put_miss(self.band, self.shaded, slot, &self.miss);
     }
 
     /// Keeps depth shading's quantity `q` of the sample taken at `at` in the film, to be
@@ -208,6 +286,11 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
     let spp = r.scene.image.samples as usize;
     let mosaic = r.scene.shading.mode == Mode::Components;
     let pattern = SamplePattern::new(spp as u32);
+    let miss = kernel.miss(r);
+    let miss = Miss {
+        sample: miss,
+        color: miss.miss_color(),
+    };
     let Block {
         samples,
         at,
@@ -288,6 +371,7 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                 output,
                 band,
                 shaded: &mut shaded[..],
+                miss,
                 spp,
             };
             kernel.shade(r, &traced, &mut sink);
@@ -301,6 +385,7 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
         output,
         band,
         shaded: &mut [],
+        miss,
         spp,
     };
     kernel.flush(r, &mut sink);
