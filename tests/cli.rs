@@ -466,7 +466,7 @@ fn info_reports_triangles_and_lights() {
         .lines()
         .find(|l| l.starts_with("bvh"))
         .expect("a bvh line");
-    let named = ["medium", "very_slow"]
+    let named = ["very_fast", "very_slow"]
         .iter()
         .any(|p| bvh.contains(&format!(" {p} (automatic: ")));
     assert!(named, "no automatic preset in: {bvh}");
