@@ -5,6 +5,11 @@
 //! medians are printed beside). 1080p, one sample per pixel, no EXR layers, into a reused
 //! film, all threads unless stated; the scenes are those of the `frame` bench.
 //!
+//! Cases 6 to 8 are issue 21's frames: the bunny `lit` by embree-bench's 4 lights over its
+//! `depth` frame and that over bare traversal, on one thread (with their Mrays/s, to set
+//! beside embree-bench's), and llvmpipe-bench's sphere on two threads (frames/s, beside
+//! llvmpipe's).
+//!
 //! `cargo bench --bench ratios` (`RAYLIT_BENCH_QUICK=1`: 480x270, 3 rounds).
 
 use std::time::Instant;

@@ -327,7 +327,10 @@ fn render(args: &RenderArgs) -> Result<()> {
         "interrupted: nothing was written"
     );
     let written = Instant::now();
-    output::write_all(&film, &outputs, scene.output.tonemap, scene.output.exposure)?;
+    // On the render's pool: the PNG's colour conversion is parallel.
+    pool.install(|| {
+        output::write_all(&film, &outputs, scene.output.tonemap, scene.output.exposure)
+    })?;
     let written = written.elapsed().as_secs_f64();
     if !args.quiet {
         let lights = scene.lights.iter().filter(|l| l.enabled).count();

@@ -2,6 +2,8 @@
 
 use std::sync::OnceLock;
 
+use rayon::prelude::*;
+
 use super::Tonemap;
 use crate::film::Film;
 
@@ -18,19 +20,49 @@ pub fn tonemap(x: f32, map: Tonemap) -> f32 {
 }
 
 /// The sRGB OETF (IEC 61966-2-1) of `v` in `[0, 1]`, quantised to 8 bits (round to
-/// nearest, halves up): the number of code thresholds at or below `v`, found by binary
-/// search (exact, and several times faster than a `powf` per channel). 0 for NaN.
+/// nearest, halves up): the number of code thresholds at or below `v`, counted from the
+/// code at the start of `v`'s bucket of [`BUCKETS`] (exact, and many times faster than a
+/// `powf` per channel). 0 for NaN.
 #[must_use]
+#[inline]
 pub fn encode_srgb(v: f32) -> u8 {
-    thresholds().partition_point(|&t| t <= v) as u8
+    let Tables { thresholds, start } = tables();
+    // Also NaN.
+    if !(v > 0.0) {
+        return 0;
+    }
+    if v >= 1.0 {
+        return 255;
+    }
+    // The bucket's code is at most one or two from `v`'s: step to it (either way, so that a
+    // bucket index rounded up by the product costs a step, never a wrong code).
+    let mut k = usize::from(start[(v * BUCKETS as f32) as usize]);
+    while k < thresholds.len() && thresholds[k] <= v {
+        k += 1;
+    }
+    while k > 0 && thresholds[k - 1] > v {
+        k -= 1;
+    }
+    k as u8
 }
 
-/// `t[k]`: the least f32 whose sRGB code is above `k`, i.e. at or above the linear value
-/// whose OETF is `(k + 0.5) / 255` (computed once, in f64).
-fn thresholds() -> &'static [f32; 255] {
-    static T: OnceLock<[f32; 255]> = OnceLock::new();
+/// Buckets of `[0, 1)` of [`Tables::start`]: the OETF's steepest slope (12.92 x 255 codes
+/// per unit, at 0) puts at most one code threshold in each.
+const BUCKETS: usize = 4096;
+
+/// The tables of [`encode_srgb`].
+struct Tables {
+    /// `thresholds[k]`: the least f32 whose sRGB code is above `k`, i.e. at or above the
+    /// linear value whose OETF is `(k + 0.5) / 255` (computed once, in f64).
+    thresholds: [f32; 255],
+    /// `start[b]`: the code of `b / BUCKETS`.
+    start: [u8; BUCKETS],
+}
+
+fn tables() -> &'static Tables {
+    static T: OnceLock<Tables> = OnceLock::new();
     T.get_or_init(|| {
-        std::array::from_fn(|k| {
+        let thresholds: [f32; 255] = std::array::from_fn(|k| {
             let e = (k as f64 + 0.5) / 255.0;
             let t = if e <= 12.92 * 0.003_130_8 {
                 e / 12.92
@@ -44,19 +76,34 @@ fn thresholds() -> &'static [f32; 255] {
             } else {
                 f
             }
-        })
+        });
+        let start = std::array::from_fn(|b| {
+            let v = b as f32 / BUCKETS as f32;
+            thresholds.partition_point(|&t| t <= v) as u8
+        });
+        Tables { thresholds, start }
     })
 }
 
+/// Pixels converted per task.
+const CHUNK: usize = 8192;
+
 pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>, String> {
     let gain = 2f64.powf(exposure) as f32;
-    let mut rgba = Vec::with_capacity(film.color.len() * 4);
-    for &[r, g, b, a] in &film.color {
-        for c in [r, g, b] {
-            rgba.push(encode_srgb(tonemap(c * gain, map)));
-        }
-        rgba.push((a.clamp(0.0, 1.0) * 255.0).round() as u8);
-    }
+    let mut rgba = vec![0u8; film.color.len() * 4];
+    (rgba.par_chunks_mut(4 * CHUNK))
+        .zip(film.color.par_chunks(CHUNK))
+        .for_each(|(out, pixels)| {
+            for (o, &[r, g, b, a]) in out.chunks_exact_mut(4).zip(pixels) {
+                let code = |c: f32| encode_srgb(tonemap(c * gain, map));
+                o.copy_from_slice(&[
+                    code(r),
+                    code(g),
+                    code(b),
+                    (a.clamp(0.0, 1.0) * 255.0).round() as u8,
+                ]);
+            }
+        });
     let mut bytes = Vec::new();
     let encoder = image::codecs::png::PngEncoder::new(&mut bytes);
     image::ImageEncoder::write_image(
@@ -95,11 +142,20 @@ mod tests {
             assert_eq!(encode_srgb(v), reference(v), "{v}");
             checked += 1;
         }
-        for &t in super::thresholds() {
+        for &t in &super::tables().thresholds {
             // The 4 floats below `t` (all positive), `t` and the 4 above.
             for bits in t.to_bits() - 4..=t.to_bits() + 4 {
                 let v = f32::from_bits(bits);
                 assert_eq!(encode_srgb(v), reference(v), "{v} near {t}");
+                checked += 1;
+            }
+        }
+        // The floats about each bucket's start.
+        for b in 1..super::BUCKETS {
+            let start = (b as f32 / super::BUCKETS as f32).to_bits();
+            for bits in start - 4..=start + 4 {
+                let v = f32::from_bits(bits);
+                assert_eq!(encode_srgb(v), reference(v), "{v} at bucket {b}");
                 checked += 1;
             }
         }
