@@ -27,8 +27,7 @@ pub fn tonemap(x: f32, map: Tonemap) -> f32 {
 #[inline]
 pub fn encode_srgb(v: f32) -> u8 {
     let Tables { thresholds, start } = tables();
-    // Also NaN.
-    if !(v > 0.0) {
+    if v.is_nan() || v <= 0.0 {
         return 0;
     }
     if v >= 1.0 {
