@@ -10,6 +10,10 @@
 //!   written as an OBJ to a temporary directory at bench start, `lit` by 4 specular lights
 //!   (3 point, 1 directional) on a shiny material, on a 2-thread and a 1-thread pool. Its
 //!   silhouette is 1.25 frame heights across: about 62 % of the pixels hit it.
+//! - `frame/issue21`: issue 21's frames against its peers, the bunny `lit` by embree-bench's
+//!   4 attenuated point lights and its fixed-range `depth` frame on one thread, and
+//!   llvmpipe-bench's 80k sphere `lit` on two (the scenes of the `ratios` bench's cases 6
+//!   to 8).
 //! - `frame/terrain`: the terrain scene's depth frame, when its mesh has been generated
 //!   (`cargo run --release --example terrain -- scenes/models/generated/terrain.obj`).
 //!
@@ -25,7 +29,7 @@ use raylit::{Precision, Renderer};
 
 mod scenes;
 mod support;
-use scenes::{bunny, name, size, sphere, terrain, traversal};
+use scenes::{bunny, bunny_embree, name, size, sphere, sphere_llvmpipe, terrain, traversal};
 use support::config;
 
 /// A group `frame/{name} {w}x{h}` whose element is one pixel.
@@ -91,6 +95,33 @@ fn sphere_frames(c: &mut Criterion) {
     group.finish();
 }
 
+/// Issue 21's frames against its peers: the bunny under embree-bench's 4 lights and its
+/// fixed-range `depth` frame on one thread, llvmpipe-bench's sphere on two.
+fn issue_frames(c: &mut Criterion) {
+    let size = size();
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool")
+    };
+    let (two, one) = (pool(2), pool(1));
+    let mut group = group(c, "issue21", size);
+    for mode in ["lit", "depth"] {
+        let scene = bunny_embree(mode, size);
+        let renderer = Renderer::new(&scene, None, Precision::F32).with_layers(false);
+        group.bench_function(format!("bunny {mode}, Embree's lights, 1 thread"), |b| {
+            one.install(|| frames(b, &renderer))
+        });
+    }
+    let scene = sphere_llvmpipe(size);
+    let renderer = Renderer::new(&scene, None, Precision::F32).with_layers(false);
+    group.bench_function("sphere80k llvmpipe's lit, 2 threads", |b| {
+        two.install(|| frames(b, &renderer))
+    });
+    group.finish();
+}
+
 fn terrain_frames(c: &mut Criterion) {
     let size = size();
     let Some(scene) = terrain(size) else {
@@ -109,6 +140,6 @@ fn terrain_frames(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = config();
-    targets = bunny_frames, sphere_frames, terrain_frames
+    targets = bunny_frames, sphere_frames, issue_frames, terrain_frames
 }
 criterion_main!(benches);
