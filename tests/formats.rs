@@ -325,6 +325,18 @@ fn bad_files_are_refused_with_the_file_and_the_problem() {
     let odd = dir.path().join("mesh.dat");
     std::fs::write(&odd, b"hello\n").unwrap();
     refused(&odd, "not a mesh file raylit reads");
+    // A GLB header whose length is below the header's own 12 bytes (found by the `mesh`
+    // fuzz target: gltf 1.4 subtracts with overflow on it).
+    let short = dir.path().join("short-header.glb");
+    let mut glb = b"glTF".to_vec();
+    glb.extend(2u32.to_le_bytes());
+    glb.extend(8u32.to_le_bytes());
+    glb.extend(b"JSON");
+    std::fs::write(&short, glb).unwrap();
+    refused(
+        &short,
+        "the GLB header says 8 bytes, less than the header's own 12",
+    );
 }
 
 #[test]

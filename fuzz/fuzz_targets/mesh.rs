@@ -3,6 +3,10 @@
 //! by its value mod 4), so both the content sniffing and each reader are reached; the
 //! scene's `normals` mode is picked by the input's length. A scene that loads is rendered
 //! tiny, with the camera framing the mesh (see `common.rs`).
+//!
+//! `RAYLIT_FUZZ_FORMAT=glb|gltf|ply|stl` fixes the file name instead, so that one run
+//! spends its time on one reader (the first byte is still taken off, so the seeds of
+//! `corpus/mesh` keep their meaning).
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -35,12 +39,23 @@ fn dir() -> &'static PathBuf {
     })
 }
 
+/// The file name `RAYLIT_FUZZ_FORMAT` fixes, if set.
+fn fixed_name() -> Option<&'static str> {
+    static NAME: OnceLock<Option<&'static str>> = OnceLock::new();
+    *NAME.get_or_init(|| {
+        let format = std::env::var("RAYLIT_FUZZ_FORMAT").ok()?;
+        let name = NAMES.into_iter().find(|n| n.ends_with(&format!(".{format}")));
+        assert!(name.is_some(), "RAYLIT_FUZZ_FORMAT={format}: not one of glb, gltf, ply, stl");
+        name
+    })
+}
+
 fuzz_target!(|data: &[u8]| {
     let Some((&first, body)) = data.split_first() else {
         return;
     };
     let dir = dir();
-    let name = NAMES[first as usize % 4];
+    let name = fixed_name().unwrap_or(NAMES[first as usize % 4]);
     std::fs::write(dir.join(name), body).unwrap();
     let normals = ["auto", "smooth", "flat"][data.len() % 3];
     if let Ok(mut scene) = raylit::Scene::load(dir.join(format!("{name}-{normals}.toml"))) {

@@ -45,6 +45,13 @@ pub(super) fn load(
         .flatten()
     {
         let declared = u32::from_le_bytes([declared[0], declared[1], declared[2], declared[3]]);
+        // Below the 12-byte header, gltf 1.4's `Glb::from_slice` subtracts with overflow
+        // (a panic where overflow checks are on, found by fuzzing).
+        if declared < 12 {
+            return Err(format!(
+                "the GLB header says {declared} bytes, less than the header's own 12"
+            ));
+        }
         if (bytes.len() as u64) < declared as u64 {
             return Err(format!(
                 "the GLB header says {declared} bytes but the file has {}: it is truncated",
