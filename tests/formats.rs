@@ -337,6 +337,30 @@ fn bad_files_are_refused_with_the_file_and_the_problem() {
         &short,
         "the GLB header says 8 bytes, less than the header's own 12",
     );
+    // What gltf 1.4 indexes or unwraps before checking (both found by the fuzz target).
+    for (name, json, problem) in [
+        (
+            "position-past-accessors.gltf",
+            r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+                "nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}"#,
+            "meshes[0].primitives[0]: POSITION names accessor 0, but the file has 0",
+        ),
+        (
+            "image-without-source.gltf",
+            r#"{"asset":{"version":"2.0"},"images":[{}]}"#,
+            "images[0] has neither uri nor bufferView",
+        ),
+        (
+            "image-view-without-mime.gltf",
+            r#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],
+                "bufferViews":[{"buffer":0,"byteLength":4}],"images":[{"bufferView":0}]}"#,
+            "images[0] has a bufferView but no mimeType",
+        ),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, json).unwrap();
+        refused(&path, problem);
+    }
 }
 
 #[test]

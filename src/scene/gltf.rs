@@ -30,6 +30,41 @@ const SUPPORTED: [&str; 3] = [
 /// Largest shininess the metallic-roughness mapping gives (roughness near 0).
 const MAX_SHININESS: f64 = 10_000.0;
 
+/// What gltf 1.4 assumes of a file rather than checks, checked here first: its validation
+/// indexes `accessors` with a primitive's `POSITION` before checking the index, and
+/// `Image::source` unwraps `uri` (or `mimeType` beside `bufferView`). Both panics were found
+/// by the `mesh` fuzz target.
+fn check_before_validation(json: &gltf::json::Root) -> Result<(), String> {
+    let accessors = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &primitive.attributes {
+                if index.value() >= accessors {
+                    let name = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "an attribute".into(),
+                    };
+                    return Err(format!(
+                        "meshes[{m}].primitives[{p}]: {name} names accessor {}, but the file \
+                         has {accessors}",
+                        index.value()
+                    ));
+                }
+            }
+        }
+    }
+    for (i, image) in json.images.iter().enumerate() {
+        match (&image.buffer_view, &image.uri, &image.mime_type) {
+            (Some(_), _, None) => {
+                return Err(format!("images[{i}] has a bufferView but no mimeType"));
+            }
+            (None, None, _) => return Err(format!("images[{i}] has neither uri nor bufferView")),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Appends the default scene of the glTF file at `path` to `scene`.
 pub(super) fn load(
     scene: &mut Scene,
@@ -74,8 +109,9 @@ pub(super) fn load(
         .map(str::to_string)
         .collect();
     let gltf::Gltf { document, blob } = gltf;
-    let document = Document::from_json(document.into_json())
-        .map_err(|e| format!("not a valid glTF file: {e}"))?;
+    let json = document.into_json();
+    check_before_validation(&json)?;
+    let document = Document::from_json(json).map_err(|e| format!("not a valid glTF file: {e}"))?;
     drop(bytes);
     let folder = path.parent().unwrap_or(Path::new(""));
     for buffer in document.buffers() {
