@@ -361,6 +361,46 @@ fn bad_files_are_refused_with_the_file_and_the_problem() {
         std::fs::write(&path, json).unwrap();
         refused(&path, problem);
     }
+    // A texture's image whose bufferView runs past its buffer (gltf 1.4 slices it
+    // unchecked: found by the fuzz target) is a warning, and the mesh is drawn untextured.
+    let path = dir.path().join("image-view-past-buffer.gltf");
+    std::fs::write(
+        &path,
+        r#"{"asset":{"version":"2.0"},
+                "buffers":[{"byteLength":60,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAIA/"}],
+                "bufferViews":[{"buffer":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":24},
+                               {"buffer":0,"byteOffset":40,"byteLength":30}],
+                "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+                             {"bufferView":1,"componentType":5126,"count":3,"type":"VEC2"}],
+                "images":[{"bufferView":2,"mimeType":"image/png"}],"textures":[{"source":0}],
+                "materials":[{"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}}],
+                "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"material":0}]}],
+                "nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}"#,
+    )
+    .unwrap();
+    let scene = dir.path().join("image-view-past-buffer.toml");
+    std::fs::write(
+        &scene,
+        "[image]\nwidth = 8\nheight = 6\n[camera]\nposition = [0.3, 0.3, 3]\n\
+         look_at = [0.3, 0.3, 0]\n[[mesh]]\nfile = \"image-view-past-buffer.gltf\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out.png");
+    let run = Command::new(env!("CARGO_BIN_EXE_raylit"))
+        .args([
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("image 0: bufferView 2 (bytes 40..70) runs past the end of buffer 0 (60 bytes); it is drawn untextured"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -499,13 +499,9 @@ fn check(
     Ok(())
 }
 
-/// Checks that `count` elements of `size` bytes from `offset` in `view` (at its stride)
-/// lie inside the view, and the view inside its buffer's data.
-fn within(
+/// Checks that `view` lies inside its buffer's data.
+fn view_within_buffer(
     view: &gltf::buffer::View,
-    offset: usize,
-    count: usize,
-    size: usize,
     buffers: &[gltf::buffer::Data],
 ) -> Result<(), String> {
     let data = buffers.get(view.buffer().index()).map_or(0, |d| d.len());
@@ -519,6 +515,19 @@ fn within(
             view.buffer().index()
         ));
     }
+    Ok(())
+}
+
+/// Checks that `count` elements of `size` bytes from `offset` in `view` (at its stride)
+/// lie inside the view, and the view inside its buffer's data.
+fn within(
+    view: &gltf::buffer::View,
+    offset: usize,
+    count: usize,
+    size: usize,
+    buffers: &[gltf::buffer::Data],
+) -> Result<(), String> {
+    view_within_buffer(view, buffers)?;
     let stride = view.stride().unwrap_or(size);
     if stride < size {
         return Err(format!(
@@ -662,8 +671,14 @@ impl Materials<'_> {
     /// Decodes a texture's image (embedded or beside the file), sRGB to linear.
     fn texture(&self, t: &gltf::Texture) -> Result<Texture, String> {
         let image = t.source();
-        if let gltf::image::Source::Uri { uri, .. } = image.source() {
-            external(self.folder, uri).map_err(|e| format!("image {}: {e}", image.index()))?;
+        match image.source() {
+            gltf::image::Source::Uri { uri, .. } => {
+                external(self.folder, uri).map_err(|e| format!("image {}: {e}", image.index()))?;
+            }
+            // gltf 1.4's `Data::from_source` slices the buffer unchecked (a panic found by
+            // the `mesh` fuzz target).
+            gltf::image::Source::View { view, .. } => view_within_buffer(&view, self.buffers)
+                .map_err(|e| format!("image {}: {e}", image.index()))?,
         }
         let data = gltf::image::Data::from_source(image.source(), Some(self.folder), self.buffers)
             .map_err(|e| format!("cannot read image {}: {e}", image.index()))?;
