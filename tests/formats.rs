@@ -325,6 +325,82 @@ fn bad_files_are_refused_with_the_file_and_the_problem() {
     let odd = dir.path().join("mesh.dat");
     std::fs::write(&odd, b"hello\n").unwrap();
     refused(&odd, "not a mesh file raylit reads");
+    // A GLB header whose length is below the header's own 12 bytes (found by the `mesh`
+    // fuzz target: gltf 1.4 subtracts with overflow on it).
+    let short = dir.path().join("short-header.glb");
+    let mut glb = b"glTF".to_vec();
+    glb.extend(2u32.to_le_bytes());
+    glb.extend(8u32.to_le_bytes());
+    glb.extend(b"JSON");
+    std::fs::write(&short, glb).unwrap();
+    refused(
+        &short,
+        "the GLB header says 8 bytes, less than the header's own 12",
+    );
+    // What gltf 1.4 indexes or unwraps before checking (both found by the fuzz target).
+    for (name, json, problem) in [
+        (
+            "position-past-accessors.gltf",
+            r#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+                "nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}"#,
+            "meshes[0].primitives[0]: POSITION names accessor 0, but the file has 0",
+        ),
+        (
+            "image-without-source.gltf",
+            r#"{"asset":{"version":"2.0"},"images":[{}]}"#,
+            "images[0] has neither uri nor bufferView",
+        ),
+        (
+            "image-view-without-mime.gltf",
+            r#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],
+                "bufferViews":[{"buffer":0,"byteLength":4}],"images":[{"bufferView":0}]}"#,
+            "images[0] has a bufferView but no mimeType",
+        ),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, json).unwrap();
+        refused(&path, problem);
+    }
+    // A texture's image whose bufferView runs past its buffer (gltf 1.4 slices it
+    // unchecked: found by the fuzz target) is a warning, and the mesh is drawn untextured.
+    let path = dir.path().join("image-view-past-buffer.gltf");
+    std::fs::write(
+        &path,
+        r#"{"asset":{"version":"2.0"},
+                "buffers":[{"byteLength":60,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAIA/"}],
+                "bufferViews":[{"buffer":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":24},
+                               {"buffer":0,"byteOffset":40,"byteLength":30}],
+                "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+                             {"bufferView":1,"componentType":5126,"count":3,"type":"VEC2"}],
+                "images":[{"bufferView":2,"mimeType":"image/png"}],"textures":[{"source":0}],
+                "materials":[{"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}}],
+                "meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"material":0}]}],
+                "nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}"#,
+    )
+    .unwrap();
+    let scene = dir.path().join("image-view-past-buffer.toml");
+    std::fs::write(
+        &scene,
+        "[image]\nwidth = 8\nheight = 6\n[camera]\nposition = [0.3, 0.3, 3]\n\
+         look_at = [0.3, 0.3, 0]\n[[mesh]]\nfile = \"image-view-past-buffer.gltf\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out.png");
+    let run = Command::new(env!("CARGO_BIN_EXE_raylit"))
+        .args([
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("image 0: bufferView 2 (bytes 40..70) runs past the end of buffer 0 (60 bytes); it is drawn untextured"),
+        "{err}"
+    );
 }
 
 #[test]

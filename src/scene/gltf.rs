@@ -30,6 +30,41 @@ const SUPPORTED: [&str; 3] = [
 /// Largest shininess the metallic-roughness mapping gives (roughness near 0).
 const MAX_SHININESS: f64 = 10_000.0;
 
+/// What gltf 1.4 assumes of a file rather than checks, checked here first: its validation
+/// indexes `accessors` with a primitive's `POSITION` before checking the index, and
+/// `Image::source` unwraps `uri` (or `mimeType` beside `bufferView`). Both panics were found
+/// by the `mesh` fuzz target.
+fn check_before_validation(json: &gltf::json::Root) -> Result<(), String> {
+    let accessors = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &primitive.attributes {
+                if index.value() >= accessors {
+                    let name = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "an attribute".into(),
+                    };
+                    return Err(format!(
+                        "meshes[{m}].primitives[{p}]: {name} names accessor {}, but the file \
+                         has {accessors}",
+                        index.value()
+                    ));
+                }
+            }
+        }
+    }
+    for (i, image) in json.images.iter().enumerate() {
+        match (&image.buffer_view, &image.uri, &image.mime_type) {
+            (Some(_), _, None) => {
+                return Err(format!("images[{i}] has a bufferView but no mimeType"));
+            }
+            (None, None, _) => return Err(format!("images[{i}] has neither uri nor bufferView")),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Appends the default scene of the glTF file at `path` to `scene`.
 pub(super) fn load(
     scene: &mut Scene,
@@ -45,6 +80,13 @@ pub(super) fn load(
         .flatten()
     {
         let declared = u32::from_le_bytes([declared[0], declared[1], declared[2], declared[3]]);
+        // Below the 12-byte header, gltf 1.4's `Glb::from_slice` subtracts with overflow
+        // (a panic where overflow checks are on, found by fuzzing).
+        if declared < 12 {
+            return Err(format!(
+                "the GLB header says {declared} bytes, less than the header's own 12"
+            ));
+        }
         if (bytes.len() as u64) < declared as u64 {
             return Err(format!(
                 "the GLB header says {declared} bytes but the file has {}: it is truncated",
@@ -67,8 +109,9 @@ pub(super) fn load(
         .map(str::to_string)
         .collect();
     let gltf::Gltf { document, blob } = gltf;
-    let document = Document::from_json(document.into_json())
-        .map_err(|e| format!("not a valid glTF file: {e}"))?;
+    let json = document.into_json();
+    check_before_validation(&json)?;
+    let document = Document::from_json(json).map_err(|e| format!("not a valid glTF file: {e}"))?;
     drop(bytes);
     let folder = path.parent().unwrap_or(Path::new(""));
     for buffer in document.buffers() {
@@ -456,13 +499,9 @@ fn check(
     Ok(())
 }
 
-/// Checks that `count` elements of `size` bytes from `offset` in `view` (at its stride)
-/// lie inside the view, and the view inside its buffer's data.
-fn within(
+/// Checks that `view` lies inside its buffer's data.
+fn view_within_buffer(
     view: &gltf::buffer::View,
-    offset: usize,
-    count: usize,
-    size: usize,
     buffers: &[gltf::buffer::Data],
 ) -> Result<(), String> {
     let data = buffers.get(view.buffer().index()).map_or(0, |d| d.len());
@@ -476,6 +515,19 @@ fn within(
             view.buffer().index()
         ));
     }
+    Ok(())
+}
+
+/// Checks that `count` elements of `size` bytes from `offset` in `view` (at its stride)
+/// lie inside the view, and the view inside its buffer's data.
+fn within(
+    view: &gltf::buffer::View,
+    offset: usize,
+    count: usize,
+    size: usize,
+    buffers: &[gltf::buffer::Data],
+) -> Result<(), String> {
+    view_within_buffer(view, buffers)?;
     let stride = view.stride().unwrap_or(size);
     if stride < size {
         return Err(format!(
@@ -619,8 +671,14 @@ impl Materials<'_> {
     /// Decodes a texture's image (embedded or beside the file), sRGB to linear.
     fn texture(&self, t: &gltf::Texture) -> Result<Texture, String> {
         let image = t.source();
-        if let gltf::image::Source::Uri { uri, .. } = image.source() {
-            external(self.folder, uri).map_err(|e| format!("image {}: {e}", image.index()))?;
+        match image.source() {
+            gltf::image::Source::Uri { uri, .. } => {
+                external(self.folder, uri).map_err(|e| format!("image {}: {e}", image.index()))?;
+            }
+            // gltf 1.4's `Data::from_source` slices the buffer unchecked (a panic found by
+            // the `mesh` fuzz target).
+            gltf::image::Source::View { view, .. } => view_within_buffer(&view, self.buffers)
+                .map_err(|e| format!("image {}: {e}", image.index()))?,
         }
         let data = gltf::image::Data::from_source(image.source(), Some(self.folder), self.buffers)
             .map_err(|e| format!("cannot read image {}: {e}", image.index()))?;
