@@ -246,5 +246,6 @@ pub fn read_exr(path: &Path) -> Result<Film> {
         normal: vec3(0)?,
         components: [vec3(1)?, vec3(2)?, vec3(3)?, vec3(4)?],
         quantity: Vec::new(),
+        hits: Vec::new(),
     })
 }

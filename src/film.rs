@@ -39,6 +39,26 @@ pub struct SampleHit {
     pub components: [Vec3; 4],
 }
 
+/// The hit a pixel reports beside its layers: that of its nearest sample (the least
+/// z-depth of the point [`PixelHit::point`] holds; the first such sample in a tie).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelHit {
+    /// The renderer's primitive id ([`crate::geometry::SurfacePoint::prim_id`]), or
+    /// [`PixelHit::MISS`]'s `u32::MAX` where no sample hit.
+    pub prim_id: u32,
+    /// The hit point relative to the eye (world axes and units), as exactly as the
+    /// render's precision gives it, in f64; NaN where no sample hit.
+    pub point: glam::DVec3,
+}
+
+impl PixelHit {
+    /// A pixel none of whose samples hit anything.
+    pub const MISS: PixelHit = PixelHit {
+        prim_id: u32::MAX,
+        point: glam::DVec3::NAN,
+    };
+}
+
 /// One pixel's accumulated samples.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PixelSum {
@@ -155,6 +175,8 @@ pub(crate) struct Band<'a> {
     components: [&'a mut [Vec3]; 4],
     /// The film's `quantity` (empty when it has none): the band's pixels' samples.
     pub(crate) quantity: &'a mut [f32],
+    /// The film's `hits` (empty when it has none).
+    pub(crate) hits: &'a mut [PixelHit],
 }
 
 impl Band<'_> {
@@ -229,6 +251,9 @@ pub struct Film {
     /// pixel, until the range is known, kept with the film to be reused with it. Empty
     /// otherwise.
     pub(crate) quantity: Vec<f32>,
+    /// Each pixel's nearest hit (primitive and point), when the renderer was asked for
+    /// them ([`crate::Renderer::with_hits`]); empty otherwise.
+    pub hits: Vec<PixelHit>,
 }
 
 impl Film {
@@ -248,6 +273,7 @@ impl Film {
             normal: bytemuck::zeroed_vec(m),
             components: std::array::from_fn(|_| bytemuck::zeroed_vec(m)),
             quantity: Vec::new(),
+            hits: Vec::new(),
         }
     }
 
@@ -285,6 +311,7 @@ impl Film {
             .max(1);
         let mut normal = self.normal.chunks_mut(band);
         let mut quantity = self.quantity.chunks_mut(band * samples);
+        let mut hits = self.hits.chunks_mut(band);
         let [c0, c1, c2, c3] = &mut self.components;
         let mut components = [c0, c1, c2, c3].map(|c| c.chunks_mut(band));
         self.color
@@ -296,6 +323,7 @@ impl Film {
                 depth,
                 normal: normal.next().unwrap_or_default(),
                 quantity: quantity.next().unwrap_or_default(),
+                hits: hits.next().unwrap_or_default(),
                 components: components.each_mut().map(|c| c.next().unwrap_or_default()),
             })
             .collect()

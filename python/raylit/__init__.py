@@ -384,7 +384,9 @@ class Scene:
             raise SceneError(f"rays: expected shape (..., 6), got {arr.shape}")
         lead = arr.shape[:-1]
         flat = np.ascontiguousarray(arr, dtype=np.float32).reshape(-1, 6)
-        out = self._build().cast_rays(flat, threads)
+        # Rays of an image (H, W, 6) are traced in packets of 8 x 8 neighbours.
+        width = lead[-1] if len(lead) >= 2 else len(flat)
+        out = self._build().cast_rays(flat, width, threads)
         return {k: v.reshape(lead + v.shape[1:]) for k, v in out.items()}
 
     def shade(

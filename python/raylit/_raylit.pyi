@@ -101,7 +101,9 @@ class NativeScene:
         threads: Optional[int] = None,
         precision: str = "f32",
     ) -> Dict[str, np.ndarray]: ...
-    def cast_rays(self, rays: np.ndarray, threads: Optional[int] = None) -> Dict[str, np.ndarray]: ...
+    def cast_rays(
+        self, rays: np.ndarray, width: int, threads: Optional[int] = None
+    ) -> Dict[str, np.ndarray]: ...
     def shade(
         self,
         positions: np.ndarray,

@@ -6,7 +6,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use glam::{DAffine3, DMat3, DVec3, Vec2, Vec3A};
+use glam::{DAffine3, DMat3, DVec3, Vec3A};
 use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::create_exception;
@@ -15,7 +15,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 
-use raylit::camera::{Camera as LibCamera, CameraDesc, Intrinsics, Projection, SamplePattern};
+use raylit::camera::{Camera as LibCamera, CameraDesc, Intrinsics, Projection};
+use raylit::film::PixelHit;
 use raylit::geometry::{Accel, BvhPreset, Hit};
 use raylit::output::Tonemap;
 use raylit::scene::arrays::MeshArrays;
@@ -504,8 +505,8 @@ impl NativeScene {
         precision: &str,
     ) -> PyResult<Bound<'py, PyDict>> {
         let cams = vec![camera.map(|c| c.clone())];
-        let mut frames = self.render_many(py, cams, &outputs, samples, mode, threads, precision)?;
-        frames.pop().expect("one frame").into_dict(py, None)
+        self.render_many(py, cams, &outputs, samples, mode, threads, precision)?
+            .into_dict(py, false)
     }
 
     /// Renders through each camera; returns a dict of arrays with a leading batch axis.
@@ -531,18 +532,19 @@ impl NativeScene {
                 c.width, c.height
             )));
         }
-        let n = cameras.len();
         let cams = cameras.iter().map(|c| Some(Camera::clone(c))).collect();
-        let frames = self.render_many(py, cams, &outputs, samples, mode, threads, precision)?;
-        Frame::stack(frames).into_dict(py, Some(n))
+        self.render_many(py, cams, &outputs, samples, mode, threads, precision)?
+            .into_dict(py, true)
     }
 
-    /// Open3D's `cast_rays`: `rays` (n, 6) float32 -> dict of arrays (n, ...).
-    #[pyo3(signature = (rays, threads=None))]
+    /// Open3D's `cast_rays`: `rays` (n, 6) float32, an image of rows of `width` rays (n
+    /// itself when they are not) -> dict of arrays (n, ...).
+    #[pyo3(signature = (rays, width, threads=None))]
     fn cast_rays<'py>(
         &self,
         py: Python<'py>,
         rays: PyReadonlyArray2<'py, f32>,
+        width: usize,
         threads: Option<usize>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let view = rays.as_array();
@@ -559,7 +561,11 @@ impl NativeScene {
         let out = detached(py, || {
             let mut guard = self.state.lock().unwrap();
             let state: &mut Built = &mut guard;
-            on_pool(threads, || cast(state, rays, n))
+            on_pool(threads, || {
+                cast_accel(state);
+                let state: &Built = state;
+                cast(state, state.cast.as_ref().expect("built"), rays, width)
+            })
         })?;
         let d = PyDict::new(py);
         d.set_item("t_hit", out.t.into_pyarray(py))?;
@@ -695,6 +701,17 @@ fn shade_points(
     )
 }
 
+/// The ray-cast BVH of `state`, built on first use.
+fn cast_accel(state: &mut Built) -> &Accel {
+    state.cast.get_or_insert_with(|| {
+        let s = &state.scene;
+        let prims = s.triangles.faces.len() + s.spheres.len();
+        let preset = BvhPreset::auto(prims, 1920 * 1080);
+        Accel::build(&s.triangles, &s.spheres, DVec3::ZERO, preset)
+    })
+}
+
+/// `cast_rays`' arrays, one entry (of 1, 2 or 3 numbers) per ray.
 struct CastOut {
     t: Vec<f32>,
     geometry: Vec<u32>,
@@ -703,61 +720,88 @@ struct CastOut {
     normals: Vec<f32>,
 }
 
-fn cast(state: &mut Built, rays: &[f32], n: usize) -> CastOut {
-    if state.cast.is_none() {
-        let s = &state.scene;
-        let prims = s.triangles.faces.len() + s.spheres.len();
-        let preset = BvhPreset::auto(prims, 1920 * 1080);
-        state.cast = Some(Accel::build(&s.triangles, &s.spheres, DVec3::ZERO, preset));
+/// Rows of rays traced per task, and the rays of a packet: 8 x 8 from as many rows where
+/// the rays are an image of rows of `width` (neighbours in both directions are alike),
+/// else 64 along one row.
+fn packet_shape(width: usize, height: usize) -> (usize, usize) {
+    if width >= 8 && height >= 8 {
+        (8, 8)
+    } else {
+        (64, 1)
     }
-    let state = &*state;
-    let accel = state.cast.as_ref().expect("built above");
+}
+
+/// The closest hit of each of the `rays` (origin, direction: 6 floats each), the rays an
+/// image of rows of `width`: packets of neighbouring rays traced together, each task a
+/// band of rows written straight into the arrays.
+fn cast(state: &Built, accel: &Accel, rays: &[f32], width: usize) -> CastOut {
+    let n = rays.len() / 6;
+    let width = width.clamp(1, n.max(1));
+    let (tw, th) = packet_shape(width, n / width);
+    // Every entry is written below: no pass over the arrays before.
     let mut out = CastOut {
-        t: vec![f32::INFINITY; n],
-        geometry: vec![INVALID_ID; n],
-        primitive: vec![INVALID_ID; n],
-        uvs: vec![0.0; 2 * n],
-        normals: vec![0.0; 3 * n],
+        t: bytemuck::zeroed_vec(n),
+        geometry: bytemuck::zeroed_vec(n),
+        primitive: bytemuck::zeroed_vec(n),
+        uvs: bytemuck::zeroed_vec(2 * n),
+        normals: bytemuck::zeroed_vec(3 * n),
     };
-    const CHUNK: usize = 4096;
+    let band = th * width;
+    let (tris, spheres) = (&state.scene.triangles, &state.scene.spheres);
+    type Packet = (
+        Vec<(Vec3A, Vec3A)>,
+        Vec<(usize, f32)>,
+        Vec<Option<Hit<f32>>>,
+    );
     out.t
-        .par_chunks_mut(CHUNK)
-        .zip(out.geometry.par_chunks_mut(CHUNK))
-        .zip(out.primitive.par_chunks_mut(CHUNK))
-        .zip(out.uvs.par_chunks_mut(2 * CHUNK))
-        .zip(out.normals.par_chunks_mut(3 * CHUNK))
-        .zip(rays.par_chunks(6 * CHUNK))
-        .for_each(|(((((t, g), p), uv), nrm), rays)| {
-            let mut traced: Vec<(Vec3A, Vec3A)> = Vec::with_capacity(rays.len() / 6);
-            let mut which: Vec<(usize, f32)> = Vec::with_capacity(rays.len() / 6);
-            for (k, r) in rays.chunks_exact(6).enumerate() {
-                let o = Vec3A::new(r[0], r[1], r[2]);
-                let d = Vec3A::new(r[3], r[4], r[5]);
-                let len = d.length();
-                if o.is_finite() && d.is_finite() && len > 0.0 && len.is_finite() {
-                    traced.push((o, d / len));
-                    which.push((k, len));
+        .par_chunks_mut(band)
+        .zip(out.geometry.par_chunks_mut(band))
+        .zip(out.primitive.par_chunks_mut(band))
+        .zip(out.uvs.par_chunks_mut(2 * band))
+        .zip(out.normals.par_chunks_mut(3 * band))
+        .zip(rays.par_chunks(6 * band))
+        .for_each_init(
+            || -> Packet { (Vec::new(), Vec::new(), Vec::new()) },
+            |(traced, which, hits), (((((t, g), p), uv), nrm), rays)| {
+                t.fill(f32::INFINITY);
+                g.fill(INVALID_ID);
+                p.fill(INVALID_ID);
+                uv.fill(0.0);
+                nrm.fill(0.0);
+                let rows = t.len().div_ceil(width);
+                for x0 in (0..width).step_by(tw) {
+                    traced.clear();
+                    which.clear();
+                    for y in 0..rows {
+                        let row = y * width;
+                        let end = (row + width).min(t.len());
+                        for k in (row + x0).min(end)..(row + x0 + tw).min(end) {
+                            let r = &rays[6 * k..6 * k + 6];
+                            let o = Vec3A::new(r[0], r[1], r[2]);
+                            let d = Vec3A::new(r[3], r[4], r[5]);
+                            let len = d.length();
+                            if o.is_finite() && d.is_finite() && len > 0.0 && len.is_finite() {
+                                traced.push((o, d / len));
+                                which.push((k, len));
+                            }
+                        }
+                    }
+                    hits.clear();
+                    hits.resize(traced.len(), None);
+                    accel.closest_hits(traced, hits);
+                    for ((&(o, d), hit), &(k, len)) in traced.iter().zip(&*hits).zip(&*which) {
+                        let Some(hit) = hit else { continue };
+                        let (geometry, index) = state.ids(accel.prim_id(hit));
+                        t[k] = hit.t / len;
+                        g[k] = geometry;
+                        p[k] = index;
+                        uv[2 * k..2 * k + 2].copy_from_slice(&hit.b);
+                        let ng = accel.geometric_normal(hit, o, d, tris, spheres);
+                        nrm[3 * k..3 * k + 3].copy_from_slice(&ng.to_array());
+                    }
                 }
-            }
-            let mut hits: Vec<Option<Hit<f32>>> = vec![None; traced.len()];
-            accel.closest_hits(&traced, &mut hits);
-            for ((&(o, d), hit), &(k, len)) in traced.iter().zip(&hits).zip(&which) {
-                let Some(hit) = hit else { continue };
-                let sp = accel.surface_unshaded::<f32>(
-                    hit,
-                    o.into(),
-                    d.into(),
-                    &state.scene.triangles,
-                    &state.scene.spheres,
-                );
-                let (geometry, index) = state.ids(sp.prim_id);
-                t[k] = hit.t / len;
-                g[k] = geometry;
-                p[k] = index;
-                uv[2 * k..2 * k + 2].copy_from_slice(&hit.b);
-                nrm[3 * k..3 * k + 3].copy_from_slice(&sp.ng.to_array());
-            }
-        });
+            },
+        );
     out
 }
 
@@ -768,9 +812,11 @@ fn parse_precision(p: &str) -> PyResult<Precision> {
         .ok_or_else(|| scene_error(format!("precision: expected \"f32\" or \"f64\", got {p:?}")))
 }
 
-/// One render's arrays, each `None` when not asked for.
+/// The arrays of a batch of renders, `views` of `height` x `width` pixels, each `None`
+/// when not asked for; view `b` is the `b`-th block of each. Allocated once.
 #[derive(Default)]
-struct Frame {
+struct Frames {
+    views: usize,
     width: usize,
     height: usize,
     color: Option<Vec<f32>>,
@@ -798,39 +844,106 @@ const OUTPUTS: [&str; 11] = [
     "emission",
 ];
 
-impl Frame {
-    fn stack(frames: Vec<Frame>) -> Frame {
-        fn cat<T>(
-            frames: &mut [Frame],
-            get: impl Fn(&mut Frame) -> &mut Option<Vec<T>>,
-        ) -> Option<Vec<T>> {
-            let mut all = Vec::new();
-            for f in frames.iter_mut() {
-                all.extend(get(f).take()?);
-            }
-            Some(all)
-        }
-        let mut frames = frames;
-        let (width, height) = (frames[0].width, frames[0].height);
-        Frame {
+/// A pixel's primitive id where it hit nothing ([`PixelHit::MISS`]).
+const MISS: u32 = PixelHit::MISS.prim_id;
+
+/// Pixels per task where a film's layers are copied into a batch.
+const PIXELS: usize = 1 << 14;
+
+/// `src` into view `b`'s block of `dst`; with one view `src` is taken as it is (no copy).
+fn put_view<S: bytemuck::Pod, T: bytemuck::Pod + Send + Sync>(
+    dst: &mut Option<Vec<T>>,
+    src: &mut Vec<S>,
+    b: usize,
+    views: usize,
+) {
+    let Some(all) = dst else { return };
+    if views == 1 {
+        *all = bytemuck::cast_vec(std::mem::take(src));
+        return;
+    }
+    let src: &[T] = bytemuck::cast_slice(src);
+    let n = src.len();
+    all[b * n..(b + 1) * n]
+        .par_chunks_mut(PIXELS)
+        .zip(src.par_chunks(PIXELS))
+        .for_each(|(d, s)| d.copy_from_slice(s));
+}
+
+impl Frames {
+    /// Room for `views` renders of `width` x `height` pixels of the outputs `want` says.
+    fn new(views: usize, width: usize, height: usize, want: impl Fn(&str) -> bool) -> Frames {
+        let n = views * width * height;
+        let f32s = |k: &str, c: usize| want(k).then(|| vec![0.0f32; n * c]);
+        let ids = |k: &str| want(k).then(|| vec![0i32; n]);
+        Frames {
+            views,
             width,
             height,
-            color: cat(&mut frames, |f| &mut f.color),
-            depth: cat(&mut frames, |f| &mut f.depth),
-            distance: cat(&mut frames, |f| &mut f.distance),
-            normal: cat(&mut frames, |f| &mut f.normal),
-            position: cat(&mut frames, |f| &mut f.position),
-            geometry_id: cat(&mut frames, |f| &mut f.geometry_id),
-            primitive_id: cat(&mut frames, |f| &mut f.primitive_id),
-            components: [0, 1, 2, 3].map(|k| cat(&mut frames, |f| &mut f.components[k])),
+            color: f32s("color", 4),
+            depth: f32s("depth", 1),
+            distance: f32s("distance", 1),
+            normal: f32s("normal", 3),
+            position: f32s("position", 3),
+            geometry_id: ids("geometry_id"),
+            primitive_id: ids("primitive_id"),
+            components: COMPONENTS.map(|k| f32s(k, 3)),
         }
     }
 
-    fn into_dict(self, py: Python<'_>, batch: Option<usize>) -> PyResult<Bound<'_, PyDict>> {
+    /// Takes `film` as view `b` (its arrays taken when there is one view, else copied):
+    /// its layers, and the arrays of its hits (relative to `eye`, primitive ids mapped to
+    /// geometry ids by `built`).
+    fn put(&mut self, b: usize, film: &mut raylit::Film, eye: DVec3, built: &Built) {
+        let views = self.views;
+        put_view(&mut self.color, &mut film.color, b, views);
+        put_view(&mut self.depth, &mut film.depth, b, views);
+        put_view(&mut self.normal, &mut film.normal, b, views);
+        for (k, c) in film.components.iter_mut().enumerate() {
+            put_view(&mut self.components[k], c, b, views);
+        }
+        let hits = &film.hits;
+        let n = hits.len();
+        if n == 0 {
+            return;
+        }
+        let at = |c: usize| b * n * c..(b + 1) * n * c;
+        if let Some(d) = &mut self.distance {
+            (d[at(1)].par_iter_mut().zip(hits)).for_each(|(d, h)| {
+                *d = if h.prim_id == MISS {
+                    f32::INFINITY
+                } else {
+                    h.point.length() as f32
+                };
+            });
+        }
+        if let Some(p) = &mut self.position {
+            (p[at(3)].par_chunks_mut(3).zip(hits))
+                .for_each(|(p, h)| p.copy_from_slice(&(eye + h.point).as_vec3().to_array()));
+        }
+        let ids = |h: &PixelHit| match h.prim_id {
+            MISS => (-1, -1),
+            prim => {
+                let (g, k) = built.ids(prim);
+                (g as i32, k as i32)
+            }
+        };
+        if let Some(g) = &mut self.geometry_id {
+            (g[at(1)].par_iter_mut().zip(hits)).for_each(|(g, h)| *g = ids(h).0);
+        }
+        if let Some(p) = &mut self.primitive_id {
+            (p[at(1)].par_iter_mut().zip(hits)).for_each(|(p, h)| *p = ids(h).1);
+        }
+    }
+
+    /// The arrays as NumPy arrays, without a copy: (H, W, ...) for one render, with a
+    /// leading batch axis (B, H, W, ...) when `batch`.
+    fn into_dict(self, py: Python<'_>, batch: bool) -> PyResult<Bound<'_, PyDict>> {
         let d = PyDict::new(py);
         let (h, w) = (self.height, self.width);
+        let lead: Vec<usize> = if batch { vec![self.views] } else { Vec::new() };
         let shape = |c: usize| -> Vec<usize> {
-            let mut s: Vec<usize> = batch.into_iter().collect();
+            let mut s = lead.clone();
             s.extend([h, w]);
             if c > 0 {
                 s.push(c);
@@ -867,6 +980,9 @@ impl Frame {
 }
 
 impl NativeScene {
+    /// Renders through each camera (the scene's for `None`; all of one image size) into
+    /// one set of arrays: the BVH built once and rebased to each eye, the GIL released
+    /// throughout.
     #[allow(clippy::too_many_arguments)]
     fn render_many(
         &self,
@@ -877,7 +993,7 @@ impl NativeScene {
         mode: Option<String>,
         threads: Option<usize>,
         precision: &str,
-    ) -> PyResult<Vec<Frame>> {
+    ) -> PyResult<Frames> {
         for o in outputs {
             if !OUTPUTS.contains(&o.as_str()) {
                 return Err(scene_error(format!(
@@ -907,188 +1023,75 @@ impl NativeScene {
         let layers = want("normal") || COMPONENTS.iter().any(|c| want(c));
         let hits =
             want("distance") || want("position") || want("geometry_id") || want("primitive_id");
-        let (want_color, want_depth) = (want("color"), want("depth"));
-        let want_c: [bool; 4] = COMPONENTS.map(&want);
-        let (want_n, want_d, want_p, want_g, want_pr) = (
-            want("normal"),
-            want("distance"),
-            want("position"),
-            want("geometry_id"),
-            want("primitive_id"),
-        );
+        let colour = want("color") || COMPONENTS.iter().any(|c| want(c));
         detached(py, move || {
             let mut guard = self.state.lock().unwrap();
             let state: &mut Built = &mut guard;
-            on_pool(threads, || {
-                let mut frames = Vec::with_capacity(cameras.len());
-                for cam in &cameras {
-                    let built: &mut Built = &mut *state;
-                    let scene = &mut built.scene;
-                    if let Some(c) = cam {
-                        scene.image.width = c.width;
-                        scene.image.height = c.height;
-                        if let Some(desc) = c.desc {
-                            scene.camera = desc;
+            // The render's settings, put back afterwards.
+            let kept = (
+                state.scene.image,
+                state.scene.camera,
+                state.scene.shading.mode,
+            );
+            let scene = &mut state.scene;
+            if let Some(Some(c)) = cameras.first() {
+                scene.image.width = c.width;
+                scene.image.height = c.height;
+            }
+            if let Some(s) = samples {
+                scene.image.samples = s;
+            }
+            if let Some(m) = mode {
+                scene.shading.mode = m;
+            }
+            // Components mode's quadrants see through the scene's `[camera]`: each view
+            // with its own renderer.
+            let per_view = scene.shading.mode == Mode::Components;
+            if !colour && scene.shading.mode != Mode::Depth && !per_view {
+                // Depth, normal and hits are those of every mode but depth and components
+                // (the same surface point and normal); unlit computes no light.
+                scene.shading.mode = Mode::Unlit;
+            }
+            let result = on_pool(threads, || {
+                let (w, h) = (state.scene.image.width, state.scene.image.height);
+                let mut frames = Frames::new(cameras.len(), w as usize, h as usize, want);
+                let lib_camera = |scene: &Scene, cam: &Option<Camera>| match cam {
+                    Some(c) => c.camera,
+                    None => LibCamera::new(&scene.camera, w, h),
+                };
+                if per_view {
+                    for (b, cam) in cameras.iter().enumerate() {
+                        if let Some(desc) = cam.as_ref().and_then(|c| c.desc) {
+                            state.scene.camera = desc;
                         }
+                        let built: &Built = state;
+                        let view = lib_camera(&built.scene, cam);
+                        let renderer = Renderer::with_camera(&built.scene, view, None, precision)
+                            .with_layers(layers)
+                            .with_hits(hits);
+                        frames.put(b, &mut renderer.render(&|_| {}), view.eye, built);
                     }
-                    if let Some(s) = samples {
-                        scene.image.samples = s;
+                    return frames;
+                }
+                let built: &Built = state;
+                let first = lib_camera(&built.scene, &cameras[0]);
+                let mut renderer = Renderer::with_camera(&built.scene, first, None, precision)
+                    .with_layers(layers)
+                    .with_hits(hits);
+                let mut film = raylit::Film::new(0, 0, false);
+                for (b, cam) in cameras.iter().enumerate() {
+                    let view = lib_camera(&built.scene, cam);
+                    if b > 0 {
+                        renderer.set_camera(view);
                     }
-                    if let Some(m) = mode {
-                        scene.shading.mode = m;
-                    }
-                    let built: &Built = built;
-                    let scene = &built.scene;
-                    let (w, h) = (scene.image.width, scene.image.height);
-                    let lib_camera = match cam {
-                        Some(c) => c.camera,
-                        None => LibCamera::new(&scene.camera, w, h),
-                    };
-                    let renderer = Renderer::with_camera(scene, lib_camera, None, precision)
-                        .with_layers(layers);
-                    let film = renderer.render(&|_| {});
-                    let mut frame = Frame {
-                        width: w as usize,
-                        height: h as usize,
-                        ..Frame::default()
-                    };
-                    let floats = |v: Vec<glam::Vec3>| -> Vec<f32> { bytemuck::cast_vec(v) };
-                    let raylit::Film {
-                        color,
-                        depth,
-                        normal,
-                        components,
-                        ..
-                    } = film;
-                    if want_color {
-                        frame.color = Some(bytemuck::cast_vec(color));
-                    }
-                    if want_n {
-                        frame.normal = Some(floats(normal));
-                    }
-                    for (k, c) in components.into_iter().enumerate() {
-                        if want_c[k] {
-                            frame.components[k] = Some(floats(c));
-                        }
-                    }
-                    if hits {
-                        let n = w as usize * h as usize;
-                        let mut hit: Vec<Option<(DVec3, u32, u32)>> = vec![None; n];
-                        let pattern = SamplePattern::new(scene.image.samples);
-                        let samples = scene.image.samples;
-                        let eye = lib_camera.eye;
-                        let forward = lib_camera.forward;
-                        let packets =
-                            precision == Precision::F32 && scene.shading.mode != Mode::Components;
-                        hit.par_chunks_mut(w as usize)
-                            .enumerate()
-                            .for_each(|(y, row)| {
-                                if packets {
-                                    // The renderer's f32 rays and packet traversal, for the
-                                    // samples of one row at once.
-                                    let spp = samples as usize;
-                                    let at: Vec<Vec2> = (0..row.len() * spp)
-                                        .map(|i| {
-                                            let (x, k) = ((i / spp) as u32, (i % spp) as u32);
-                                            Vec2::new(x as f32, y as f32)
-                                                + pattern.offset(x, y as u32, k)
-                                        })
-                                        .collect();
-                                    let mut rays = Vec::with_capacity(at.len());
-                                    lib_camera.rays(&at, |o, d| rays.push((o, d)));
-                                    let accel = renderer.accel();
-                                    let mut hits: Vec<Option<Hit<f32>>> = vec![None; rays.len()];
-                                    accel.closest_hits(&rays, &mut hits);
-                                    for (x, px) in row.iter_mut().enumerate() {
-                                        let mut best: Option<(f64, DVec3, usize)> = None;
-                                        for i in x * spp..(x + 1) * spp {
-                                            if let Some(h) = &hits[i] {
-                                                let (o, d) = rays[i];
-                                                let p = accel.point(h, o, d);
-                                                let z = p.dot(forward).abs();
-                                                if best.is_none_or(|b| z < b.0) {
-                                                    best = Some((z, p, i));
-                                                }
-                                            }
-                                        }
-                                        *px = best.map(|(_, p, i)| {
-                                            let (o, d) = rays[i];
-                                            let h = hits[i].as_ref().expect("a hit");
-                                            let sp = accel.surface_unshaded::<f32>(
-                                                h,
-                                                o.into(),
-                                                d.into(),
-                                                &scene.triangles,
-                                                &scene.spheres,
-                                            );
-                                            let (g, k) = built.ids(sp.prim_id);
-                                            (p + accel.origin(), g, k)
-                                        });
-                                    }
-                                    return;
-                                }
-                                for (x, px) in row.iter_mut().enumerate() {
-                                    let mut best: Option<(f64, DVec3, u32)> = None;
-                                    for k in 0..samples {
-                                        let offset: Vec2 = pattern.offset(x as u32, y as u32, k);
-                                        if let Some(sp) =
-                                            renderer.surface_at(x as u32, y as u32, offset)
-                                        {
-                                            let p = DVec3::from(sp.p.to_array());
-                                            let z = (p - eye).dot(forward).abs();
-                                            if best.is_none_or(|b| z < b.0) {
-                                                best = Some((z, p, sp.prim_id));
-                                            }
-                                        }
-                                    }
-                                    *px = best.map(|(_, p, prim)| {
-                                        let (g, i) = built.ids(prim);
-                                        (p, g, i)
-                                    });
-                                }
-                            });
-                        if want_d {
-                            frame.distance = Some(
-                                hit.iter()
-                                    .map(|h| {
-                                        h.map_or(f32::INFINITY, |(p, _, _)| {
-                                            (p - eye).length() as f32
-                                        })
-                                    })
-                                    .collect(),
-                            );
-                        }
-                        if want_p {
-                            frame.position = Some(
-                                hit.iter()
-                                    .flat_map(|h| {
-                                        h.map_or([f32::NAN; 3], |(p, _, _)| p.as_vec3().to_array())
-                                    })
-                                    .collect(),
-                            );
-                        }
-                        if want_g {
-                            frame.geometry_id = Some(
-                                hit.iter()
-                                    .map(|h| h.map_or(-1, |(_, g, _)| g as i32))
-                                    .collect(),
-                            );
-                        }
-                        if want_pr {
-                            frame.primitive_id = Some(
-                                hit.iter()
-                                    .map(|h| h.map_or(-1, |(_, _, i)| i as i32))
-                                    .collect(),
-                            );
-                        }
-                    }
-                    if want_depth {
-                        frame.depth = Some(depth);
-                    }
-                    frames.push(frame);
+                    renderer.render_into(&mut film, &|_| {});
+                    frames.put(b, &mut film, view.eye, built);
                 }
                 frames
-            })
+            });
+            let scene = &mut state.scene;
+            (scene.image, scene.camera, scene.shading.mode) = kept;
+            result
         })
     }
 }

@@ -523,6 +523,37 @@ impl Accel {
         tmax
     }
 
+    /// The stable primitive id of `hit` ([`SurfacePoint::prim_id`]): the triangle's index,
+    /// or the number of faces plus the sphere's index.
+    #[inline]
+    #[must_use]
+    pub fn prim_id<R>(&self, hit: &Hit<R>) -> u32 {
+        match Leaves::unpack(self.leaves.refs(hit.leaf as usize..hit.leaf as usize + 1)[0]) {
+            Ok(face) => face,
+            Err(sphere) => self.face_count + sphere,
+        }
+    }
+
+    /// The unit geometric normal at the f32 `hit` of the ray `origin + t dir`: the `ng` of
+    /// [`Accel::surface`] in f32, read from the leaf for a triangle.
+    #[inline]
+    #[must_use]
+    pub fn geometric_normal(
+        &self,
+        hit: &Hit<f32>,
+        origin: Vec3A,
+        dir: Vec3A,
+        tris: &Triangles,
+        spheres: &[Sphere],
+    ) -> Vec3 {
+        match Leaves::unpack(self.leaves.refs(hit.leaf as usize..hit.leaf as usize + 1)[0]) {
+            Ok(_) => self.normals[hit.leaf as usize],
+            Err(_) => {
+                (self.surface_unshaded::<f32>(hit, origin.into(), dir.into(), tris, spheres)).ng
+            }
+        }
+    }
+
     /// The point of the f32 `hit` of the ray `origin + t dir`: for a triangle, the ray met
     /// again in f64 with the plane of the corners it was tested against. The f32 distance
     /// `t` loses precision as `1 / cos` of the angle of incidence (220 ulps at 0.09°, the

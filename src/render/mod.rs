@@ -30,7 +30,7 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::camera::Camera;
-use crate::film::{Film, Sample};
+use crate::film::{Film, PixelHit, Sample};
 use crate::geometry::{Accel, BvhPreset, SurfacePoint};
 use crate::modes::Ramp;
 use crate::scene::{ImageDesc, LightDesc, Scene};
@@ -133,6 +133,8 @@ pub struct Renderer<'a> {
     shading32: Shading<f32>,
     shading64: Shading<f64>,
     layers: bool,
+    /// Whether the film keeps each pixel's nearest hit ([`Film::hits`]).
+    hits: bool,
     /// Trace f32 rays in packets (else one by one: same hits, the bench's baseline).
     packets: bool,
     stop: Option<&'a AtomicBool>,
@@ -188,6 +190,7 @@ impl<'a> Renderer<'a> {
             shading32: Shading::new(scene, &camera),
             shading64: Shading::new(scene, &camera),
             layers: true,
+            hits: false,
             packets: true,
             stop: None,
             quadrants: {
@@ -227,6 +230,15 @@ impl<'a> Renderer<'a> {
     #[must_use]
     pub fn with_layers(mut self, layers: bool) -> Self {
         self.layers = layers;
+        self
+    }
+
+    /// Whether the film keeps each pixel's nearest hit, its primitive and point
+    /// ([`Film::hits`]; not by default): found from the rays the frame traces, no ray
+    /// traced again.
+    #[must_use]
+    pub fn with_hits(mut self, hits: bool) -> Self {
+        self.hits = hits;
         self
     }
 
@@ -292,6 +304,8 @@ impl<'a> Renderer<'a> {
         if !film.fits(rx1 - rx0, ry1 - ry0, self.layers) {
             *film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
         }
+        let hits = if self.hits { film.color.len() } else { 0 };
+        film.hits.resize(hits, PixelHit::MISS);
         if self.scene.shading.mode != Mode::Depth {
             self.render_bands_in(region, film, None, progress);
             return;

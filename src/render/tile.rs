@@ -8,7 +8,7 @@ use super::depth::Span;
 use super::trace::{Seen, Trace};
 use super::{Mode, Renderer, BLOCK};
 use crate::camera::SamplePattern;
-use crate::film::{Band, LayerSum, PixelSum, Sample};
+use crate::film::{Band, LayerSum, PixelHit, PixelSum, Sample};
 use crate::geometry::Hit;
 
 /// Where a sample was taken: its pixel (index in the band), which of the pixel's samples
@@ -274,6 +274,9 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
             }
             hits.resize(rays.len(), None);
             R::hits(r, rays, hits);
+            if !band.hits.is_empty() {
+                nearest_hits(r, spp, samples, rays, hits, band);
+            }
             if O::PER_BLOCK {
                 shaded.clear();
                 shaded.resize(samples.len(), K::Shaded::default());
@@ -304,4 +307,35 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
         spp,
     };
     kernel.flush(r, &mut sink);
+}
+
+/// Stores each pixel's nearest hit in `band.hits`: its samples are `spp` consecutive
+/// ones of `samples`, traced along `rays` to `hits`; the nearest is that of the least
+/// z-depth of its point ([`Trace::point`]), the first in a tie.
+fn nearest_hits<R: Trace>(
+    r: &Renderer,
+    spp: usize,
+    samples: &[SampleAt],
+    rays: &[R::Ray],
+    hits: &[Option<Hit<R>>],
+    band: &mut Band,
+) {
+    let pixels = samples
+        .chunks_exact(spp)
+        .zip(rays.chunks_exact(spp).zip(hits.chunks_exact(spp)));
+    for (at, (rays, hits)) in pixels {
+        let forward = at[0].seen.view.forward;
+        let mut nearest = (f64::INFINITY, PixelHit::MISS);
+        for (ray, hit) in rays.iter().zip(hits) {
+            if let Some(hit) = hit {
+                let point = R::point(r, hit, ray);
+                let z = point.dot(forward).abs();
+                if z < nearest.0 {
+                    let prim_id = r.accel.prim_id(hit);
+                    nearest = (z, PixelHit { prim_id, point });
+                }
+            }
+        }
+        band.hits[at[0].pixel as usize] = nearest.1;
+    }
 }
