@@ -41,7 +41,7 @@ pub struct SampleHit {
 
 /// The hit a pixel reports beside its layers: that of its nearest sample (the least
 /// z-depth of the point [`PixelHit::point`] holds; the first such sample in a tie).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 pub struct PixelHit {
     /// The renderer's primitive id ([`crate::geometry::SurfacePoint::prim_id`]), or
     /// [`PixelHit::MISS`]'s `u32::MAX` where no sample hit.

@@ -3,6 +3,9 @@ round runs every contender once, in turn; the medians are reported).
 
     python python/benchmarks/speed.py [--rounds 5] [--threads N]
 
+Wall times, medians over the rounds; the load average is printed before and after (the
+ratios hold under load only because each round runs both contenders back to back).
+
 1. cast_rays of 1920x1080 pinhole rays on the bunny: raylit vs Open3D's
    RaycastingScene.cast_rays, the same rays and thread count (both BVHs built before).
 2. render of scenes/bunny.toml from Python (BVH build + render + arrays) vs the CLI's
@@ -59,6 +62,8 @@ def main():
     import open3d as o3d
 
     threads = args.threads
+    print(f"threads {threads} (raylit's pool and Open3D's nthreads), rounds {args.rounds}, "
+          f"load average {os.getloadavg()[0]:.2f}")
     v, f = read_obj(ROOT / "scenes" / "models" / "stanford-bunny.obj")
     target = [-0.017, 0.11, 0.0]
     pose = look_at_pose([0.05, 0.15, 0.3], target)
@@ -122,6 +127,9 @@ def main():
     a, b = statistics.median(ours), statistics.median(theirs)
     print(f"100 views 640x480 (depth, normal, ids), {threads} threads: raylit render_batch "
           f"{a:.3f} s, Open3D create_rays_pinhole + cast_rays loop {b:.3f} s: {b / a:.2f}x")
+
+
+    print(f"load average {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -114,8 +114,9 @@ class Scene:
     (0, 0, 5) looking at the origin);
     ``Scene.load(path)`` reads a scene file exactly as the CLI does; ``Scene.from_dict``
     takes the scene file's structure as Python data. Geometry ids count from 0 in the
-    order geometry is added (in a scene file: meshes in file order, then spheres); a mesh
-    file counts as one geometry.
+    order geometry is added (in a scene file: meshes in file order, each file's geometries
+    in order, then spheres); a mesh file has one per OBJ ``o``/``g`` group, per glTF node's
+    mesh instance, or one for a whole PLY or STL file.
     """
 
     def __init__(self) -> None:
@@ -124,6 +125,8 @@ class Scene:
         self._original: Optional[str] = None
         self._overrides: List[Tuple[str, str]] = []
         self._parts: List[tuple] = []
+        # How many geometry ids each part has (a mesh file: one per geometry in it).
+        self._ids: List[int] = []
         self._native: Optional[Any] = None
 
     # -- construction -------------------------------------------------------------------
@@ -163,6 +166,7 @@ class Scene:
         count = lambda x: len(x) if isinstance(x, list) else 1  # noqa: E731
         self._parts = [("doc_mesh", i) for i in range(count(meshes))]
         self._parts += [("sphere", i) for i in range(count(spheres))]
+        self._ids = [1] * len(self._parts)
 
     def _changed(self) -> None:
         self._original = None
@@ -173,6 +177,7 @@ class Scene:
             self._native = _raylit.NativeScene(
                 json.dumps(self._doc), self._path, self._overrides, self._parts, self._original
             )
+            self._ids = list(self._native.part_ids)
         return self._native
 
     # -- geometry -----------------------------------------------------------------------
@@ -206,9 +211,11 @@ class Scene:
         t = _matrix("transform", transform)
         self._check_material("add_mesh", material)
         _raylit.check_mesh(v, f, n, uv, c, t)
+        gid = self.geometry_count
         self._parts.append(("arrays", v, f, n, uv, c, t or _IDENTITY, material))
+        self._ids.append(1)
         self._changed()
-        return len(self._parts) - 1
+        return gid
 
     def _check_material(self, what: str, name: Optional[str]) -> None:
         materials = self._doc.get("material", [])
@@ -222,17 +229,20 @@ class Scene:
         self, path: PathLike, *, material: Optional[str] = None, transform: Any = None
     ) -> List[int]:
         """Adds a mesh file (as a scene file's ``[[mesh]]``; relative to the current folder);
-        returns its geometry ids (one per file)."""
+        returns its geometry ids, one per geometry in the file: an OBJ ``o``/``g`` group, a
+        glTF node's mesh instance, a whole PLY or STL file."""
         t = _matrix("transform", transform)
+        first, ids = self.geometry_count, list(self._ids)
         self._parts.append(("file", os.path.abspath(os.fspath(path)), material, t or _IDENTITY))
         self._changed()
         try:
             self._build()
         except Exception:
             self._parts.pop()
+            self._ids = ids
             self._changed()
             raise
-        return [len(self._parts) - 1]
+        return list(range(first, self.geometry_count))
 
     def add_trimesh(self, mesh_or_scene: Any, *, material: Optional[str] = None) -> List[int]:
         """Adds a ``trimesh.Trimesh`` or every mesh of a ``trimesh.Scene`` (with its node
@@ -266,16 +276,19 @@ class Scene:
             sphere["material"] = material
         spheres = self._doc.setdefault("sphere", [])
         spheres.append(sphere)
+        gid, ids = self.geometry_count, list(self._ids)
         self._parts.append(("sphere", len(spheres) - 1))
+        self._ids.append(1)
         self._changed()
         try:
             self._build()
         except Exception:
             spheres.pop()
             self._parts.pop()
+            self._ids = ids
             self._changed()
             raise
-        return len(self._parts) - 1
+        return gid
 
     # -- settings -----------------------------------------------------------------------
 
@@ -328,7 +341,7 @@ class Scene:
     @property
     def geometry_count(self) -> int:
         """How many geometry ids there are."""
-        return len(self._parts)
+        return sum(self._ids)
 
     def render(
         self,

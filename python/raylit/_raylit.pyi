@@ -79,6 +79,7 @@ class NativeScene:
         original: Optional[str] = None,
     ) -> None: ...
     geometry_count: int
+    part_ids: List[int]
     warnings: List[str]
     image: Tuple[int, int, int]
     counts: Tuple[int, int]

@@ -6,7 +6,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use glam::{DAffine3, DMat3, DVec3, Vec3A};
+use glam::{DAffine3, DMat3, DVec3, Vec3, Vec3A};
 use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::create_exception;
@@ -159,6 +159,8 @@ struct Built {
     face_geometry: Vec<u32>,
     face_index: Vec<u32>,
     sphere_geometry: Vec<u32>,
+    /// How many geometry ids each part has, in part order.
+    part_ids: Vec<usize>,
     cast: Option<Accel>,
 }
 
@@ -237,10 +239,17 @@ fn build(
     let shared_lights = 0;
     // Materials added by the meshes come after the shared ones, spheres' default material
     // included: `append_scene` maps indices below `shared_materials` to themselves.
-    let mut ranges: Vec<(u32, std::ops::Range<usize>)> = Vec::new();
+    // Per part, its faces and its geometries' face counts (one after the other).
+    let mut ranges: Vec<(std::ops::Range<usize>, Vec<usize>)> = Vec::new();
     let mut sphere_geometry = vec![0u32; scene.spheres.len()];
-    for (id, part) in parts.iter().enumerate() {
-        let id = id as u32;
+    let mut part_ids = Vec::with_capacity(parts.len());
+    // The geometries of a part loaded as a scene: those of its mesh files.
+    let geometries = |part: &Scene| -> Vec<usize> {
+        (part.meshes.iter())
+            .flat_map(|m| m.geometry_faces.iter().copied())
+            .collect()
+    };
+    for part in parts {
         match part {
             Part::DocMesh(i) => {
                 let Some(entry) = meshes.get(*i) else {
@@ -263,8 +272,9 @@ fn build(
                 };
                 let part = Scene::from_str(&text, path, &mine)
                     .map_err(|e| rename_key(e, "mesh[0]", &format!("mesh[{i}]")))?;
+                let faces = geometries(&part);
+                part_ids.push(faces.len());
                 ranges.push((
-                    id,
                     scene.append_scene(
                         part,
                         shared_materials,
@@ -272,6 +282,7 @@ fn build(
                         shared_lights,
                         DAffine3::IDENTITY,
                     ),
+                    faces,
                 ));
             }
             Part::File {
@@ -295,8 +306,9 @@ fn build(
                 let part = Scene::from_str(&text, path, &[]).map_err(|e| {
                     rename_key(e, "mesh[0]", &format!("add_file({})", file.display()))
                 })?;
+                let faces = geometries(&part);
+                part_ids.push(faces.len());
                 ranges.push((
-                    id,
                     scene.append_scene(
                         part,
                         shared_materials,
@@ -304,6 +316,7 @@ fn build(
                         shared_lights,
                         *transform,
                     ),
+                    faces,
                 ));
             }
             Part::Arrays(mesh) => {
@@ -313,23 +326,40 @@ fn build(
                     Err(e) => return Ok(Err(e)),
                 };
                 let range = scene.append_arrays(Path::new("add_mesh"), &mesh.arrays(material))?;
-                ranges.push((id, range));
+                part_ids.push(1);
+                ranges.push((range.clone(), vec![range.len()]));
             }
             Part::Sphere(i) => {
                 if let Some(g) = sphere_geometry.get_mut(*i) {
-                    *g = id;
+                    // Its id: one after every geometry of the parts before it.
+                    *g = part_ids.iter().sum::<usize>() as u32;
                 }
+                part_ids.push(1);
             }
         }
     }
     let face_count = scene.triangles.faces.len();
     let mut given_geometry = vec![0u32; face_count];
     let mut given_index = vec![0u32; face_count];
-    for (id, range) in &ranges {
-        for (k, f) in range.clone().enumerate() {
-            given_geometry[f] = *id;
-            given_index[f] = k as u32;
+    // Ids in part order, each part's geometries in turn.
+    let mut id = 0u32;
+    let mut ranges = ranges.into_iter();
+    for (part, ids) in (parts.iter()).zip(&part_ids) {
+        if let Part::Sphere(_) = part {
+            id += 1;
+            continue;
         }
+        let (range, faces) = ranges.next().expect("a range per mesh part");
+        let mut f = range.start;
+        for &count in &faces {
+            for k in 0..count {
+                given_geometry[f + k] = id;
+                given_index[f + k] = k as u32;
+            }
+            f += count;
+            id += 1;
+        }
+        debug_assert_eq!((f, faces.len()), (range.end, *ids));
     }
     let (kept_faces, kept_spheres) = scene.drop_coincident(path);
     let pick = |given: &[u32], kept: &[bool]| -> Vec<u32> {
@@ -344,6 +374,7 @@ fn build(
         face_geometry: pick(&given_geometry, &kept_faces),
         face_index: pick(&given_index, &kept_faces),
         sphere_geometry: pick(&sphere_geometry, &kept_spheres),
+        part_ids,
         scene,
         cast: None,
     }))
@@ -437,7 +468,6 @@ impl NativeScene {
                 other => return Err(PyValueError::new_err(format!("unknown part {other}"))),
             });
         }
-        let geometry_count = owned.len();
         let path2 = path.clone();
         let built = detached(py, move || {
             match build(doc, &path2, &overrides, &owned) {
@@ -454,8 +484,8 @@ impl NativeScene {
             }
         })?;
         Ok(NativeScene {
+            geometry_count: built.part_ids.iter().sum(),
             state: Mutex::new(built),
-            geometry_count,
         })
     }
 
@@ -463,6 +493,13 @@ impl NativeScene {
     #[getter]
     fn geometry_count(&self) -> usize {
         self.geometry_count
+    }
+
+    /// How many geometry ids each part has (a mesh file one per geometry in it), in part
+    /// order.
+    #[getter]
+    fn part_ids(&self) -> Vec<usize> {
+        self.state.lock().unwrap().part_ids.clone()
     }
 
     /// The warnings of loading (missing MTL, faces without area, ...).
@@ -763,18 +800,29 @@ fn cast(state: &Built, accel: &Accel, rays: &[f32], width: usize) -> CastOut {
         .for_each_init(
             || -> Packet { (Vec::new(), Vec::new(), Vec::new()) },
             |(traced, which, hits), (((((t, g), p), uv), nrm), rays)| {
-                t.fill(f32::INFINITY);
-                g.fill(INVALID_ID);
-                p.fill(INVALID_ID);
-                uv.fill(0.0);
-                nrm.fill(0.0);
-                let rows = t.len().div_ceil(width);
+                // Each ray's entries, written once.
+                let mut put = |k: usize, hit: Option<(f32, u32, u32, [f32; 2], Vec3)>| {
+                    let (tk, gk, pk, b, n) = hit.unwrap_or((
+                        f32::INFINITY,
+                        INVALID_ID,
+                        INVALID_ID,
+                        [0.0; 2],
+                        Vec3::ZERO,
+                    ));
+                    t[k] = tk;
+                    g[k] = gk;
+                    p[k] = pk;
+                    uv[2 * k..2 * k + 2].copy_from_slice(&b);
+                    nrm[3 * k..3 * k + 3].copy_from_slice(&n.to_array());
+                };
+                let count = rays.len() / 6;
+                let rows = count.div_ceil(width);
                 for x0 in (0..width).step_by(tw) {
                     traced.clear();
                     which.clear();
                     for y in 0..rows {
                         let row = y * width;
-                        let end = (row + width).min(t.len());
+                        let end = (row + width).min(count);
                         for k in (row + x0).min(end)..(row + x0 + tw).min(end) {
                             let r = &rays[6 * k..6 * k + 6];
                             let o = Vec3A::new(r[0], r[1], r[2]);
@@ -783,6 +831,8 @@ fn cast(state: &Built, accel: &Accel, rays: &[f32], width: usize) -> CastOut {
                             if o.is_finite() && d.is_finite() && len > 0.0 && len.is_finite() {
                                 traced.push((o, d / len));
                                 which.push((k, len));
+                            } else {
+                                put(k, None);
                             }
                         }
                     }
@@ -790,14 +840,14 @@ fn cast(state: &Built, accel: &Accel, rays: &[f32], width: usize) -> CastOut {
                     hits.resize(traced.len(), None);
                     accel.closest_hits(traced, hits);
                     for ((&(o, d), hit), &(k, len)) in traced.iter().zip(&*hits).zip(&*which) {
-                        let Some(hit) = hit else { continue };
-                        let (geometry, index) = state.ids(accel.prim_id(hit));
-                        t[k] = hit.t / len;
-                        g[k] = geometry;
-                        p[k] = index;
-                        uv[2 * k..2 * k + 2].copy_from_slice(&hit.b);
-                        let ng = accel.geometric_normal(hit, o, d, tris, spheres);
-                        nrm[3 * k..3 * k + 3].copy_from_slice(&ng.to_array());
+                        put(
+                            k,
+                            hit.as_ref().map(|hit| {
+                                let (geometry, index) = state.ids(accel.prim_id(hit));
+                                let ng = accel.geometric_normal(hit, o, d, tris, spheres);
+                                (hit.t / len, geometry, index, hit.b, ng)
+                            }),
+                        );
                     }
                 }
             },

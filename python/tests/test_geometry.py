@@ -200,3 +200,36 @@ def test_t_hit_is_in_units_of_the_direction_and_bad_rays_miss():
     np.testing.assert_allclose(hits["primitive_normals"][0], [0, 0, 1], atol=1e-6)
     # Leading axes are kept.
     assert scene.cast_rays(rays.reshape(5, 1, 6))["t_hit"].shape == (5, 1)
+
+
+def test_cast_rays_of_random_origins_and_directions_against_open3d(bunny):
+    """Incoherent rays (no two alike, mixed direction signs, lengths 0.1 to 10) in any
+    leading shape: the same hits as Open3D's, and the same answer ray by ray whatever
+    the rays beside it."""
+    v, f = bunny
+    o3d_scene, _ = open3d_scene(v, f)
+    rng = np.random.default_rng(11)
+    n = 120 * 100
+    centre = v.mean(axis=0)
+    origins = centre + rng.uniform(-0.15, 0.15, size=(n, 3))
+    targets = centre + rng.uniform(-0.08, 0.08, size=(n, 3))
+    d = targets - origins
+    d *= rng.uniform(0.1, 10.0, size=(n, 1)) / np.linalg.norm(d, axis=1, keepdims=True)
+    d[::7] = rng.normal(size=d[::7].shape)  # some pointing anywhere
+    rays = np.concatenate([origins, d], axis=1).astype(np.float32)
+    theirs = {k: t.numpy() for k, t in o3d_scene.cast_rays(o3d.core.Tensor(rays)).items()}
+    scene = raylit.Scene()
+    scene.add_mesh(v, f)
+    ours = scene.cast_rays(rays)
+    hit, hit_o3d = np.isfinite(ours["t_hit"]), np.isfinite(theirs["t_hit"])
+    assert 0.2 * n < hit.sum() < 0.9 * n
+    assert (hit != hit_o3d).mean() < 2e-3, "coverage"
+    both = hit & hit_o3d
+    same = ours["primitive_ids"][both] == theirs["primitive_ids"][both]
+    assert same.mean() > 0.995, "primitive ids"
+    np.testing.assert_allclose(ours["t_hit"][both][same], theirs["t_hit"][both][same], rtol=1e-4)
+    # As an image (120, 100, 6), traced in 8 x 8 packets of rays that share nothing.
+    grid = scene.cast_rays(rays.reshape(120, 100, 6))
+    assert grid["t_hit"].shape == (120, 100) and grid["primitive_normals"].shape == (120, 100, 3)
+    np.testing.assert_array_equal(grid["t_hit"].reshape(-1), ours["t_hit"])
+    np.testing.assert_array_equal(grid["primitive_ids"].reshape(-1), ours["primitive_ids"])

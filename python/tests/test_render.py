@@ -236,3 +236,62 @@ def test_a_bad_scene_file_gives_the_clis_message(cli, tmp_path):
     assert "line 3, column 1" in str(e.value) and str(e.value) in cli("render", bad, check=False).stderr
     with pytest.raises(OSError):
         raylit.Scene.load(tmp_path / "missing.toml")
+
+
+TWO_OBJECTS = """\
+# two quads side by side, each its own object
+o left
+v -2 -1 0
+v -0.5 -1 0
+v -0.5 1 0
+v -2 1 0
+f 1 2 3
+f 1 3 4
+o right
+v 0.5 -1 0
+v 2 -1 0
+v 2 1 0
+v 0.5 1 0
+f 5 6 7
+f 5 7 8
+"""
+
+
+def _objects_scene(tmp_path):
+    path = tmp_path / "two.obj"
+    path.write_text(TWO_OBJECTS)
+    return path
+
+
+def test_each_object_of_a_mesh_file_is_a_geometry(tmp_path):
+    path = _objects_scene(tmp_path)
+    cam = raylit.Camera.look_at([0, 0, 4], [0, 0, 0], width=80, height=40)
+    # add_file: one id per OBJ object, then the sphere's.
+    scene = raylit.Scene()
+    first = scene.add_mesh([[0, 2, 0], [1, 2, 0], [0, 3, 0]], [[0, 1, 2]])
+    assert scene.add_file(path) == [1, 2]
+    assert scene.add_sphere([0, 0, 1], 0.25) == 3
+    assert (first, scene.geometry_count) == (0, 4)
+    out = scene.render(cam, outputs=("geometry_id", "primitive_id", "position"))
+    ids, x = out["geometry_id"], out["position"][..., 0]
+    assert set(np.unique(ids)) == {-1, 1, 2, 3}
+    # Where each is: the left quad at x < -0.5, the right one at x > 0.5 (z = 0 both).
+    assert np.all(x[ids == 1] < -0.5 + 1e-6) and np.all(x[ids == 2] > 0.5 - 1e-6)
+    assert np.all(np.abs(out["position"][ids == 1][:, 2]) < 1e-6)
+    # Primitive ids count within each object: its two triangles, 0 and 1.
+    for g in (1, 2):
+        assert set(np.unique(out["primitive_id"][ids == g])) == {0, 1}
+    # The same file in a scene document: its objects, then the document's sphere.
+    doc = raylit.Scene.from_dict(
+        {"camera": {"position": [0, 0, 4], "look_at": [0, 0, 0]},
+         "mesh": [{"file": str(path)}],
+         "sphere": [{"center": [0, 0, 1], "radius": 0.25}]}
+    )
+    assert doc.geometry_count == 3
+    np.testing.assert_array_equal(
+        doc.render(cam, outputs=("geometry_id",))["geometry_id"], np.where(ids > 0, ids - 1, -1)
+    )
+    # cast_rays reports the same ids: a ray down each quad's middle.
+    rays = np.array([[-1.2, 0, 4, 0, 0, -1], [1.2, 0, 4, 0, 0, -1], [0, 0, 4, 0, 0, -1]],
+                    dtype=np.float32)
+    assert doc.cast_rays(rays)["geometry_ids"].tolist() == [0, 1, 2]

@@ -30,7 +30,18 @@ pub(super) fn drop_coincident(scene: &mut Scene) -> (usize, usize) {
         [x, y, z, s.radius.to_bits()]
     };
     let balls = repeats(spheres.len(), sphere);
-    let dropped = (count(&faces), count(&balls));
+    let dropped = (count_flags(&faces), count_flags(&balls));
+    // The mesh files' geometries lose their dropped faces, where the faces are all theirs
+    // (in order), as a loaded scene file's are.
+    let geometries = || scene.meshes.iter().flat_map(|m| &m.geometry_faces);
+    if geometries().sum::<usize>() == faces.len() {
+        let mut first = 0;
+        for count in scene.meshes.iter_mut().flat_map(|m| &mut m.geometry_faces) {
+            let repeated = count_flags(&faces[first..first + *count]);
+            first += *count;
+            *count -= repeated;
+        }
+    }
     let mut keep = faces.iter().map(|&r| !r);
     scene
         .triangles
@@ -72,6 +83,6 @@ fn repeats<const N: usize>(n: usize, key: impl Fn(usize) -> [u64; N] + Sync) -> 
     repeated
 }
 
-fn count(flags: &[bool]) -> usize {
+fn count_flags(flags: &[bool]) -> usize {
     flags.iter().filter(|&&f| f).count()
 }

@@ -119,8 +119,10 @@ pub(super) fn load(
     };
     let mut load = MeshLoad::start(scene);
     let mut objects = Vec::new();
+    let mut geometry_faces = Vec::new();
     for (node, world) in &instances {
         let Some(mesh) = node.mesh() else { continue };
+        let first_face = scene.triangles.faces.len();
         let transform = placement.transform * DAffine3::from_mat4(*world);
         let name = |p: usize| {
             format!(
@@ -179,6 +181,7 @@ pub(super) fn load(
             load.add(scene, &arrays, transform, normals, material)
                 .map_err(|e| format!("{what}: {e}"))?;
         }
+        geometry_faces.push(scene.triangles.faces.len() - first_face);
     }
     load.finish(scene, path);
     let materials = scene.materials[reader.first..]
@@ -204,6 +207,7 @@ pub(super) fn load(
     }
     Ok(Summary {
         objects,
+        geometry_faces,
         materials,
         lights,
     })

@@ -97,6 +97,11 @@ pub struct MeshInfo {
     pub format: MeshFormat,
     /// Its objects (OBJ `o`/`g` groups, glTF meshes by node, PLY elements), by name.
     pub objects: Vec<String>,
+    /// The triangles of each of its geometries in the scene, in order, one after the other
+    /// from the file's first (faces coincident with earlier ones dropped): an OBJ `o`/`g`
+    /// group (a tobj model), a glTF node's mesh instance, or the whole file for PLY and
+    /// STL.
+    pub geometry_faces: Vec<usize>,
     /// The names of the materials it added to the scene.
     pub materials: Vec<String>,
     /// How many lights it added to the scene.
@@ -107,6 +112,8 @@ pub struct MeshInfo {
 #[derive(Debug, Default)]
 pub(super) struct Summary {
     pub objects: Vec<String>,
+    /// [`MeshInfo::geometry_faces`]; empty: the whole file is one.
+    pub geometry_faces: Vec<usize>,
     pub materials: Vec<String>,
     pub lights: usize,
 }
@@ -167,7 +174,8 @@ pub(super) fn load(
             ))
         }
     };
-    let summary = match format {
+    let first_face = scene.triangles.faces.len();
+    let mut summary = match format {
         MeshFormat::Obj => super::obj::load(
             scene,
             path,
@@ -180,10 +188,18 @@ pub(super) fn load(
         MeshFormat::Ply => super::ply::load(scene, path, placement, budget).map_err(asset)?,
         MeshFormat::Stl => super::stl::load(scene, path, placement, budget).map_err(asset)?,
     };
+    if summary.geometry_faces.is_empty() {
+        summary.geometry_faces = vec![scene.triangles.faces.len() - first_face];
+    }
+    debug_assert_eq!(
+        summary.geometry_faces.iter().sum::<usize>(),
+        scene.triangles.faces.len() - first_face
+    );
     scene.meshes.push(MeshInfo {
         file: path.to_path_buf(),
         format,
         objects: summary.objects,
+        geometry_faces: summary.geometry_faces,
         materials: summary.materials,
         lights: summary.lights,
     });

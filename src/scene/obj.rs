@@ -160,6 +160,7 @@ pub(super) fn load(
     load.finish(scene, path);
     let summary = Summary {
         objects: models.iter().map(|m| m.name.clone()).collect(),
+        geometry_faces: models.iter().map(|m| m.mesh.indices.len() / 3).collect(),
         materials: scene.materials[mtl_base as usize..]
             .iter()
             .map(|m| m.name.clone())

@@ -139,6 +139,7 @@ pub(super) fn load(
         objects: (header.elements.values())
             .map(|e| format!("{} {} ({encoding})", e.count, e.name))
             .collect(),
+        geometry_faces: Vec::new(),
         materials: Vec::new(),
         lights: 0,
     })

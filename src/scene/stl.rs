@@ -98,6 +98,7 @@ pub(super) fn load(
     load.finish(scene, path);
     Ok(Summary {
         objects: vec![if binary { "binary STL" } else { "ASCII STL" }.to_string()],
+        geometry_faces: Vec::new(),
         materials: Vec::new(),
         lights: 0,
     })
