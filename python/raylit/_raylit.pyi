@@ -79,6 +79,7 @@ class NativeScene:
         original: Optional[str] = None,
     ) -> None: ...
     geometry_count: int
+    part_ids: List[int]
     warnings: List[str]
     image: Tuple[int, int, int]
     counts: Tuple[int, int]
@@ -101,7 +102,9 @@ class NativeScene:
         threads: Optional[int] = None,
         precision: str = "f32",
     ) -> Dict[str, np.ndarray]: ...
-    def cast_rays(self, rays: np.ndarray, threads: Optional[int] = None) -> Dict[str, np.ndarray]: ...
+    def cast_rays(
+        self, rays: np.ndarray, width: int, threads: Optional[int] = None
+    ) -> Dict[str, np.ndarray]: ...
     def shade(
         self,
         positions: np.ndarray,
