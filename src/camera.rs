@@ -28,6 +28,37 @@ pub struct CameraDesc {
     pub fov: f64,
     /// Height of the view in world units (orthographic).
     pub height: f64,
+    /// A pinhole camera given by `K` and `pose`: it makes the rays, and `position`,
+    /// `look_at` (one unit along the view axis), `up` (the camera's -y) and `fov` (the
+    /// vertical field of view `2 atan(cy / fy)`) describe it.
+    pub pinhole: Option<Pinhole>,
+}
+
+/// A pinhole camera's intrinsics and orientation (the `[camera]` keys `K`, `pose`,
+/// `convention`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pinhole {
+    /// `K`'s focal lengths and principal point, pixels.
+    pub intrinsics: Intrinsics,
+    /// Camera x (right), y (down) and z (forward) in world space, in OpenCV's convention:
+    /// the columns of the pose's rotation.
+    pub axes: [DVec3; 3],
+}
+
+impl Pinhole {
+    /// The same camera for an image `sx` times as wide and `sy` times as tall (components
+    /// mode's quadrants): `K`'s rows scaled.
+    #[must_use]
+    pub fn scaled(&self, sx: f64, sy: f64) -> Pinhole {
+        let Intrinsics { focal, center } = self.intrinsics;
+        Pinhole {
+            intrinsics: Intrinsics {
+                focal: [focal[0] * sx, focal[1] * sy],
+                center: [center[0] * sx, center[1] * sy],
+            },
+            axes: self.axes,
+        }
+    }
 }
 
 /// A camera ready to make rays for a `width` x `height` image, in coordinates relative to
@@ -49,9 +80,13 @@ pub struct Camera {
 }
 
 impl Camera {
-    /// `f = normalize(look_at - position)`, `r = normalize(f x up)`, `u = r x f`.
+    /// `f = normalize(look_at - position)`, `r = normalize(f x up)`, `u = r x f`; a
+    /// pinhole's [`Camera::from_intrinsics`] (its `K` is in pixels: the size only crops).
     #[must_use]
     pub fn new(desc: &CameraDesc, width: u32, height: u32) -> Camera {
+        if let Some(p) = desc.pinhole {
+            return Camera::from_intrinsics(p.intrinsics, DVec3::from(desc.position), p.axes);
+        }
         let eye = DVec3::from(desc.position);
         let forward = (DVec3::from(desc.look_at) - eye).normalize();
         let right = forward.cross(DVec3::from(desc.up)).normalize();

@@ -59,6 +59,7 @@
 pub mod accuracy;
 pub mod camera;
 pub mod compare;
+pub mod dataset;
 pub mod error;
 pub mod film;
 pub mod geometry;

@@ -57,6 +57,8 @@ enum Command {
     /// Generate views files (JSON lines of cameras) for `render --views`.
     #[command(subcommand)]
     Views(ViewsCommand),
+    /// Render a manifest of scenes and meshes (JSON lines) into DIR/<id>/, resumably.
+    Dataset(DatasetArgs),
     /// Speed against error: time, Mrays/s and error against the f64 reference per variant.
     Bench {
         /// Scene files (default: the built-in suite, which needs no file).
@@ -95,6 +97,41 @@ enum ViewsCommand {
         #[arg(long)]
         fov: Option<f64>,
     },
+}
+
+#[derive(clap::Args)]
+struct DatasetArgs {
+    /// One JSON object a line: {"id": ..., "scene": ... | "mesh": ..., "views"?, "outputs"?}.
+    manifest: PathBuf,
+    /// Output folder (created when missing): DIR/<id>/<view>.<output>, DIR/<id>/done.json.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Render items whose index modulo N is I (default: from SLURM_ARRAY_TASK_ID and
+    /// SLURM_ARRAY_TASK_COUNT, or JOB_COMPLETION_INDEX and RAYLIT_SHARDS, else 0/1).
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// Orbit views of a bare mesh without "views".
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    views_per_item: u32,
+    /// Image width of a bare mesh's default scene.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=32768))]
+    width: u32,
+    /// Image height of a bare mesh's default scene.
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=32768))]
+    height: u32,
+    /// An item still rendering S seconds after it started fails (checked between tiles and
+    /// views; reading its files is not interrupted).
+    #[arg(long, value_name = "S")]
+    timeout: Option<f64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress and no summary line.
+    #[arg(short, long)]
+    quiet: bool,
+    /// Also print where the time went (loading, BVH, rendering, writing).
+    #[arg(short, long)]
+    verbose: bool,
 }
 
 #[derive(clap::Args)]
@@ -207,6 +244,7 @@ fn main() -> ExitCode {
             center,
             fov,
         }) => orbit(&scene, count, elevation, radius, center, fov),
+        Command::Dataset(args) => dataset(&args),
         Command::Bench {
             scenes,
             out,
@@ -427,6 +465,94 @@ fn render_views(args: &RenderArgs, scene: &Scene, views_path: &Path) -> Result<(
             views.len() as f64 / seconds,
         );
     }
+    Ok(())
+}
+
+/// `dataset`: the manifest checked whole first, then this shard's items.
+fn dataset(args: &DatasetArgs) -> Result<()> {
+    use raylit::dataset::{self, Manifest, Options, Shard};
+    let shard = match &args.shard {
+        Some(s) => Shard::parse(s, "--shard")?,
+        None => Shard::from_env(&|name| std::env::var(name).ok())?,
+    };
+    let timeout = match args.timeout {
+        None => None,
+        Some(s) if s > 0.0 && s.is_finite() => Some(std::time::Duration::from_secs_f64(s)),
+        Some(s) => anyhow::bail!("--timeout {s}: expected a number of seconds > 0"),
+    };
+    let manifest = Manifest::read(&args.manifest)?;
+    let options = Options {
+        views_per_item: args.views_per_item as usize,
+        mesh_size: [args.width, args.height],
+        timeout,
+    };
+    static STOP: AtomicBool = AtomicBool::new(false);
+    // Failing to install it (another handler exists) only costs the clean stop.
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    let pool = raylit::render::thread_pool(args.threads)?;
+    let terminal = std::io::stderr().is_terminal();
+    let bar = (!args.quiet && terminal).then(|| {
+        indicatif::ProgressBar::new(0).with_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} items {msg}")
+                .expect("valid template"),
+        )
+    });
+    let line = |p: &dataset::Progress| {
+        let rate = p.views as f64 / p.seconds.max(1e-9);
+        let left = p.seconds_left().map_or("?".into(), |s| format!("{s:.0} s"));
+        format!(
+            "{} views, {rate:.1} views/s, {} skipped, {} failed, {left} left",
+            p.views, p.skipped, p.failed
+        )
+    };
+    let last_line = std::sync::Mutex::new(Instant::now());
+    let summary = pool.install(|| {
+        dataset::run(&manifest, &args.out, shard, &options, Some(&STOP), &|p| {
+            if let Some(b) = &bar {
+                b.set_length(p.items as u64);
+                b.set_position((p.rendered + p.skipped + p.failed) as u64);
+                b.set_message(line(p));
+            } else if !args.quiet {
+                // Not a terminal (a batch job's log): a line every 10 s at most.
+                let mut last = last_line.lock().unwrap_or_else(|e| e.into_inner());
+                if last.elapsed().as_secs_f64() >= 10.0 {
+                    *last = Instant::now();
+                    let done = p.rendered + p.skipped + p.failed;
+                    eprintln!("{done}/{} items, {}", p.items, line(p));
+                }
+            }
+        })
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let p = summary.progress;
+    anyhow::ensure!(
+        !STOP.load(Ordering::Relaxed),
+        "interrupted: items with done.json are complete; a rerun renders the others"
+    );
+    if !args.quiet {
+        eprintln!(
+            "shard {shard}: {} items, {} rendered, {} skipped (done before), {} failed; {} views in {:.3} s, {:.1} views/s",
+            p.items, p.rendered, p.skipped, p.failed, p.views, p.seconds,
+            p.views as f64 / p.seconds.max(1e-9)
+        );
+    }
+    if args.verbose {
+        let t = summary.timings;
+        let share = |x: f64| 100.0 * x / t.total.max(1e-9);
+        eprintln!(
+            "time in rendered items {:.3} s: load {:.3} s ({:.1} %), bvh {:.3} s ({:.1} %), render {:.3} s ({:.1} %), write {:.3} s ({:.1} %, beside rendering)",
+            t.total, t.load, share(t.load), t.build, share(t.build), t.render, share(t.render), t.write, share(t.write)
+        );
+    }
+    anyhow::ensure!(
+        p.failed == 0,
+        "{} of {} items failed: see {}",
+        p.failed,
+        p.items,
+        args.out.join(dataset::FAILED).display()
+    );
     Ok(())
 }
 

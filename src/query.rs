@@ -98,7 +98,7 @@ impl<'a, R: Real + Serialize> Shader<'a, R> {
         Shader {
             scene,
             camera,
-            shading: Shading::new(scene, &camera),
+            shading: Shading::new(scene, &camera, &[]),
         }
     }
 

@@ -10,7 +10,7 @@ use std::sync::mpsc;
 use glam::{DMat3, DVec3};
 use serde_json::{Map, Value};
 
-use crate::camera::{Camera, Intrinsics};
+use crate::camera::{Camera, Intrinsics, Pinhole};
 use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::output::{self, Tonemap};
@@ -119,13 +119,11 @@ fn intrinsics_view(
     object: &mut Map<String, Value>,
     invalid: &dyn Fn(&str, String) -> Error,
 ) -> Result<Camera> {
-    let k: [[f64; 3]; 3] = matrix(object.remove("K"), "K", invalid)?;
-    let pose: [[f64; 4]; 4] = matrix(object.remove("pose"), "pose", invalid)?;
-    let convention = match object.remove("convention") {
-        None => "opencv".to_string(),
-        Some(Value::String(s)) => s,
-        Some(v) => return Err(invalid("convention", format!("expected a string, got {v}"))),
-    };
+    let (k, pose, convention) = (
+        object.remove("K"),
+        object.remove("pose"),
+        object.remove("convention"),
+    );
     if let Some(key) = object.keys().next() {
         let hint = if LOOK_AT_KEYS.contains(&key.as_str()) {
             "a K + pose view has no look-at keys"
@@ -134,6 +132,30 @@ fn intrinsics_view(
         };
         return Err(invalid(key, hint.into()));
     }
+    let (eye, pinhole) = pinhole(k, pose, convention, invalid)?;
+    Ok(Camera::from_intrinsics(
+        pinhole.intrinsics,
+        eye,
+        pinhole.axes,
+    ))
+}
+
+/// The eye and the pinhole of the keys `K` (3x3 pixels, no skew), `pose` (4x4
+/// camera-to-world, rigid) and `convention` (`"opencv"`, the default, or `"opengl"`): a
+/// views line's and the scene file's `[camera]`'s. Errors name the key through `invalid`.
+pub(crate) fn pinhole(
+    k: Option<Value>,
+    pose: Option<Value>,
+    convention: Option<Value>,
+    invalid: &dyn Fn(&str, String) -> Error,
+) -> Result<(DVec3, Pinhole)> {
+    let k: [[f64; 3]; 3] = matrix(k, "K", invalid)?;
+    let pose: [[f64; 4]; 4] = matrix(pose, "pose", invalid)?;
+    let convention = match convention {
+        None => "opencv".to_string(),
+        Some(Value::String(s)) => s,
+        Some(v) => return Err(invalid("convention", format!("expected a string, got {v}"))),
+    };
     if k[1][0] != 0.0 || k[2] != [0.0, 0.0, 1.0] || k[0][1] != 0.0 {
         return Err(invalid(
             "K",
@@ -184,10 +206,12 @@ fn intrinsics_view(
         focal: [k[0][0], k[1][1]],
         center: [k[0][2], k[1][2]],
     };
-    Ok(Camera::from_intrinsics(
-        intrinsics,
+    Ok((
         column(3),
-        [r.x_axis, down, forward],
+        Pinhole {
+            intrinsics,
+            axes: [r.x_axis, down, forward],
+        },
     ))
 }
 
@@ -325,11 +349,8 @@ pub fn output_paths(templates: &[Template], views: &[View]) -> Result<Vec<Vec<Pa
 }
 
 /// Renders every view through `renderer` (on the current rayon pool) and writes view `i`
-/// to `outputs[i]` ([`output::write_all`]) on a writer thread while view `i + 1` renders.
-/// The renderer's BVH is rebased to each view's eye, not rebuilt ([`Renderer::set_camera`]).
-/// `progress` is called with the number of views written. Stops at the first failed write,
-/// or before the next view once `stop` is set (earlier views stay written). Returns the
-/// seconds spent rendering (writing not counted).
+/// to `outputs[i]` ([`output::write_all`]) on a writer thread while view `i + 1` renders
+/// ([`render_views_with`]). Returns the seconds spent rendering (writing not counted).
 pub fn render_views(
     renderer: &mut Renderer,
     views: &[View],
@@ -339,14 +360,39 @@ pub fn render_views(
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<f64> {
     assert_eq!(views.len(), outputs.len(), "one list of outputs per view");
+    render_views_with(
+        renderer,
+        views,
+        stop,
+        &|_, _| (),
+        &|i, film, ()| output::write_all(&film, &outputs[i], tonemap, exposure),
+        progress,
+    )
+}
+
+/// Renders every view through `renderer` (on the current rayon pool); after each,
+/// `extra(renderer, view)` runs while the renderer still sees that view, and then
+/// `write(i, film, extra)` runs on a writer thread while view `i + 1` renders. The
+/// renderer's BVH is rebased to each view's eye, not rebuilt ([`Renderer::set_camera`]).
+/// `progress` is called with the number of views written. Stops at the first failed write,
+/// or before the next view once `stop` is set (earlier views stay written). Returns the
+/// seconds spent rendering and in `extra` (writing not counted).
+pub fn render_views_with<T: Send>(
+    renderer: &mut Renderer,
+    views: &[View],
+    stop: Option<&AtomicBool>,
+    extra: &dyn Fn(&Renderer, &View) -> T,
+    write: &(dyn Fn(usize, Film, T) -> Result<()> + Sync),
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<f64> {
     let mut rendering = 0.0;
     std::thread::scope(|s| {
         // One film waiting while the next renders: two films in memory at most beside the
         // one being written.
-        let (send, receive) = mpsc::sync_channel::<(usize, Film)>(1);
+        let (send, receive) = mpsc::sync_channel::<(usize, Film, T)>(1);
         let writer = s.spawn(move || -> Result<()> {
-            for (written, (i, film)) in receive.into_iter().enumerate() {
-                output::write_all(&film, &outputs[i], tonemap, exposure)?;
+            for (written, (i, film, more)) in receive.into_iter().enumerate() {
+                write(i, film, more)?;
                 progress(written + 1);
             }
             Ok(())
@@ -358,11 +404,12 @@ pub fn render_views(
             let started = std::time::Instant::now();
             renderer.set_camera(view.camera);
             let film = renderer.render(&|_| {});
-            rendering += started.elapsed().as_secs_f64();
             if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
                 break; // The film may be incomplete.
             }
-            if send.send((i, film)).is_err() {
+            let more = extra(renderer, view);
+            rendering += started.elapsed().as_secs_f64();
+            if send.send((i, film, more)).is_err() {
                 break; // The writer failed: its error is returned below.
             }
         }

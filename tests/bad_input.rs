@@ -648,7 +648,10 @@ fn fixed_length_arrays_refuse_more_elements() {
 #[test]
 fn missing_camera() {
     let text = replaced("position = [0, 0, 4]", "").replacen("look_at = [0, 0, 0]", "", 1);
-    scene(&text).rejected(&["missing field `position`"]);
+    scene(&text).rejected(&[
+        "camera.position",
+        "missing: a camera needs position and look_at",
+    ]);
 }
 
 // ---- out-of-range values -----------------------------------------------------------------

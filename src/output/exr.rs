@@ -31,8 +31,17 @@ pub(super) fn encode(film: &Film) -> std::result::Result<Vec<u8>, String> {
             );
         }
     }
+    encode_channels(film.width, film.height, channels)
+}
+
+/// An image of `channels` (row-major from the top, `width * height` samples each).
+pub(super) fn encode_channels(
+    width: u32,
+    height: u32,
+    channels: Vec<AnyChannel<FlatSamples>>,
+) -> std::result::Result<Vec<u8>, String> {
     let layer = Layer::new(
-        (film.width as usize, film.height as usize),
+        (width as usize, height as usize),
         LayerAttributes::default(),
         Encoding::SMALL_LOSSLESS,
         AnyChannels::sort(channels.into()),

@@ -56,6 +56,40 @@ impl Format {
     }
 }
 
+/// The PNG of `film` (`exposure` in stops, then `tonemap`, then sRGB), as [`write_all`]
+/// writes it.
+pub fn png_bytes(film: &Film, tonemap: Tonemap, exposure: f64) -> Result<Vec<u8>, String> {
+    png::encode(film, tonemap, exposure)
+}
+
+/// One channel of an EXR of chosen channels ([`exr_bytes`]).
+#[derive(Clone, Debug)]
+pub enum Channel {
+    /// 32-bit floats.
+    F32(Vec<f32>),
+    /// 32-bit unsigned integers (EXR's `UINT`).
+    U32(Vec<u32>),
+}
+
+/// An EXR of `width` x `height` pixels holding `channels` (name, samples row-major from
+/// the top), compressed losslessly as [`write_all`]'s.
+pub fn exr_bytes(
+    width: u32,
+    height: u32,
+    channels: Vec<(&str, Channel)>,
+) -> Result<Vec<u8>, String> {
+    let channels = (channels.into_iter())
+        .map(|(name, c)| {
+            let samples = match c {
+                Channel::F32(v) => ::exr::prelude::FlatSamples::F32(v),
+                Channel::U32(v) => ::exr::prelude::FlatSamples::U32(v),
+            };
+            ::exr::prelude::AnyChannel::new(name, samples)
+        })
+        .collect();
+    exr::encode_channels(width, height, channels)
+}
+
 /// Checks, before rendering, that `path` can be written: a known extension and an
 /// existing, writable folder.
 pub fn check_writable(path: &Path) -> Result<()> {

@@ -138,6 +138,8 @@ pub struct Renderer<'a> {
     stop: Option<&'a AtomicBool>,
     /// Components mode: the camera of each [`Quadrant`] (its own image size).
     quadrants: [Camera; 4],
+    /// Lights that move with the eye ([`Renderer::with_eye_lights`]).
+    eye_lights: Vec<LightDesc>,
     /// Wall time of the BVH build.
     pub bvh_time: Duration,
     /// The BVH's build preset, and whether it was the automatic one.
@@ -185,17 +187,25 @@ impl<'a> Renderer<'a> {
             camera,
             accel,
             precision,
-            shading32: Shading::new(scene, &camera),
-            shading64: Shading::new(scene, &camera),
+            shading32: Shading::new(scene, &camera, &[]),
+            shading64: Shading::new(scene, &camera, &[]),
             layers: true,
             packets: true,
             stop: None,
             quadrants: {
                 let (w, h) = (image.width, image.height);
                 let (wl, ht) = half_size(image);
-                [(wl, ht), (w - wl, ht), (wl, h - ht), (w - wl, h - ht)]
-                    .map(|(qw, qh)| Camera::new(&scene.camera, qw.max(1), qh.max(1)))
+                [(wl, ht), (w - wl, ht), (wl, h - ht), (w - wl, h - ht)].map(|(qw, qh)| {
+                    let (qw, qh) = (qw.max(1), qh.max(1));
+                    let mut desc = scene.camera;
+                    // A quadrant sees the whole view: K scaled to its size.
+                    desc.pinhole = (desc.pinhole).map(|p| {
+                        p.scaled(f64::from(qw) / f64::from(w), f64::from(qh) / f64::from(h))
+                    });
+                    Camera::new(&desc, qw, qh)
+                })
             },
+            eye_lights: Vec::new(),
             bvh_time,
             preset,
         }
@@ -208,9 +218,20 @@ impl<'a> Renderer<'a> {
     pub fn set_camera(&mut self, camera: Camera) {
         self.accel
             .rebase(&self.scene.triangles, &self.scene.spheres, camera.eye);
-        self.shading32 = Shading::new(self.scene, &camera);
-        self.shading64 = Shading::new(self.scene, &camera);
+        self.shading32 = Shading::new(self.scene, &camera, &self.eye_lights);
+        self.shading64 = Shading::new(self.scene, &camera, &self.eye_lights);
         self.camera = camera;
+    }
+
+    /// Adds `lights` after the scene's, their positions relative to the eye (world axes):
+    /// they move with every camera ([`Renderer::set_camera`]), e.g. a headlight at
+    /// `[0, 0, 0]`.
+    #[must_use]
+    pub fn with_eye_lights(mut self, lights: Vec<LightDesc>) -> Self {
+        self.shading32 = Shading::new(self.scene, &self.camera, &lights);
+        self.shading64 = Shading::new(self.scene, &self.camera, &lights);
+        self.eye_lights = lights;
+        self
     }
 
     /// A flag that, once set (e.g. by a Ctrl-C handler), makes the render skip every tile

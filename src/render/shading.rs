@@ -9,7 +9,7 @@ use super::contributes;
 use crate::camera::{Camera, Projection};
 use crate::modes::DepthCue;
 use crate::real::{Real, Vector};
-use crate::scene::Scene;
+use crate::scene::{LightDesc, Scene};
 use crate::shade::{Components, Light, LightModel, Lights, Material, Viewer};
 
 /// What shading needs of a scene in precision `R`, relative to the eye.
@@ -28,14 +28,15 @@ pub(crate) struct Shading<R: Real> {
 }
 
 impl<R: Real> Shading<R> {
-    /// `scene`'s lights that contribute, its light model and materials, seen by `camera`.
-    pub(crate) fn new(scene: &Scene, camera: &Camera) -> Self {
+    /// `scene`'s lights that contribute, then those of `eye_lights` (positions already
+    /// relative to the eye), its light model and materials, seen by `camera`.
+    pub(crate) fn new(scene: &Scene, camera: &Camera, eye_lights: &[LightDesc]) -> Self {
         let eye = camera.eye;
-        let lights: Vec<Light<R>> = scene
-            .lights
-            .iter()
+        let lights: Vec<Light<R>> = (scene.lights.iter())
             .filter(|l| contributes(l))
-            .map(|l| l.relative_to(eye).to_light())
+            .map(|l| l.relative_to(eye))
+            .chain(eye_lights.iter().filter(|l| contributes(l)).copied())
+            .map(|l| l.to_light())
             .collect();
         let s = &scene.shading;
         let viewer = if s.local_viewer && camera.projection() == Projection::Perspective {

@@ -213,7 +213,11 @@ impl Scene {
             }
             self.lights.push(l);
         }
-        self.meshes.extend(other.meshes);
+        let face_base = self.triangles.faces.len();
+        self.meshes.extend(other.meshes.into_iter().map(|mut m| {
+            m.faces = m.faces.start + face_base..m.faces.end + face_base;
+            m
+        }));
         let material_base = self.materials.len() as u32;
         let texture_base = self.textures.len();
         let material = |m: u32| {

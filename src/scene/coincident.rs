@@ -12,7 +12,7 @@ use super::Scene;
 
 /// Drops every face of `scene` whose corner positions (as a set) are an earlier face's, and
 /// every sphere equal to an earlier one (centre, radius); the others keep their order.
-/// Returns how many faces and spheres were dropped.
+/// The meshes' face ranges follow. Returns how many faces and spheres were dropped.
 pub(super) fn drop_coincident(scene: &mut Scene) -> (usize, usize) {
     let t = &scene.triangles;
     let corners = |i: usize| {
@@ -31,6 +31,11 @@ pub(super) fn drop_coincident(scene: &mut Scene) -> (usize, usize) {
     };
     let balls = repeats(spheres.len(), sphere);
     let dropped = (count(&faces), count(&balls));
+    // Each mesh file's range of faces, counted in the faces kept.
+    let kept_before = |i: usize| i - count(&faces[..i]);
+    for m in &mut scene.meshes {
+        m.faces = kept_before(m.faces.start)..kept_before(m.faces.end);
+    }
     let mut keep = faces.iter().map(|&r| !r);
     scene
         .triangles

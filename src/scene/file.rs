@@ -74,26 +74,22 @@ impl Default for OutputFile {
     }
 }
 
-/// `[camera]`.
+/// `[camera]`: look-at keys, or `K`, `pose` and `convention` (checked by
+/// [`crate::views::pinhole`], as a views line's).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraFile {
-    #[serde(rename = "type", default = "perspective")]
-    pub projection: crate::camera::Projection,
-    pub position: Numbers<3>,
-    pub look_at: Numbers<3>,
-    #[serde(default = "y_up")]
-    pub up: Numbers<3>,
+    #[serde(rename = "type")]
+    pub projection: Option<crate::camera::Projection>,
+    pub position: Option<Numbers<3>>,
+    pub look_at: Option<Numbers<3>>,
+    pub up: Option<Numbers<3>>,
     pub fov: Option<f64>,
     pub height: Option<f64>,
-}
-
-fn perspective() -> crate::camera::Projection {
-    crate::camera::Projection::Perspective
-}
-
-fn y_up() -> Numbers<3> {
-    Numbers([0.0, 1.0, 0.0])
+    #[serde(rename = "K")]
+    pub k: Option<serde_json::Value>,
+    pub pose: Option<serde_json::Value>,
+    pub convention: Option<serde_json::Value>,
 }
 
 /// `[shading]`.

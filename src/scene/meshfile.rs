@@ -101,6 +101,8 @@ pub struct MeshInfo {
     pub materials: Vec<String>,
     /// How many lights it added to the scene.
     pub lights: usize,
+    /// The scene's faces read from it: indices into the scene's `triangles.faces`.
+    pub faces: std::ops::Range<usize>,
 }
 
 /// What a reader tells of the file it read (for [`MeshInfo`]).
@@ -167,6 +169,7 @@ pub(super) fn load(
             ))
         }
     };
+    let first = scene.triangles.faces.len();
     let summary = match format {
         MeshFormat::Obj => super::obj::load(
             scene,
@@ -186,6 +189,7 @@ pub(super) fn load(
         objects: summary.objects,
         materials: summary.materials,
         lights: summary.lights,
+        faces: first..scene.triangles.faces.len(),
     });
     Ok(())
 }

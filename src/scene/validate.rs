@@ -10,7 +10,7 @@ use super::{
     coincident, default_material, diagnose, file, meshfile, ImageDesc, LightDesc, LightType,
     MaterialDesc, MaterialValues, OutputDesc, Scene, ShadingDesc,
 };
-use crate::camera::{CameraDesc, Projection};
+use crate::camera::{CameraDesc, Intrinsics, Projection};
 use crate::error::{Error, Result};
 use crate::geometry::{Sphere, Triangles};
 use crate::modes::{DepthCue, DepthShading, FogMode};
@@ -381,9 +381,21 @@ impl Validator<'_> {
     }
 
     fn camera(&self, c: &file::CameraFile) -> Result<CameraDesc> {
-        let position = self.point("camera.position", c.position.0)?;
-        let look_at = self.point("camera.look_at", c.look_at.0)?;
-        let up = self.vec3("camera.up", c.up.0)?;
+        if c.k.is_some() || c.pose.is_some() || c.convention.is_some() {
+            return self.pinhole_camera(c);
+        }
+        let missing = |key: &str| {
+            self.invalid(
+                format!("camera.{key}"),
+                "missing: a camera needs position and look_at (or K and pose)",
+            )
+        };
+        let position = c.position.ok_or_else(|| missing("position"))?;
+        let look_at = c.look_at.ok_or_else(|| missing("look_at"))?;
+        let projection = c.projection.unwrap_or(Projection::Perspective);
+        let position = self.point("camera.position", position.0)?;
+        let look_at = self.point("camera.look_at", look_at.0)?;
+        let up = self.vec3("camera.up", c.up.map_or([0.0, 1.0, 0.0], |u| u.0))?;
         let forward = glam::DVec3::from(look_at) - glam::DVec3::from(position);
         let distance = forward.length();
         if distance == 0.0 {
@@ -409,7 +421,7 @@ impl Validator<'_> {
                 "must not be zero or parallel to the view direction (look_at - position)",
             ));
         }
-        let fov = match (c.projection, c.fov) {
+        let fov = match (projection, c.fov) {
             (Projection::Orthographic, Some(_)) => {
                 return Err(self.invalid("camera.fov", "an orthographic camera has no fov"))
             }
@@ -418,7 +430,7 @@ impl Validator<'_> {
         if !(fov > 0.0 && fov < 180.0) {
             return Err(self.invalid("camera.fov", format!("expected 0 < fov < 180, got {fov}")));
         }
-        let height = match (c.projection, c.height) {
+        let height = match (projection, c.height) {
             (Projection::Perspective, Some(_)) => {
                 return Err(self.invalid(
                     "camera.height",
@@ -431,12 +443,47 @@ impl Validator<'_> {
             return Err(self.invalid("camera.height", format!("expected > 0, got {height}")));
         }
         Ok(CameraDesc {
-            projection: c.projection,
+            projection,
             position,
             look_at,
             up,
             fov,
             height,
+            pinhole: None,
+        })
+    }
+
+    /// A `[camera]` of `K`, `pose` and `convention` (views lines' parser): perspective,
+    /// without look-at keys.
+    fn pinhole_camera(&self, c: &file::CameraFile) -> Result<CameraDesc> {
+        let look_at_keys = [
+            ("type", c.projection.is_some()),
+            ("position", c.position.is_some()),
+            ("look_at", c.look_at.is_some()),
+            ("up", c.up.is_some()),
+            ("fov", c.fov.is_some()),
+            ("height", c.height.is_some()),
+        ];
+        if let Some((key, _)) = look_at_keys.iter().find(|(_, given)| *given) {
+            return Err(self.invalid(
+                format!("camera.{key}"),
+                "a camera given by K and pose has no look-at keys (position, look_at, up, fov, height, type)",
+            ));
+        }
+        let invalid = |key: &str, message: String| self.invalid(format!("camera.{key}"), message);
+        let (eye, pinhole) =
+            crate::views::pinhole(c.k.clone(), c.pose.clone(), c.convention.clone(), &invalid)?;
+        let position = self.point("camera.pose", eye.to_array())?;
+        let [_, down, forward] = pinhole.axes;
+        let Intrinsics { focal, center } = pinhole.intrinsics;
+        Ok(CameraDesc {
+            projection: Projection::Perspective,
+            position,
+            look_at: (eye + forward).to_array(),
+            up: (-down).to_array(),
+            fov: 2.0 * (center[1] / focal[1]).atan().to_degrees(),
+            height: 2.0,
+            pinhole: Some(pinhole),
         })
     }
 
