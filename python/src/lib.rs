@@ -1484,6 +1484,121 @@ fn read_document(py: Python<'_>, path: PathBuf) -> PyResult<(String, String)> {
     })
 }
 
+// ---- Datasets (`raylit.ray.render_dataset`) ----------------------------------------------
+
+/// A dataset manifest, parsed and checked once: the items `raylit dataset` renders, each
+/// rendered by `render_item` exactly as the CLI renders it.
+#[pyclass(module = "raylit._raylit", frozen)]
+struct Manifest {
+    manifest: raylit::dataset::Manifest,
+}
+
+#[pymethods]
+impl Manifest {
+    /// Reads `path` (JSON lines); a bad line raises `SceneError` naming it.
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Manifest> {
+        detached(py, || {
+            let manifest = raylit::dataset::Manifest::read(&path).map_err(to_py)?;
+            Ok(Manifest { manifest })
+        })
+    }
+
+    /// The items' ids, in manifest order.
+    fn ids(&self) -> Vec<String> {
+        self.manifest.items.iter().map(|i| i.id.clone()).collect()
+    }
+
+    fn __len__(&self) -> usize {
+        self.manifest.items.len()
+    }
+
+    /// Renders item `index` into `out_dir/<id>/` as `raylit dataset` does (skipped when its
+    /// done.json exists), with the GIL released, on `threads` threads (None: all cores).
+    /// Returns {"id", "status": "rendered" | "skipped" | "failed", "views", "timings",
+    /// "error"}; a failed item is also appended to `out_dir/failed.jsonl` (`shard` names
+    /// the caller's share there).
+    #[pyo3(signature = (index, out_dir, *, views_per_item=8, width=512, height=512,
+                        timeout=None, threads=None, shard="0/1"))]
+    #[allow(clippy::too_many_arguments)]
+    fn render_item<'py>(
+        &self,
+        py: Python<'py>,
+        index: usize,
+        out_dir: PathBuf,
+        views_per_item: usize,
+        width: u32,
+        height: u32,
+        timeout: Option<f64>,
+        threads: Option<usize>,
+        shard: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use raylit::dataset::{self, Options, Outcome, Shard};
+        let item = self.manifest.items.get(index).ok_or_else(|| {
+            scene_error(format!(
+                "index {index}: the manifest has {} items",
+                self.manifest.items.len()
+            ))
+        })?;
+        let shard = Shard::parse(shard, "shard").map_err(to_py)?;
+        let timeout = match timeout {
+            None => None,
+            Some(s) if s > 0.0 && s.is_finite() => Some(std::time::Duration::from_secs_f64(s)),
+            Some(s) => return Err(scene_error(format!("timeout: expected seconds > 0, got {s}"))),
+        };
+        if views_per_item == 0 {
+            return Err(scene_error("views_per_item: expected at least 1"));
+        }
+        let (width, height) = check_size(width.into(), height.into())?;
+        let options = Options {
+            views_per_item,
+            mesh_size: [width, height],
+            timeout,
+        };
+        let result = detached(py, || {
+            on_pool(threads, || -> PyResult<Result<Outcome, String>> {
+                std::fs::create_dir_all(&out_dir).map_err(|e| {
+                    PyOSError::new_err(format!("{}: {e}", out_dir.display()))
+                })?;
+                match dataset::render_item(item, &out_dir, &options, None, &|_| {}) {
+                    Ok(outcome) => Ok(Ok(outcome)),
+                    Err(e) => {
+                        let message = e.to_string();
+                        dataset::record_failure(&out_dir, &item.id, &message, shard)
+                            .map_err(to_py)?;
+                        Ok(Err(message))
+                    }
+                }
+            })?
+        })?;
+        let d = PyDict::new(py);
+        d.set_item("id", &item.id)?;
+        match result {
+            Ok(Outcome::Rendered { views, timings }) => {
+                d.set_item("status", "rendered")?;
+                d.set_item("views", views)?;
+                let t = PyDict::new(py);
+                for (k, v) in [
+                    ("load", timings.load),
+                    ("build", timings.build),
+                    ("render", timings.render),
+                    ("write", timings.write),
+                    ("total", timings.total),
+                ] {
+                    t.set_item(k, v)?;
+                }
+                d.set_item("timings", t)?;
+            }
+            Ok(Outcome::Skipped) => d.set_item("status", "skipped")?,
+            Err(message) => {
+                d.set_item("status", "failed")?;
+                d.set_item("error", message)?;
+            }
+        }
+        Ok(d)
+    }
+}
+
 /// The native module; `raylit` re-exports what users call.
 #[pymodule]
 fn _raylit(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -1491,6 +1606,7 @@ fn _raylit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("INVALID_ID", INVALID_ID)?;
     m.add_class::<NativeScene>()?;
     m.add_class::<Camera>()?;
+    m.add_class::<Manifest>()?;
     m.add_function(wrap_pyfunction!(check_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(to_srgb8, m)?)?;
     m.add_function(wrap_pyfunction!(write, m)?)?;
