@@ -459,11 +459,14 @@ pub fn render_item(
     }
     let started = Instant::now();
     let expired = AtomicBool::new(false);
+    // What the renderer watches between tiles: set by the watchdog, and by `stop` between
+    // views.
+    let halt = AtomicBool::new(false);
     let finished = (Mutex::new(false), Condvar::new());
     std::thread::scope(|s| {
         if let Some(limit) = options.timeout {
             // A watchdog: sets `expired` at the deadline unless the item finished first.
-            let (finished, expired) = (&finished, &expired);
+            let (finished, expired, halt) = (&finished, &expired, &halt);
             s.spawn(move || {
                 let (lock, wake) = finished;
                 let guard = lock.lock().unwrap_or_else(|e| e.into_inner());
@@ -472,15 +475,19 @@ pub fn render_item(
                     .unwrap_or_else(|e| e.into_inner());
                 if !*guard {
                     expired.store(true, Ordering::Relaxed);
+                    halt.store(true, Ordering::Relaxed);
                 }
             });
         }
         let result = (|| {
             let loaded = load(item, options)?;
             check_expired(&expired, options)?;
-            render_loaded(
-                item, &dir, loaded, started, &expired, stop, options, progress,
-            )
+            let flags = Flags {
+                expired: &expired,
+                halt: &halt,
+                stop,
+            };
+            render_loaded(item, &dir, loaded, started, flags, options, progress)
         })();
         *finished.0.lock().unwrap_or_else(|e| e.into_inner()) = true;
         finished.1.notify_all();
@@ -500,14 +507,24 @@ fn check_expired(expired: &AtomicBool, options: &Options) -> Result<()> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// An item's stop flags: its time limit passed, the renderer's, the caller's.
+#[derive(Clone, Copy)]
+struct Flags<'a> {
+    expired: &'a AtomicBool,
+    halt: &'a AtomicBool,
+    stop: Option<&'a AtomicBool>,
+}
+
 fn render_loaded(
     item: &Item,
     dir: &Path,
     loaded: Loaded,
     started: Instant,
-    expired: &AtomicBool,
-    stop: Option<&AtomicBool>,
+    Flags {
+        expired,
+        halt,
+        stop,
+    }: Flags,
     options: &Options,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Outcome> {
@@ -530,12 +547,10 @@ fn render_loaded(
     let wants = |o: Output| item.outputs.contains(&o);
     let layers = wants(Output::NormalExr) || wants(Output::Npz);
     let hits = wants(Output::IdsExr) || wants(Output::Npz);
-    // Either flag stops the renderer between tiles.
-    let halt = AtomicBool::new(false);
     let built = Instant::now();
     let mut renderer = Renderer::with_camera(&scene, views[0].camera, None, Precision::F32)
         .with_layers(layers)
-        .with_stop(&halt);
+        .with_stop(halt);
     if let Some(light) = headlight {
         renderer = renderer.with_eye_lights(vec![light]);
     }
@@ -553,7 +568,7 @@ fn render_loaded(
     let render_seconds = views::render_views_with(
         &mut renderer,
         &views,
-        Some(&halt),
+        Some(halt),
         &|r, v| {
             halted();
             hits.then(|| nearest_hits(r, &scene, &v.camera, &ids))
@@ -1063,8 +1078,8 @@ mod npy {
             central.extend_from_slice(&0x0201_4b50u32.to_le_bytes());
             central.extend_from_slice(&20u16.to_le_bytes());
             common(&mut central);
-            // Comment length, disk, internal and external attributes, local offset.
-            central.extend_from_slice(&[0; 8]);
+            // Comment length, disk, internal attributes, external attributes, local offset.
+            central.extend_from_slice(&[0; 6]);
             central.extend_from_slice(&0u32.to_le_bytes());
             central.extend_from_slice(&offset.to_le_bytes());
             central.extend_from_slice(name.as_bytes());

@@ -417,7 +417,31 @@ fn npz_arrays(bytes: &[u8]) -> BTreeMap<String, String> {
         );
         at += 30 + name_len + extra + size;
     }
-    assert_eq!(u32_at(at), 0x0201_4b50, "the central directory follows");
+    // The end record, then the central directory it points to: one entry per local
+    // header, at its offset, with its name.
+    let end = bytes.len() - 22;
+    assert_eq!(u32_at(end), 0x0605_4b50, "the end of the central directory");
+    let (count, start) = (u16_at(end + 10), u32_at(end + 16) as usize);
+    assert_eq!((count, start), (arrays.len(), at));
+    let mut entry = start;
+    let mut local = 0;
+    for _ in 0..count {
+        assert_eq!(u32_at(entry), 0x0201_4b50, "a central directory entry");
+        let (name_len, extra, comment) =
+            (u16_at(entry + 28), u16_at(entry + 30), u16_at(entry + 32));
+        assert_eq!(
+            u32_at(entry + 42) as usize,
+            local,
+            "its local header's offset"
+        );
+        assert_eq!(
+            bytes[entry + 46..entry + 46 + name_len],
+            bytes[local + 30..local + 30 + name_len]
+        );
+        local += 30 + u16_at(local + 26) + u16_at(local + 28) + u32_at(local + 18) as usize;
+        entry += 46 + name_len + extra + comment;
+    }
+    assert_eq!(entry, end);
     arrays
 }
 

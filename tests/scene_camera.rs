@@ -14,7 +14,7 @@ const H: u32 = 48;
 const FOV: f64 = 40.0;
 
 fn eye() -> DVec3 {
-    DVec3::new(1.5, 2.0, 6.0)
+    DVec3::new(1.0, 1.5, 4.0)
 }
 
 fn target() -> DVec3 {
