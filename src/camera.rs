@@ -632,6 +632,7 @@ mod tests {
                 up: [0.0, 1.0, 0.0],
                 fov: 50.0,
                 height: 3.0,
+                pinhole: None,
             };
             let cam = Camera::new(&desc, 640, 480);
             let z = |k: u32| [-3.0, -0.5, 1e-7, 0.5, 2.0][k as usize % 5];
@@ -673,6 +674,7 @@ mod tests {
             up: [0.0, 1.0, 0.0],
             fov: 90.0,
             height: 2.0,
+            pinhole: None,
         };
         let cam = Camera::new(&desc, 4, 2);
         // pixel (3, 0): x = (2 * 3.5 / 4 - 1) * tan(45) * 2 = 1.5, y = (1 - 0.5) = 0.5
@@ -693,6 +695,7 @@ mod tests {
                 up: [0.2, 1.0, 0.1],
                 fov: 70.0,
                 height: 3.0,
+                pinhole: None,
             };
             let cam = Camera::new(&desc, 1920, 1080);
             let at: Vec<Vec2> = (0..4001u32)

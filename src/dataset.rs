@@ -834,7 +834,7 @@ pub fn nearest_hits(
                     let (o, d) = rays[i];
                     let p = accel.point(hit, o, d);
                     let z = p.dot(camera.forward).abs();
-                    if best.is_none_or(|b| z < b.0) {
+                    if best.map_or(true, |b| z < b.0) {
                         best = Some((z, p, i));
                     }
                 }

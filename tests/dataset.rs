@@ -166,11 +166,14 @@ fn shards_are_disjoint_and_complete() {
     assert_eq!(done(&out), ids(7, 0, 1));
 }
 
+/// Environment variables of a run.
+type Env<'a> = &'a [(&'a str, &'a str)];
+
 #[test]
 fn shards_come_from_slurm_and_kubernetes_variables() {
     let dir = tempfile::tempdir().unwrap();
     let m = manifest(dir.path(), 5);
-    let cases: [(&[(&str, &str)], usize, usize); 4] = [
+    let cases: [(Env, usize, usize); 4] = [
         (
             &[
                 ("SLURM_ARRAY_TASK_ID", "1"),
@@ -217,7 +220,7 @@ fn shards_come_from_slurm_and_kubernetes_variables() {
     );
     assert!(r.status.success());
     assert_eq!(done(&out), ids(5, 2, 3));
-    let bad: [(&[(&str, &str)], &str); 4] = [
+    let bad: [(Env, &str); 4] = [
         (&[("JOB_COMPLETION_INDEX", "1")], "RAYLIT_SHARDS"),
         (
             &[
@@ -556,7 +559,16 @@ fn runs_killed_at_random_moments_finish_on_a_rerun() {
 #[test]
 fn hit_layers_follow_the_spheres_equations() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = write_scene(dir.path(), "s.toml", "suzanne.obj");
+    // A square left of the sphere, facing the camera (geometry 0).
+    let square = "v -2 -0.9 0\nv 0 -0.9 0\nv 0 0.9 0\nv -2 0.9 0\nf 1 2 3\nf 1 3 4\n";
+    std::fs::write(dir.path().join("square.obj"), square).unwrap();
+    let text =
+        "[image]\nwidth = 40\nheight = 30\n[camera]\nposition = [0, 0.5, 5]\nlook_at = [0, 0, 0]\n\
+                [[light]]\ntype = \"point\"\nposition = [2, 4, 5]\n\
+                [[mesh]]\nfile = \"square.obj\"\n\
+                [[sphere]]\ncenter = [1.1, 0, 0]\nradius = 0.7\n";
+    std::fs::write(dir.path().join("s.toml"), text).unwrap();
+    let scene = "s.toml";
     let m = dir.path().join("m.jsonl");
     let line = serde_json::json!({"id": "s", "scene": scene,
         "outputs": ["depth.exr", "normal.exr", "ids.exr", "npz"]});
@@ -622,7 +634,14 @@ fn hit_layers_follow_the_spheres_equations() {
                         assert!((f64::from(n[k][i]) - want_n[k]).abs() < 2e-3, "({x}, {y})");
                     }
                 }
-                0 => mesh += 1,
+                0 => {
+                    mesh += 1;
+                    assert!(p[i] < 2, "one of the square's two triangles");
+                    assert!(
+                        (f64::from(n[2][i]) - 1.0).abs() < 1e-6,
+                        "the square faces +z"
+                    );
+                }
                 u32::MAX => {
                     miss += 1;
                     assert!(z[i].is_infinite() && n[0][i] == 0.0);

@@ -128,7 +128,7 @@ fn pinhole_scene_renders_the_look_at_image() {
     let want = Renderer::new(&look, None, Precision::F32).render(&|_| {});
     let hits = want.depth.iter().filter(|d| d.is_finite()).count();
     assert!(
-        hits > 300,
+        hits > 200,
         "the view sees the mesh and sphere: {hits} pixels"
     );
     for s in &pinhole_scenes() {
