@@ -130,3 +130,22 @@ def write(
     exposure: float = 0.0,
 ) -> None: ...
 def read_document(path: Union[str, PathLike]) -> Tuple[str, str]: ...
+
+class Manifest:
+    """A `raylit dataset` manifest, parsed and checked once."""
+
+    def __init__(self, path: Union[str, PathLike]) -> None: ...
+    def ids(self) -> List[str]: ...
+    def __len__(self) -> int: ...
+    def render_item(
+        self,
+        index: int,
+        out_dir: Union[str, PathLike],
+        *,
+        views_per_item: int = 8,
+        width: int = 512,
+        height: int = 512,
+        timeout: Optional[float] = None,
+        threads: Optional[int] = None,
+        shard: str = "0/1",
+    ) -> Dict[str, Any]: ...
