@@ -106,6 +106,8 @@ pub struct MeshInfo {
     pub materials: Vec<String>,
     /// How many lights it added to the scene.
     pub lights: usize,
+    /// The scene's faces read from it: indices into the scene's `triangles.faces`.
+    pub faces: std::ops::Range<usize>,
 }
 
 /// What a reader tells of the file it read (for [`MeshInfo`]).
@@ -202,6 +204,7 @@ pub(super) fn load(
         geometry_faces: summary.geometry_faces,
         materials: summary.materials,
         lights: summary.lights,
+        faces: first_face..scene.triangles.faces.len(),
     });
     Ok(())
 }
