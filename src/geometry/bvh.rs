@@ -331,59 +331,83 @@ impl Accel {
         best
     }
 
-    /// [`Accel::closest_hit`] of each ray in `rays`, written to `hits`: packets of rays
-    /// whose directions share their signs (as neighbouring camera rays do) traverse the
-    /// tree together. Same hits as one ray at a time, up to which of two primitives at
-    /// exactly the same distance is reported.
+    /// [`Accel::closest_hit`] of each ray in `rays`, written to `hits`: packets of up to
+    /// [`PACKET`] rays whose directions share their signs (as neighbouring camera rays do)
+    /// traverse the tree together; a packet's rays of several sign octants (a block on an
+    /// axis of the image) are traced as one packet per octant. Same hits as one ray at a
+    /// time, up to which of two primitives at exactly the same distance is reported.
     pub fn closest_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
+        let octant = |r: &(Vec3A, Vec3A)| r.1.is_negative_bitmask();
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
-            // Per group of eight rays, their shears as lanes if they share their axis
-            // permutation (as neighbouring camera rays do).
-            let groups: [Option<RayShear8>; PACKET / WIDTH] = std::array::from_fn(|g| {
-                let at = (WIDTH * g).min(rays.len())..(WIDTH * (g + 1)).min(rays.len());
-                (!at.is_empty())
-                    .then(|| RayShear8::new(&rays[at]))
-                    .flatten()
-            });
-            hits.fill(None);
-            let traced =
-                self.bvh4
-                    .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
-                        let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
-                        let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
-                        match &groups[g] {
-                            // Each triangle against all the group's rays where that takes
-                            // at most about as many tests as each ray against the blocks of
-                            // four (`4 rays blocks >= 3 triangles`: least instructions of
-                            // 2 to 6 in place of 3, callgrind, bunny, sphere80k, terrain).
-                            Some(wide)
-                                if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count =>
-                            {
-                                self.leaf_hits8(first, count, wide, rays, lanes, tmax, hits);
-                            }
-                            Some(wide) => {
-                                let four = |l: usize, c: &Triangles4, active, tmax| {
-                                    wide.triangles4(l, rays[l], c, active, tmax)
-                                };
-                                self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
-                            }
-                            // Rays of different permutations (rare for camera rays: only
-                            // across a 45 degree line), their shears made as needed.
-                            None => {
-                                let four = |l: usize, c: &Triangles4, active, tmax| {
-                                    let (o, d) = rays[l];
-                                    RayShear::new(o, d).triangles4(c, active, tmax)
-                                };
-                                self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
-                            }
-                        }
-                    });
-            if traced.is_none() {
-                for (&(o, d), hit) in rays.iter().zip(hits.iter_mut()) {
-                    *hit = self.closest_hit(o, d);
+            let first = octant(&rays[0]);
+            if rays.iter().all(|r| octant(r) == first) {
+                self.packet_hits(rays, hits);
+                continue;
+            }
+            let mut part = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
+            let mut part_hits = [None; PACKET];
+            let mut index = [0u16; PACKET];
+            for oct in 0..8 {
+                let mut n = 0;
+                for (i, r) in rays.iter().enumerate() {
+                    if octant(r) == oct {
+                        (part[n], index[n]) = (*r, i as u16);
+                        n += 1;
+                    }
+                }
+                if n > 0 {
+                    self.packet_hits(&part[..n], &mut part_hits[..n]);
+                    for (&i, hit) in index[..n].iter().zip(&part_hits[..n]) {
+                        hits[i as usize] = *hit;
+                    }
                 }
             }
         }
+    }
+
+    /// [`Accel::closest_hits`] of at most [`PACKET`] rays whose directions share their
+    /// signs, as one packet.
+    fn packet_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
+        // Per group of eight rays, their shears as lanes if they share their axis
+        // permutation (as neighbouring camera rays do).
+        let groups: [Option<RayShear8>; PACKET / WIDTH] = std::array::from_fn(|g| {
+            let at = (WIDTH * g).min(rays.len())..(WIDTH * (g + 1)).min(rays.len());
+            (!at.is_empty())
+                .then(|| RayShear8::new(&rays[at]))
+                .flatten()
+        });
+        hits.fill(None);
+        let traced = self
+            .bvh4
+            .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
+                let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
+                let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
+                match &groups[g] {
+                    // Each triangle against all the group's rays where that takes at most
+                    // about as many tests as each ray against the blocks of four (`4 rays
+                    // blocks >= 3 triangles`: least instructions of 2 to 6 in place of 3,
+                    // callgrind, bunny, sphere80k, terrain).
+                    Some(wide) if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count => {
+                        self.leaf_hits8(first, count, wide, rays, lanes, tmax, hits);
+                    }
+                    Some(wide) => {
+                        let four = |l: usize, c: &Triangles4, active, tmax| {
+                            wide.triangles4(l, rays[l], c, active, tmax)
+                        };
+                        self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+                    }
+                    // Rays of different permutations (rare for camera rays: only across a
+                    // 45 degree line), their shears made as needed.
+                    None => {
+                        let four = |l: usize, c: &Triangles4, active, tmax| {
+                            let (o, d) = rays[l];
+                            RayShear::new(o, d).triangles4(c, active, tmax)
+                        };
+                        self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+                    }
+                }
+            });
+        debug_assert!(traced, "a packet of one sign octant");
     }
 
     /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight

@@ -5,9 +5,11 @@
 //! the best hit (of every ray of a packet) are skipped. obvhs has no wide CPU layout (its CWBVH is
 //! compressed for GPUs and traced slower here), hence this file.
 
+use std::cell::RefCell;
+
 use glam::{Vec3A, Vec4};
 use obvhs::bvh2::Bvh2;
-use wide::{f32x8, CmpLe};
+use wide::{f32x8, CmpEq, CmpLe};
 
 /// Leaf flag of a child reference; the low bits are `first << 4 | count`.
 const LEAF: u32 = 1 << 31;
@@ -129,7 +131,7 @@ impl Bvh4 {
         &self,
         origin: Vec3A,
         dir: Vec3A,
-        mut tmax: f32,
+        tmax: f32,
         slack: f32,
         mut leaf: impl FnMut(u32, u32, f32) -> f32,
     ) -> f32 {
@@ -139,25 +141,37 @@ impl Bvh4 {
         if self.nodes.is_empty() {
             return tmax;
         }
-        let inv = Vec3A::new(
-            safe_inverse(dir.x),
-            safe_inverse(dir.y),
-            safe_inverse(dir.z),
-        );
+        let inv = [dir.x, dir.y, dir.z].map(safe_inverse);
+        self.traverse_from(self.root, origin.into(), inv, tmax, 1.0 + slack, leaf)
+    }
+
+    /// [`Bvh4::traverse`] of the subtree of node `start`, for the ray from `origin` with
+    /// inverse direction `inv` (`safe_inverse` of each component), exit distances enlarged
+    /// by the factor `grow`.
+    #[inline(always)]
+    fn traverse_from(
+        &self,
+        start: u32,
+        origin: [f32; 3],
+        inv: [f32; 3],
+        mut tmax: f32,
+        grow: f32,
+        mut leaf: impl FnMut(u32, u32, f32) -> f32,
+    ) -> f32 {
         let (ox, oy, oz) = (
-            Vec4::splat(origin.x),
-            Vec4::splat(origin.y),
-            Vec4::splat(origin.z),
+            Vec4::splat(origin[0]),
+            Vec4::splat(origin[1]),
+            Vec4::splat(origin[2]),
         );
-        let (ix, iy, iz) = (Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z));
+        let (ix, iy, iz) = (Vec4::splat(inv[0]), Vec4::splat(inv[1]), Vec4::splat(inv[2]));
         // Near and far planes per axis by the sign of the direction.
         let near = [
-            if inv.x >= 0.0 { 0 } else { 3 },
-            if inv.y >= 0.0 { 1 } else { 4 },
-            if inv.z >= 0.0 { 2 } else { 5 },
+            if inv[0] >= 0.0 { 0 } else { 3 },
+            if inv[1] >= 0.0 { 1 } else { 4 },
+            if inv[2] >= 0.0 { 2 } else { 5 },
         ];
         let far = near.map(|k| (k + 3) % 6);
-        let grow = Vec4::splat(1.0 + slack);
+        let grow = Vec4::splat(grow);
         // Each level pushes at most 3 entries beyond the one it pops.
         let need = 3 * self.depth + 4;
         let mut fixed = [(0u32, 0f32); 64];
@@ -169,7 +183,7 @@ impl Bvh4 {
             &mut heap
         };
         let mut top = 1usize;
-        stack[0] = (self.root, 0.0);
+        stack[0] = (start, 0.0);
         while top > 0 {
             top -= 1;
             let (r, t_enter) = stack[top];
@@ -203,15 +217,38 @@ impl Bvh4 {
     }
 }
 
-/// Rays traced together by the packet traversal (`Bvh4::traverse_packet`): at most 64, one
-/// bit each in a mask.
-pub const PACKET: usize = 64;
+/// Rays traced together by the packet traversal (`Bvh4::traverse_packet`): at most 256
+/// (a block of 16 x 16 pixels), one bit each in a [`Mask`].
+pub const PACKET: usize = 256;
 /// Rays tested together per SIMD operation (`wide`'s `f32x8`: one AVX register).
 pub const WIDTH: usize = 8;
 /// Groups of [`WIDTH`] rays in a packet: one SIMD lane per ray.
 const GROUPS: usize = PACKET / WIDTH;
-/// A group's lanes as bits.
-const GROUP_BITS: u64 = (1 << WIDTH) - 1;
+/// Words of a [`Mask`].
+const WORDS: usize = PACKET / 64;
+/// A set of a packet's rays: ray `i` is bit `i % 64` of word `i / 64`, so group `g`'s
+/// rays are byte `g % 8` of word `g / 8`.
+type Mask = [u64; WORDS];
+/// A node reached by at most this many of a packet's rays has its subtree traced ray by
+/// ray ([`Bvh4::traverse_from`]: four boxes per SIMD operation, not one box per group).
+const SINGLE: u32 = 2;
+
+/// The rays of group `g` in `mask`, bit per lane.
+#[inline(always)]
+fn lanes(mask: &Mask, g: usize) -> u32 {
+    ((mask[g / 8] >> (8 * (g % 8))) & 0xff) as u32
+}
+
+/// The groups `first..last` holding the rays of `mask` (not empty).
+#[inline(always)]
+fn group_range(mask: &Mask) -> (usize, usize) {
+    let w0 = mask.iter().position(|&w| w != 0).unwrap_or(0);
+    let w1 = mask.iter().rposition(|&w| w != 0).unwrap_or(0);
+    (
+        8 * w0 + mask[w0].trailing_zeros() as usize / 8,
+        8 * w1 + (63 - mask[w1].leading_zeros() as usize) / 8 + 1,
+    )
+}
 
 /// A packet's rays by coordinate, eight to a group.
 struct Packet {
@@ -221,61 +258,126 @@ struct Packet {
     /// Best distance so far; `-inf` in lanes without a ray, so they never enter a box.
     tmax: [f32x8; GROUPS],
     groups: usize,
-    /// The least and greatest inverse direction of the rays, per axis.
+    /// The least and greatest inverse direction and origin of the rays, per axis.
     inv_lo: [Vec4; 3],
     inv_hi: [Vec4; 3],
+    o_lo: [Vec4; 3],
+    o_hi: [Vec4; 3],
+}
+
+/// The working memory of the packet traversal, kept per thread (writing it anew for every
+/// packet costs more than tracing some of them): the packet and the traversal stack.
+struct Scratch {
+    packet: Packet,
+    stack: Vec<(u32, Mask, f32)>,
+}
+
+impl Scratch {
+    fn new() -> Scratch {
+        Scratch {
+            packet: Packet {
+                o: [[f32x8::ZERO; GROUPS]; 3],
+                inv: [[f32x8::ZERO; GROUPS]; 3],
+                tmax: [f32x8::ZERO; GROUPS],
+                groups: 0,
+                inv_lo: [Vec4::ZERO; 3],
+                inv_hi: [Vec4::ZERO; 3],
+                o_lo: [Vec4::ZERO; 3],
+                o_hi: [Vec4::ZERO; 3],
+            },
+            stack: Vec::new(),
+        }
+    }
 }
 
 impl Bvh4 {
     /// [`Bvh4::traverse`] for up to [`PACKET`] rays at once, whose directions all have the
-    /// same sign on each axis (`None` if not, or if there are more rays): each node is
-    /// fetched once for all the rays that reach it, and each child's box is tested against
-    /// eight rays per SIMD operation; children are visited in the order of the nearest
-    /// ray's entry. `leaf(group, lanes, first, count, tmax)` tests the primitives for the
-    /// rays `8 group + lane` of each lane in `lanes` (bit per lane) and lowers their best
-    /// distances, the lanes of `tmax`. Returns every ray's final `tmax`.
+    /// same sign on each axis (`false`, and nothing traced, if not, or if there are more
+    /// rays): each node is first tested once for the whole packet (interval arithmetic
+    /// over the rays' origins and inverse directions: a child no ray can enter is set
+    /// aside), then only for the groups of eight rays that reach it, eight rays per SIMD
+    /// operation; a node that at most [`SINGLE`] rays reach is traced ray by ray. Children
+    /// are visited in the order of the nearest ray's entry. `leaf(group, lanes, first,
+    /// count, tmax)` tests the primitives for the rays `8 group + lane` of each lane in
+    /// `lanes` (bit per lane) and lowers their best distances, the lanes of `tmax`.
     #[inline]
     pub fn traverse_packet(
         &self,
         rays: &[(Vec3A, Vec3A)],
         slack: f32,
+        leaf: impl FnMut(usize, u32, u32, u32, &mut f32x8),
+    ) -> bool {
+        thread_local! {
+            static SCRATCH: RefCell<Option<Box<Scratch>>> = const { RefCell::new(None) };
+        }
+        SCRATCH.with_borrow_mut(|scratch| {
+            let scratch = scratch.get_or_insert_with(|| Box::new(Scratch::new()));
+            self.traverse_packet_in(scratch, rays, slack, leaf)
+        })
+    }
+
+    /// [`Bvh4::traverse_packet`] with the working memory `scratch`.
+    #[inline(always)]
+    fn traverse_packet_in(
+        &self,
+        scratch: &mut Scratch,
+        rays: &[(Vec3A, Vec3A)],
+        slack: f32,
         mut leaf: impl FnMut(usize, u32, u32, u32, &mut f32x8),
-    ) -> Option<[f32; PACKET]> {
+    ) -> bool {
         let n = rays.len();
-        // The sign bit decides the sign of `safe_inverse`, also for zeros.
-        let sign = |d: Vec3A| d.is_negative_bitmask();
-        if n > PACKET || n == 0 || rays.iter().any(|r| sign(r.1) != sign(rays[0].1)) {
-            return None;
+        if n > PACKET || n == 0 {
+            return false;
         }
-        let mut p = Packet {
-            o: [[f32x8::ZERO; GROUPS]; 3],
-            inv: [[f32x8::ZERO; GROUPS]; 3],
-            tmax: [f32x8::splat(f32::NEG_INFINITY); GROUPS],
-            groups: n.div_ceil(WIDTH),
-            inv_lo: [Vec4::INFINITY; 3],
-            inv_hi: [Vec4::NEG_INFINITY; 3],
-        };
-        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        let groups = n.div_ceil(WIDTH);
+        let Scratch { packet: p, stack } = scratch;
+        p.groups = groups;
+        // The rays by coordinate, eight at a time, with their extremes; lanes without a ray
+        // repeat the last one, and their `tmax` keeps them out.
+        let (mut lo, mut hi) = ([f32x8::splat(f32::INFINITY); 3], [f32x8::splat(f32::NEG_INFINITY); 3]);
+        let (mut olo, mut ohi) = (lo, hi);
+        let (mut negative, mut positive) = ([0i32; 3], [0i32; 3]);
+        let mut shared = true;
+        let first = rays[0].0;
         for (g, group) in rays.chunks(WIDTH).enumerate() {
-            // Lanes without a ray repeat the last one; their `tmax` keeps them out.
-            let ray = |l: usize| group[l.min(group.len() - 1)];
+            let last = group.len() - 1;
+            let lane = |f: &dyn Fn(&(Vec3A, Vec3A)) -> f32| {
+                f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| f(&group[l.min(last)])))
+            };
             for axis in 0..3 {
-                let o = p.o[axis][g].as_array_mut();
-                let inv = p.inv[axis][g].as_array_mut();
-                for l in 0..WIDTH {
-                    let (origin, dir) = ray(l);
-                    o[l] = origin[axis];
-                    inv[l] = safe_inverse(dir[axis]);
-                    lo[axis] = lo[axis].min(inv[l]);
-                    hi[axis] = hi[axis].max(inv[l]);
-                }
+                let o = lane(&|r| r.0[axis]);
+                let d = lane(&|r| r.1[axis]);
+                let inv = safe_inverse8(d);
+                // The sign bit decides the sign of `safe_inverse`, also for zeros.
+                let neg = d.move_mask();
+                negative[axis] |= neg;
+                positive[axis] |= !neg & 0xff;
+                shared &= o.cmp_eq(f32x8::splat(first[axis])).move_mask() == 0xff;
+                (p.o[axis][g], p.inv[axis][g]) = (o, inv);
+                lo[axis] = lo[axis].fast_min(inv);
+                hi[axis] = hi[axis].fast_max(inv);
+                olo[axis] = olo[axis].fast_min(o);
+                ohi[axis] = ohi[axis].fast_max(o);
             }
-            p.tmax[g].as_array_mut()[..group.len()].fill(f32::INFINITY);
+            let live = f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| {
+                if l < group.len() {
+                    f32::INFINITY
+                } else {
+                    f32::NEG_INFINITY
+                }
+            }));
+            p.tmax[g] = live;
         }
-        p.inv_lo = lo.map(Vec4::splat);
-        p.inv_hi = hi.map(Vec4::splat);
-        let shared = rays.iter().all(|r| r.0 == rays[0].0);
-        let negative = sign(rays[0].1);
+        if (0..3).any(|axis| negative[axis] != 0 && positive[axis] != 0) {
+            return false;
+        }
+        let least = |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::INFINITY, f32::min));
+        let most = |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max));
+        p.inv_lo = lo.map(least);
+        p.inv_hi = hi.map(most);
+        p.o_lo = olo.map(least);
+        p.o_hi = ohi.map(most);
+        let negative = (0..3).fold(0, |m, axis| m | u32::from(negative[axis] != 0) << axis);
         let near = [0, 1, 2].map(|axis| {
             if negative & (1 << axis) == 0 {
                 axis
@@ -284,113 +386,146 @@ impl Bvh4 {
             }
         });
         let far = near.map(|k| (k + 3) % 6);
-        let all = u64::MAX >> (64 - n);
-        let mut leaf_rays = |p: &mut Packet, r: u32, mask: u64| {
-            // Bit 8 g set where group g has a ray in `mask`.
-            let mut any = mask | mask >> 4;
-            any |= any >> 2;
-            any |= any >> 1;
-            any &= 0x0101_0101_0101_0101;
-            while any != 0 {
-                let g = any.trailing_zeros() as usize / WIDTH;
-                any &= any - 1;
-                let lanes = (mask >> (WIDTH * g)) & GROUP_BITS;
-                leaf(g, lanes as u32, (r & !LEAF) >> 4, r & 15, &mut p.tmax[g]);
+        let all: Mask = std::array::from_fn(|w| {
+            let bits = n.saturating_sub(64 * w).min(64);
+            if bits == 64 {
+                u64::MAX
+            } else {
+                (1u64 << bits) - 1
             }
+        });
+        // The largest best distance of any ray: entries beyond it reach no ray.
+        let reach = |p: &Packet| {
+            let most = p.tmax[..p.groups]
+                .iter()
+                .fold(f32x8::splat(f32::NEG_INFINITY), |m, &t| m.fast_max(t));
+            most.to_array()
+                .into_iter()
+                .fold(f32::NEG_INFINITY, f32::max)
         };
         if self.root & LEAF != 0 {
-            leaf_rays(&mut p, self.root, all);
-        } else if !self.nodes.is_empty() {
-            let grow = Vec4::splat(1.0 + slack);
-            let need = 3 * self.depth + 4;
-            let mut fixed = [(0u32, 0u64, 0f32); 64];
-            let mut heap = Vec::new();
-            let stack: &mut [(u32, u64, f32)] = if need <= fixed.len() {
-                &mut fixed
-            } else {
-                heap.resize(need, (0, 0, 0.0));
-                &mut heap
-            };
-            let mut top = 1usize;
-            stack[0] = (self.root, all, 0.0);
-            // The largest best distance of any ray: entries beyond it reach no ray.
-            let mut reach = f32::INFINITY;
-            while top > 0 {
-                top -= 1;
-                let (r, mask, entry) = stack[top];
-                if entry >= reach {
-                    continue;
-                }
-                if r & LEAF != 0 {
-                    leaf_rays(&mut p, r, mask);
-                    let most = p.tmax[..p.groups]
-                        .iter()
-                        .fold(f32x8::splat(f32::NEG_INFINITY), |m, &t| m.fast_max(t));
-                    reach = most
-                        .to_array()
-                        .into_iter()
-                        .fold(f32::NEG_INFINITY, f32::max);
-                    continue;
-                }
-                let node = &self.nodes[r as usize];
-                let (kids, entries) = if shared {
-                    node_test::<true>(node, &p, mask, near, far, grow, reach)
-                } else {
-                    node_test::<false>(node, &p, mask, near, far, grow, reach)
-                };
-                let children = std::array::from_fn(|lane| {
-                    ((node.child[lane], kids[lane], entries[lane]), entries[lane])
-                });
-                let reached = (0..4).filter(|&l| kids[l] != 0).fold(0, |m, l| m | 1 << l);
-                top = push_nearest_last(stack, top, children, reached);
+            leaf_rays(&mut leaf, p, self.root, &all);
+            return true;
+        }
+        if self.nodes.is_empty() {
+            return true;
+        }
+        let grow = Vec4::splat(1.0 + slack);
+        let need = 3 * self.depth + 4;
+        if stack.len() < need {
+            stack.resize(need, (0, [0; WORDS], 0.0));
+        }
+        let mut top = 1usize;
+        stack[0] = (self.root, all, 0.0);
+        let mut most = f32::INFINITY;
+        while top > 0 {
+            top -= 1;
+            let (r, mask, entry) = stack[top];
+            if entry >= most {
+                continue;
             }
+            if r & LEAF != 0 {
+                leaf_rays(&mut leaf, p, r, &mask);
+                most = reach(p);
+                continue;
+            }
+            if mask.iter().map(|w| w.count_ones()).sum::<u32>() <= SINGLE {
+                for (w, &bits) in mask.iter().enumerate() {
+                    let mut bits = bits;
+                    while bits != 0 {
+                        let i = 64 * w + bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        let (g, l) = (i / WIDTH, i % WIDTH);
+                        let at = |v: &[[f32x8; GROUPS]; 3]| v.map(|a| a[g].as_array_ref()[l]);
+                        let (origin, inv) = (at(&p.o), at(&p.inv));
+                        let tmax = p.tmax[g].as_array_ref()[l];
+                        let tmax_g = &mut p.tmax[g];
+                        self.traverse_from(r, origin, inv, tmax, grow.x, |first, count, _| {
+                            leaf(g, 1 << l, first, count, tmax_g);
+                            tmax_g.as_array_ref()[l]
+                        });
+                    }
+                }
+                most = reach(p);
+                continue;
+            }
+            let node = &self.nodes[r as usize];
+            let (kids, entries) = if shared {
+                node_test::<true>(node, p, &mask, near, far, grow, most)
+            } else {
+                node_test::<false>(node, p, &mask, near, far, grow, most)
+            };
+            let children = std::array::from_fn(|lane| {
+                ((node.child[lane], kids[lane], entries[lane]), entries[lane])
+            });
+            let reached = (0..4)
+                .filter(|&l| kids[l] != [0; WORDS])
+                .fold(0, |m, l| m | 1 << l);
+            top = push_nearest_last(stack, top, children, reached);
         }
-        let mut tmax = [0.0; PACKET];
-        for (i, t) in tmax.iter_mut().enumerate().take(n) {
-            *t = p.tmax[i / WIDTH].as_array_ref()[i % WIDTH];
+        true
+    }
+}
+
+/// Calls `leaf` for the primitives of leaf reference `r` and each group of `mask`'s rays.
+#[inline(always)]
+fn leaf_rays(
+    leaf: &mut impl FnMut(usize, u32, u32, u32, &mut f32x8),
+    p: &mut Packet,
+    r: u32,
+    mask: &Mask,
+) {
+    let (g0, g1) = group_range(mask);
+    for g in g0..g1 {
+        let lanes = lanes(mask, g);
+        if lanes != 0 {
+            leaf(g, lanes, (r & !LEAF) >> 4, r & 15, &mut p.tmax[g]);
         }
-        Some(tmax)
     }
 }
 
 /// Slab tests of a node's four boxes against the `mask` rays of packet `p`: the rays that
-/// enter each child (bit per ray) and each child's nearest entry. With `SHARED`, every ray
-/// starts at the first lane's origin, so the planes are moved there once per node, and a
-/// child that no ray of the packet can enter (interval arithmetic over the rays' inverse
-/// directions, against `reach`, the largest best distance) is not tested ray by ray.
+/// enter each child and each child's nearest entry. First, for the whole packet, interval
+/// arithmetic over the rays' origins and inverse directions against `reach` (the largest
+/// best distance) sets aside the children that no ray can enter; the others are tested
+/// group by group over the groups `mask` holds. With `SHARED`, every ray starts at the
+/// first lane's origin, so the planes are moved there once per node.
 #[inline(always)]
 fn node_test<const SHARED: bool>(
     node: &Node4,
     p: &Packet,
-    mask: u64,
+    mask: &Mask,
     near: [usize; 3],
     far: [usize; 3],
     grow: Vec4,
     reach: f32,
-) -> ([u64; 4], [f32; 4]) {
+) -> ([Mask; 4], [f32; 4]) {
     let b = node.bounds.map(|v| v.to_array());
     let origin = [0, 1, 2].map(|axis| p.o[axis][0].as_array_ref()[0]);
-    let mut live: [bool; 4] = std::array::from_fn(|c| node.child[c] != EMPTY);
-    if SHARED {
-        // Per axis, `(plane - origin) * inv` is monotonic in `inv` (rounding included), so
-        // its values at the extreme inverses bound every ray's: a child whose least entry
-        // exceeds its greatest exit (or `reach`) is entered by none.
-        let q = |k: usize, axis: usize| {
+    // Per axis, `(plane - origin) * inv` is monotonic in the origin and in `inv` (rounding
+    // included, `inv` of one sign), so its values at the extreme origins and inverses
+    // bound every ray's: a child whose least entry exceeds its greatest exit (or `reach`)
+    // is entered by none.
+    let q = |k: usize, axis: usize| {
+        let (ilo, ihi) = (p.inv_lo[axis], p.inv_hi[axis]);
+        if SHARED {
             let plane = node.bounds[k] - Vec4::splat(origin[axis]);
-            let (a, c) = (plane * p.inv_lo[axis], plane * p.inv_hi[axis]);
+            let (a, c) = (plane * ilo, plane * ihi);
             (a.min(c), a.max(c))
-        };
-        let (n0, n1, n2) = (q(near[0], 0).0, q(near[1], 1).0, q(near[2], 2).0);
-        let (f0, f1, f2) = (q(far[0], 0).1, q(far[1], 1).1, q(far[2], 2).1);
-        let entry = n0.max(n1).max(n2).max(Vec4::ZERO);
-        let exit = (f0.min(f1).min(f2) * grow).min(Vec4::splat(reach));
-        let can = entry.cmple(exit).bitmask();
-        for (c, l) in live.iter_mut().enumerate() {
-            *l &= can & (1 << c) != 0;
+        } else {
+            let (pl, ph) = (node.bounds[k] - p.o_hi[axis], node.bounds[k] - p.o_lo[axis]);
+            let (a, c, d, e) = (pl * ilo, pl * ihi, ph * ilo, ph * ihi);
+            (a.min(c).min(d).min(e), a.max(c).max(d).max(e))
         }
-        if !live.contains(&true) {
-            return ([0; 4], [f32::INFINITY; 4]);
-        }
+    };
+    let (n0, n1, n2) = (q(near[0], 0).0, q(near[1], 1).0, q(near[2], 2).0);
+    let (f0, f1, f2) = (q(far[0], 0).1, q(far[1], 1).1, q(far[2], 2).1);
+    let entry = n0.max(n1).max(n2).max(Vec4::ZERO);
+    let exit = (f0.min(f1).min(f2) * grow).min(Vec4::splat(reach));
+    let can = entry.cmple(exit).bitmask();
+    let live: [bool; 4] = std::array::from_fn(|c| node.child[c] != EMPTY && can & (1 << c) != 0);
+    if !live.contains(&true) {
+        return ([[0; WORDS]; 4], [f32::INFINITY; 4]);
     }
     // Per child: its near and far planes, splatted (minus the shared origin).
     let planes: [[f32x8; 6]; 4] = std::array::from_fn(|c| {
@@ -408,10 +543,11 @@ fn node_test<const SHARED: bool>(
         })
     });
     let (zero, grow) = (f32x8::ZERO, f32x8::splat(grow.x));
-    let mut kids = [0u64; 4];
+    let mut kids = [[0u64; WORDS]; 4];
     let mut entries = [f32x8::splat(f32::INFINITY); 4];
-    for g in 0..p.groups {
-        let active = (mask >> (WIDTH * g)) & GROUP_BITS;
+    let (g0, g1) = group_range(mask);
+    for g in g0..g1 {
+        let active = lanes(mask, g);
         if active == 0 {
             continue;
         }
@@ -441,7 +577,7 @@ fn node_test<const SHARED: bool>(
             };
             let tn = tn.fast_max(zero);
             let hit = tn.cmp_le((tf * grow).fast_min(tmax));
-            kids[c] |= (hit.move_mask() as u64 & active) << (WIDTH * g);
+            kids[c][g / 8] |= u64::from(hit.move_mask() as u32 & active) << (8 * (g % 8));
             entries[c] = entries[c].fast_min(hit.blend(tn, f32x8::splat(f32::INFINITY)));
         }
     }
@@ -493,6 +629,14 @@ fn empty_node() -> Node4 {
         child: [EMPTY; 4],
         _pad: [0; 4],
     }
+}
+
+/// [`safe_inverse`] of each lane (`1 / EPSILON` is `2^23`, exactly).
+#[inline(always)]
+fn safe_inverse8(x: f32x8) -> f32x8 {
+    let small = x.abs().cmp_le(f32x8::splat(f32::EPSILON));
+    let signed = (x & f32x8::splat(-0.0)) | f32x8::splat(1.0 / f32::EPSILON);
+    small.blend(signed, f32x8::ONE / x)
 }
 
 /// obvhs's `safe_inverse`: `1/x`, with |x| <= f32::EPSILON mapped to ±1/EPSILON so that no

@@ -295,8 +295,11 @@ impl RayShear8 {
     /// what [`RayShear::new`] computes for its ray.
     #[must_use]
     pub fn new(rays: &[(Vec3A, Vec3A)]) -> Option<RayShear8> {
-        let ray = |l: usize| rays[l.min(rays.len() - 1)];
-        let dir = |axis: usize| f32x8::from([0, 1, 2, 3, 4, 5, 6, 7].map(|l| ray(l).1[axis]));
+        let last = rays.len() - 1;
+        let lanes = |f: &dyn Fn(&(Vec3A, Vec3A)) -> f32| {
+            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| f(&rays[l.min(last)])))
+        };
+        let dir = |axis: usize| lanes(&|r| r.1[axis]);
         let d = [dir(0), dir(1), dir(2)];
         // `permutation` lane by lane: its comparisons, and the signs, as bits.
         let [ax, ay, az] = d.map(f32x8::abs);
@@ -307,14 +310,14 @@ impl RayShear8 {
             d[1].cmp_lt(f32x8::ZERO).move_mask(),
             d[2].cmp_lt(f32x8::ZERO).move_mask(),
         ];
-        let k = permutation(ray(0).1.to_array());
+        let k = permutation(rays[0].1.to_array());
         // Lane 0 decides `k`; the others must agree on every test that decides it.
         let same = |bits: i32| bits == 0 || bits == 0xff;
         let kz_agrees = same(tests[0]) && (tests[0] != 0 || same(tests[1]));
         if !kz_agrees || !same(tests[2 + k[2]]) {
             return None;
         }
-        let o = k.map(|axis| f32x8::from([0, 1, 2, 3, 4, 5, 6, 7].map(|l| ray(l).0[axis])));
+        let o = k.map(|axis| lanes(&|r| r.0[axis]));
         let d = k.map(|axis| d[axis]);
         Some(RayShear8 {
             o,

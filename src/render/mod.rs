@@ -147,7 +147,7 @@ pub struct Renderer<'a> {
 /// Side length of a square tile, in pixels.
 const TILE: u32 = 16;
 /// Side of the blocks of pixels whose samples are traced together, in pixels.
-const BLOCK: u32 = 8;
+const BLOCK: u32 = 16;
 
 impl<'a> Renderer<'a> {
     /// Builds the BVH (with `preset`, or [`BvhPreset::auto`] for one render of the scene) and prepares lights and
