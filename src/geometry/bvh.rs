@@ -377,36 +377,36 @@ impl Accel {
                 .flatten()
         });
         hits.fill(None);
-        let traced = self
-            .bvh4
-            .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
-                let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
-                let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
-                match &groups[g] {
-                    // Each triangle against all the group's rays where that takes at most
-                    // about as many tests as each ray against the blocks of four (`4 rays
-                    // blocks >= 3 triangles`: least instructions of 2 to 6 in place of 3,
-                    // callgrind, bunny, sphere80k, terrain).
-                    Some(wide) if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count => {
-                        self.leaf_hits8(first, count, wide, rays, lanes, tmax, hits);
+        let traced =
+            self.bvh4
+                .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
+                    let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
+                    let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
+                    match &groups[g] {
+                        // Each triangle against all the group's rays where that takes at most
+                        // about as many tests as each ray against the blocks of four (`4 rays
+                        // blocks >= 3 triangles`: least instructions of 2 to 6 in place of 3,
+                        // callgrind, bunny, sphere80k, terrain).
+                        Some(wide) if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count => {
+                            self.leaf_hits8(first, count, wide, rays, lanes, tmax, hits);
+                        }
+                        Some(wide) => {
+                            let four = |l: usize, c: &Triangles4, active, tmax| {
+                                wide.triangles4(l, rays[l], c, active, tmax)
+                            };
+                            self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+                        }
+                        // Rays of different permutations (rare for camera rays: only across a
+                        // 45 degree line), their shears made as needed.
+                        None => {
+                            let four = |l: usize, c: &Triangles4, active, tmax| {
+                                let (o, d) = rays[l];
+                                RayShear::new(o, d).triangles4(c, active, tmax)
+                            };
+                            self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+                        }
                     }
-                    Some(wide) => {
-                        let four = |l: usize, c: &Triangles4, active, tmax| {
-                            wide.triangles4(l, rays[l], c, active, tmax)
-                        };
-                        self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
-                    }
-                    // Rays of different permutations (rare for camera rays: only across a
-                    // 45 degree line), their shears made as needed.
-                    None => {
-                        let four = |l: usize, c: &Triangles4, active, tmax| {
-                            let (o, d) = rays[l];
-                            RayShear::new(o, d).triangles4(c, active, tmax)
-                        };
-                        self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
-                    }
-                }
-            });
+                });
         debug_assert!(traced, "a packet of one sign octant");
     }
 

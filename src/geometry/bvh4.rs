@@ -163,7 +163,11 @@ impl Bvh4 {
             Vec4::splat(origin[1]),
             Vec4::splat(origin[2]),
         );
-        let (ix, iy, iz) = (Vec4::splat(inv[0]), Vec4::splat(inv[1]), Vec4::splat(inv[2]));
+        let (ix, iy, iz) = (
+            Vec4::splat(inv[0]),
+            Vec4::splat(inv[1]),
+            Vec4::splat(inv[2]),
+        );
         // Near and far planes per axis by the sign of the direction.
         let near = [
             if inv[0] >= 0.0 { 0 } else { 3 },
@@ -334,7 +338,10 @@ impl Bvh4 {
         p.groups = groups;
         // The rays by coordinate, eight at a time, with their extremes; lanes without a ray
         // repeat the last one, and their `tmax` keeps them out.
-        let (mut lo, mut hi) = ([f32x8::splat(f32::INFINITY); 3], [f32x8::splat(f32::NEG_INFINITY); 3]);
+        let (mut lo, mut hi) = (
+            [f32x8::splat(f32::INFINITY); 3],
+            [f32x8::splat(f32::NEG_INFINITY); 3],
+        );
         let (mut olo, mut ohi) = (lo, hi);
         let (mut negative, mut positive) = ([0i32; 3], [0i32; 3]);
         let mut shared = true;
@@ -342,7 +349,9 @@ impl Bvh4 {
         for (g, group) in rays.chunks(WIDTH).enumerate() {
             let last = group.len() - 1;
             let lane = |f: &dyn Fn(&(Vec3A, Vec3A)) -> f32| {
-                f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| f(&group[l.min(last)])))
+                f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| {
+                    f(&group[l.min(last)])
+                }))
             };
             for axis in 0..3 {
                 let o = lane(&|r| r.0[axis]);
@@ -372,7 +381,8 @@ impl Bvh4 {
             return false;
         }
         let least = |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::INFINITY, f32::min));
-        let most = |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max));
+        let most =
+            |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max));
         p.inv_lo = lo.map(least);
         p.inv_hi = hi.map(most);
         p.o_lo = olo.map(least);
