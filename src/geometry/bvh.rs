@@ -1053,7 +1053,7 @@ mod tests {
             BvhPreset::VerySlow,
         );
         // Camera-like rays on a 72 x 72 grid in blocks of 8 x 8, from two origins; the
-        // blocks on the axes mix signs and take the one-ray path.
+        // blocks on the axes mix signs, and their packets are split by sign octant.
         for origin in [Vec3A::ZERO, Vec3A::new(0.3, -0.2, 0.1)] {
             let rays: Vec<(Vec3A, Vec3A)> = (0..72 * 72)
                 .map(|i| {
@@ -1064,7 +1064,7 @@ mod tests {
                 })
                 .collect();
             let uniform = rays
-                .chunks(PACKET)
+                .chunks(64)
                 .filter(|p| {
                     p.iter()
                         .all(|r| r.1.is_negative_bitmask() == p[0].1.is_negative_bitmask())

@@ -7,7 +7,7 @@ use glam::Vec2;
 use super::depth::Span;
 use super::trace::{Seen, Trace};
 use super::{Mode, Renderer, BLOCK};
-use crate::camera::SamplePattern;
+use crate::camera::{SamplePattern, ROW};
 use crate::film::{Band, LayerSum, PixelSum, Sample};
 use crate::geometry::Hit;
 
@@ -241,7 +241,10 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                 }
                 let first = at.len();
                 at.resize(first + xs.len() * spp, Vec2::ZERO);
-                pattern.row(bx, y, &mut at[first..]);
+                // The pattern makes at most `ROW` pixels' samples at a time.
+                for (x, row) in (bx..).step_by(ROW).zip(at[first..].chunks_mut(ROW * spp)) {
+                    pattern.row(x, y, row);
+                }
                 for (x, offsets) in xs.zip(at[first..].chunks_mut(spp)) {
                     let (seen, px, py) = r.view_of(x, y);
                     let corner = Vec2::new(px as f32, py as f32);
