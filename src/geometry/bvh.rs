@@ -4,7 +4,7 @@
 //! themselves in tree order, four to a block of SIMD lanes, relative to a chosen origin
 //! (the camera), so that large world coordinates do not cost f32 precision near the eye.
 //! The leaf tests are raylit's own: watertight triangles and analytic spheres. Rays are
-//! traced one at a time or in packets of up to 64 (camera rays of a block of pixels).
+//! traced one at a time or in packets of up to 256 (camera rays of a block of pixels).
 
 use glam::{DVec3, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
