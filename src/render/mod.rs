@@ -230,7 +230,7 @@ impl<'a> Renderer<'a> {
         self
     }
 
-    /// Whether f32 rays are traced in packets of up to 64 (the default) or one by one:
+    /// Whether f32 rays are traced in packets of up to 256 (the default) or one by one:
     /// the same hits but for which of two primitives at exactly the same distance.
     #[must_use]
     pub fn with_packets(mut self, packets: bool) -> Self {
