@@ -14,7 +14,7 @@ repo=$(cd "$here/../.." && pwd)
 raylit=${RAYLIT:-$repo/target/release/raylit}
 rounds=${ROUNDS:-3}
 threads=${THREADS:-1}
-: "${EMBREE_BENCH:?set EMBREE_BENCH to embree-bench's run script}"
+: "${EMBREE_BENCH:?set EMBREE_BENCH to the run script of embree-bench}"
 meshes=("$@")
 [ ${#meshes[@]} -gt 0 ] || meshes=(bunny dragon terrain2m)
 mkdir -p "$here/models"
@@ -30,12 +30,19 @@ fi
 median() { sort -g | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 summary=()
 for mesh in "${meshes[@]}"; do
-  case $mesh in
-    bunny) obj=$repo/scenes/models/stanford-bunny.obj; cam=(--eye -0.017 0.11 0.22 --at -0.017 0.11 0) ;;
-    dragon) obj=$here/models/stanford-dragon-res2.obj; cam=(--eye -0.006 0.125 0.22 --at -0.006 0.125 0) ;;
-    terrain2m) obj=$terrain; cam=(--eye 0 0.9 0.6 --at 0 0 0) ;;
-    *) echo "run.sh: unknown mesh '$mesh' (bunny, dragon, terrain2m)" >&2; exit 2 ;;
-  esac
+  if [ "$mesh" = bunny ]; then
+    obj=$repo/scenes/models/stanford-bunny.obj
+    cam=(--eye -0.017 0.11 0.22 --at -0.017 0.11 0)
+  elif [ "$mesh" = dragon ]; then
+    obj=$here/models/stanford-dragon-res2.obj
+    cam=(--eye -0.006 0.125 0.22 --at -0.006 0.125 0)
+  elif [ "$mesh" = terrain2m ]; then
+    obj=$terrain
+    cam=(--eye 0 0.9 0.6 --at 0 0 0)
+  else
+    echo "run.sh: unknown mesh $mesh: bunny, dragon or terrain2m" >&2
+    exit 2
+  fi
   ours=() theirs=()
   for ((k = 1; k <= rounds; k++)); do
     e=$("$EMBREE_BENCH" "$obj" "${cam[@]}" --up 0 1 0 --fov 45 --size 1920 1080 --threads "$threads" \
