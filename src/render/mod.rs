@@ -151,7 +151,7 @@ pub struct Renderer<'a> {
 /// Side length of a square tile, in pixels.
 const TILE: u32 = 16;
 /// Side of the blocks of pixels whose samples are traced together, in pixels.
-const BLOCK: u32 = 8;
+const BLOCK: u32 = 16;
 
 impl<'a> Renderer<'a> {
     /// Builds the BVH (with `preset`, or [`BvhPreset::auto`] for one render of the scene) and prepares lights and
@@ -263,7 +263,7 @@ impl<'a> Renderer<'a> {
         self
     }
 
-    /// Whether f32 rays are traced in packets of up to 64 (the default) or one by one:
+    /// Whether f32 rays are traced in packets of up to 256 (the default) or one by one:
     /// the same hits but for which of two primitives at exactly the same distance.
     #[must_use]
     pub fn with_packets(mut self, packets: bool) -> Self {
