@@ -550,6 +550,7 @@ fn render_loaded(
     let built = Instant::now();
     let mut renderer = Renderer::with_camera(&scene, views[0].camera, None, Precision::F32)
         .with_layers(layers)
+        .with_hits(hits)
         .with_stop(halt);
     if let Some(light) = headlight {
         renderer = renderer.with_eye_lights(vec![light]);
@@ -569,12 +570,12 @@ fn render_loaded(
         &mut renderer,
         &views,
         Some(halt),
-        &|r, v| {
+        &|_, _| {
             halted();
-            hits.then(|| nearest_hits(r, &scene, &v.camera, &ids))
         },
-        &|i, film, hit| {
+        &|i, film, ()| {
             let t = Instant::now();
+            let hit = hits.then(|| world_hits(&film, views[i].camera.eye, &ids));
             let r = write_view(dir, &views[i], &item.outputs, &film, hit.as_deref(), &scene);
             *writing.lock().unwrap_or_else(|e| e.into_inner()) += t.elapsed().as_secs_f64();
             written.fetch_add(1, Ordering::Relaxed);
@@ -750,21 +751,32 @@ pub fn mesh_scene(path: &Path, [width, height]: [u32; 2]) -> Result<(Scene, Ligh
     Ok((scene, light))
 }
 
-/// Geometry id and primitive index of the renderer's primitives: a dataset's geometry is
-/// a mesh file (in `[[mesh]]` order), then each sphere; the primitive is the triangle's
-/// index among its file's triangles as loaded (0 for a sphere).
+/// Geometry id and primitive index of the renderer's primitives, as the Python package
+/// numbers them: a geometry is an object of a mesh file (an OBJ `o`/`g` group, a glTF
+/// node's mesh instance, a whole PLY or STL file), files in `[[mesh]]` order, then each
+/// sphere; the primitive is the triangle's index among its object's triangles as loaded
+/// (0 for a sphere).
 pub struct GeometryIds {
-    /// Each mesh file's first face (the scene's face order).
+    /// Each object's first face (the scene's face order).
     starts: Vec<usize>,
     faces: usize,
 }
 
 impl GeometryIds {
-    /// The ids of `scene`'s primitives.
+    /// The ids of `scene`'s primitives (a scene whose faces all come from its mesh files,
+    /// in order, as a loaded scene file's do).
     #[must_use]
     pub fn new(scene: &Scene) -> GeometryIds {
+        let counts = scene.meshes.iter().flat_map(|m| &m.geometry_faces);
+        let starts = counts
+            .scan(0, |first, &n| {
+                let start = *first;
+                *first += n;
+                Some(start)
+            })
+            .collect();
         GeometryIds {
-            starts: scene.meshes.iter().map(|m| m.faces.start).collect(),
+            starts,
             faces: scene.triangles.faces.len(),
         }
     }
@@ -794,71 +806,27 @@ pub struct PixelHit {
     pub primitive: u32,
 }
 
-/// Per pixel (row-major from the top) of the image of `renderer` (of `scene`) seen by
-/// `camera` (the view it renders), the hit of the sample with the nearest depth, `None` where every sample
-/// misses: the renderer's f32 rays, traced again.
-#[must_use]
-pub fn nearest_hits(
-    renderer: &Renderer,
-    scene: &Scene,
-    camera: &Camera,
-    ids: &GeometryIds,
-) -> Vec<PixelHit> {
-    use glam::Vec2;
-    use rayon::prelude::*;
-    let (w, h) = (scene.image.width as usize, scene.image.height as usize);
-    let spp = scene.image.samples as usize;
-    let pattern = crate::camera::SamplePattern::new(scene.image.samples);
-    let accel = renderer.accel();
-    let miss = PixelHit {
-        position: DVec3::NAN,
-        geometry: INVALID_ID,
-        primitive: INVALID_ID,
-    };
-    let mut out = vec![miss; w * h];
-    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let at: Vec<Vec2> = (0..w * spp)
-            .map(|i| {
-                let (x, k) = ((i / spp) as u32, (i % spp) as u32);
-                Vec2::new(x as f32, y as f32) + pattern.offset(x, y as u32, k)
-            })
-            .collect();
-        let mut rays = Vec::with_capacity(at.len());
-        camera.rays(&at, |o, d| rays.push((o, d)));
-        let mut found = vec![None; rays.len()];
-        accel.closest_hits(&rays, &mut found);
-        for (x, px) in row.iter_mut().enumerate() {
-            let mut best: Option<(f64, DVec3, usize)> = None;
-            for i in x * spp..(x + 1) * spp {
-                if let Some(hit) = &found[i] {
-                    let (o, d) = rays[i];
-                    let p = accel.point(hit, o, d);
-                    let z = p.dot(camera.forward).abs();
-                    if best.map_or(true, |b| z < b.0) {
-                        best = Some((z, p, i));
-                    }
+/// Per pixel of `film` (rendered with [`Renderer::with_hits`] by a camera at `eye`), what
+/// its nearest sample hit, in world space, with `ids`' numbering.
+fn world_hits(film: &Film, eye: DVec3, ids: &GeometryIds) -> Vec<PixelHit> {
+    (film.hits.iter())
+        .map(|h| {
+            if h.prim_id == crate::film::PixelHit::MISS.prim_id {
+                PixelHit {
+                    position: DVec3::NAN,
+                    geometry: INVALID_ID,
+                    primitive: INVALID_ID,
                 }
-            }
-            if let Some((_, p, i)) = best {
-                let (o, d) = rays[i];
-                let hit = found[i].as_ref().expect("a hit");
-                let sp = accel.surface_unshaded::<f32>(
-                    hit,
-                    o.into(),
-                    d.into(),
-                    &scene.triangles,
-                    &scene.spheres,
-                );
-                let (geometry, primitive) = ids.of(sp.prim_id);
-                *px = PixelHit {
-                    position: p + accel.origin(),
+            } else {
+                let (geometry, primitive) = ids.of(h.prim_id);
+                PixelHit {
+                    position: eye + h.point,
                     geometry,
                     primitive,
-                };
+                }
             }
-        }
-    });
-    out
+        })
+        .collect()
 }
 
 /// Writes the outputs of `view` into `dir`, each atomically.

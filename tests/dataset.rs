@@ -497,6 +497,12 @@ fn runs_killed_at_random_moments_finish_on_a_rerun() {
     let dir = tempfile::tempdir().unwrap();
     let n = 8;
     let m = manifest(dir.path(), n);
+    // Kill times are drawn within one whole run's wall time, measured here, so that the
+    // first run of each seed is killed however fast or loaded the machine is.
+    let started = std::time::Instant::now();
+    let r = run_dataset(&m, &dir.path().join("timing"), &["--quiet"], &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let whole = (started.elapsed().as_millis() as u64).max(20);
     for seed in 1..=5u64 {
         let out = dir.path().join(format!("out{seed}"));
         let mut state = seed;
@@ -515,7 +521,9 @@ fn runs_killed_at_random_moments_finish_on_a_rerun() {
                 .args(["--threads", "2", "--quiet"])
                 .spawn()
                 .unwrap();
-            std::thread::sleep(Duration::from_millis(10 + next(&mut state) % 250));
+            std::thread::sleep(Duration::from_millis(
+                whole / 20 + next(&mut state) % (whole * 9 / 10),
+            ));
             if child.try_wait().unwrap().is_none() {
                 child.kill().unwrap(); // SIGKILL
                 kills += 1;
