@@ -1327,7 +1327,7 @@ fn random_view(rng: &mut Lcg, scene: &mut Scene) -> DVec3 {
 /// The BVH preset of view `k`: the automatic one, or each of obvhs's presets in turn (the
 /// trees differ, and so do the boxes a ray must enter).
 fn preset_of(k: usize) -> Option<BvhPreset> {
-    if k % 2 == 0 {
+    if k.is_multiple_of(2) {
         None
     } else {
         Some(BvhPreset::ALL[(k / 2) % BvhPreset::ALL.len()])

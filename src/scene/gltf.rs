@@ -510,7 +510,7 @@ fn view_within_buffer(
 ) -> Result<(), String> {
     let data = buffers.get(view.buffer().index()).map_or(0, |d| d.len());
     let view_end = view.offset().checked_add(view.length());
-    if !view_end.is_some_and(|end| end <= data) {
+    if view_end.is_none_or(|end| end > data) {
         return Err(format!(
             "bufferView {} (bytes {}..{}) runs past the end of buffer {} ({data} bytes)",
             view.index(),
@@ -543,7 +543,7 @@ fn within(
         .checked_mul(stride)
         .and_then(|x| x.checked_add(offset))
         .and_then(|x| x.checked_add(size));
-    if !end.is_some_and(|end| end <= view.length()) {
+    if end.is_none_or(|end| end > view.length()) {
         return Err(format!(
             "{count} elements from byte {offset} need more than bufferView {}'s {} bytes",
             view.index(),

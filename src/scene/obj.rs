@@ -617,7 +617,7 @@ fn check_mtl(bytes: &[u8]) -> std::result::Result<String, String> {
             Some(k @ ("Ns" | "Ni" | "d")) if !args.first().is_some_and(|w| is_number(&w)) => {
                 return Err(err(&format!("`{k}` needs a number")));
             }
-            Some("illum") if !args.first().is_some_and(|w| w.parse::<u8>().is_ok()) => {
+            Some("illum") if args.first().is_none_or(|w| w.parse::<u8>().is_err()) => {
                 return Err(err("`illum` needs an integer in 0..=255"));
             }
             Some("newmtl") if line.trim().len() <= "newmtl".len() => {
