@@ -47,8 +47,11 @@ for mesh in "${meshes[@]}"; do
   for ((k = 1; k <= rounds; k++)); do
     e=$("$EMBREE_BENCH" "$obj" "${cam[@]}" --up 0 1 0 --fov 45 --size 1920 1080 --threads "$threads" \
       --methods 16 --lit "" --qualities high --reps 5 | awk '/^TRACE/ {for (i = 1; i < NF; i++) if ($(i + 1) == "Mrays/s") print $i}')
-    r=$("$raylit" render "$here/$mesh-depth.toml" --threads "$threads" -o /tmp/raylit-peers-$$.png 2>&1 |
-      sed -n 's/.*render [0-9.]* s, \([0-9.]*\) Mrays\/s.*/\1/p')
+    # raylit's median of 5 renders, as embree-bench's of its 5 reps.
+    r=$(for _ in 1 2 3 4 5; do
+      "$raylit" render "$here/$mesh-depth.toml" --threads "$threads" -o /tmp/raylit-peers-$$.png 2>&1 |
+        sed -n 's/.*render [0-9.]* s, \([0-9.]*\) Mrays\/s.*/\1/p'
+    done | median)
     echo "$mesh round $k: raylit $r Mrays/s, Embree rtcIntersect16 $e Mrays/s"
     ours+=("$r") theirs+=("$e")
   done
