@@ -497,8 +497,8 @@ fn runs_killed_at_random_moments_finish_on_a_rerun() {
     let dir = tempfile::tempdir().unwrap();
     let n = 8;
     let m = manifest(dir.path(), n);
-    // Kill times are drawn within one whole run's wall time, measured here, so that the
-    // first run of each seed is killed however fast or loaded the machine is.
+    // Kill times are drawn within half of one whole run's wall time, measured here; a
+    // seed whose first run still ends before its kill starts again, with kills sooner.
     let started = std::time::Instant::now();
     let r = run_dataset(&m, &dir.path().join("timing"), &["--quiet"], &[]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -509,7 +509,9 @@ fn runs_killed_at_random_moments_finish_on_a_rerun() {
         // done.json of each item as first seen: it must never change after.
         let mut seen: BTreeMap<String, (SystemTime, String)> = BTreeMap::new();
         let mut kills = 0;
-        for _ in 0..6 {
+        let mut scale = (whole / 2).max(2);
+        let mut run = 0;
+        while run < 6 {
             let mut child = Command::new(env!("CARGO_BIN_EXE_raylit"))
                 .args([
                     "dataset",
@@ -521,14 +523,19 @@ fn runs_killed_at_random_moments_finish_on_a_rerun() {
                 .args(["--threads", "2", "--quiet"])
                 .spawn()
                 .unwrap();
-            std::thread::sleep(Duration::from_millis(
-                whole / 20 + next(&mut state) % (whole * 9 / 10),
-            ));
-            if child.try_wait().unwrap().is_none() {
+            std::thread::sleep(Duration::from_millis(1 + next(&mut state) % scale));
+            let killed = child.try_wait().unwrap().is_none();
+            if killed {
                 child.kill().unwrap(); // SIGKILL
                 kills += 1;
             }
             child.wait().unwrap();
+            if run == 0 && !killed && scale > 1 {
+                std::fs::remove_dir_all(&out).unwrap();
+                scale /= 2;
+                continue;
+            }
+            run += 1;
             for id in done(&out) {
                 let path = out.join(&id).join("done.json");
                 let stamp = std::fs::metadata(&path).unwrap().modified().unwrap();
