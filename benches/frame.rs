@@ -6,10 +6,10 @@
 //!   (as for PNG output, and with the EXR layers) and in `unlit`, on the global pool. The
 //!   camera is the traversal bench's: eye (-0.017, 0.11, 0.22), looking at (-0.017, 0.11,
 //!   0), fov 45.
-//! - `frame/sphere80k`: a unit UV sphere of 80,000 triangles with exact vertex normals,
-//!   written as an OBJ to a temporary directory at bench start, `lit` by 4 specular lights
-//!   (3 point, 1 directional) on a shiny material, on a 2-thread and a 1-thread pool. Its
-//!   silhouette is 1.25 frame heights across: about 62 % of the pixels hit it.
+//! - `frame/sphere80k`: a unit UV sphere of 80,000 triangles with exact vertex normals
+//!   (`raylit bench`'s `sphere-mesh`, made in code), `lit` by 4 specular lights (3 point, 1
+//!   directional) on a shiny material, on a 2-thread and a 1-thread pool. Its silhouette is
+//!   1.25 frame heights across: about 62 % of the pixels hit it.
 //! - `frame/issue21`: issue 21's frames against its peers, the bunny `lit` by embree-bench's
 //!   4 attenuated point lights and its fixed-range `depth` frame on one thread, and
 //!   llvmpipe-bench's 80k sphere `lit` on two (the scenes of the `ratios` bench's cases 6

@@ -15,6 +15,7 @@ use raylit::geometry::BvhPreset;
 use raylit::{Film, Precision, Renderer, Scene};
 use serde::Serialize;
 
+mod shared;
 mod suite;
 
 use suite::{Builtin, SUITE};

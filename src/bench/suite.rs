@@ -2,13 +2,14 @@
 //! needs no file and runs from any directory. Each is scene text (two are bundled scenes,
 //! included when the binary is built) plus meshes made in code.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use std::path::Path;
 
 use glam::DVec3;
-use raylit::geometry::{Face, NONE};
 use raylit::scene::Overrides;
 use raylit::Scene;
+
+use super::shared::{uv_sphere, Mesh, SPHERE80K, SPHERE_MESH};
 
 /// One scene of the suite.
 pub struct Builtin {
@@ -86,34 +87,6 @@ fn without_meshes(text: &str) -> String {
     kept
 }
 
-/// A triangle mesh in world space with one unit normal per vertex.
-pub struct Mesh {
-    /// Vertex positions.
-    pub positions: Vec<DVec3>,
-    /// Unit vertex normals, indexed like `positions`.
-    pub normals: Vec<DVec3>,
-    /// Indices into `positions`, counter-clockwise seen from the side the normals face.
-    pub faces: Vec<[u32; 3]>,
-}
-
-impl Mesh {
-    /// Appends the mesh to `scene`'s triangles with material `material`, untextured.
-    fn add_to(self, scene: &mut Scene, material: usize) {
-        let t = &mut scene.triangles;
-        let p0 = u32::try_from(t.positions.len()).expect("a built-in scene is small");
-        let n0 = u32::try_from(t.normals.len()).expect("a built-in scene is small");
-        let material = u32::try_from(material).expect("a built-in scene is small");
-        t.positions.extend(self.positions);
-        t.normals.extend(self.normals);
-        t.faces.extend(self.faces.iter().map(|f| Face {
-            p: f.map(|i| p0 + i),
-            n: f.map(|i| n0 + i),
-            uv: [NONE; 3],
-            colored: false,
-            material,
-        }));
-    }
-}
 
 /// `scenes/models/floor.obj` at the scale `scenes/lights-spot.toml` gives it: 30 x 30 in
 /// the y = 0 plane, facing +y, two triangles in the file's order.
@@ -131,37 +104,6 @@ fn floor() -> Mesh {
     }
 }
 
-/// A unit sphere about the origin: `slices` around the y axis, `stacks` from pole to
-/// pole, `2 slices (stacks - 1)` triangles (fans at the poles), exact normals.
-pub fn uv_sphere(slices: u32, stacks: u32) -> Mesh {
-    let mut positions = vec![DVec3::Y];
-    for j in 1..stacks {
-        let theta = PI * f64::from(j) / f64::from(stacks);
-        for i in 0..slices {
-            let phi = TAU * f64::from(i) / f64::from(slices);
-            let s = theta.sin();
-            positions.push(DVec3::new(s * phi.cos(), theta.cos(), s * phi.sin()));
-        }
-    }
-    positions.push(-DVec3::Y);
-    // The north pole is 0, ring j (1..stacks) starts at 1 + (j - 1) slices.
-    let ring = |j: u32, i: u32| 1 + (j - 1) * slices + i % slices;
-    let south = ring(stacks, 0);
-    let mut faces = Vec::new();
-    for i in 0..slices {
-        faces.push([0, ring(1, i + 1), ring(1, i)]);
-        for j in 1..stacks - 1 {
-            faces.push([ring(j, i), ring(j + 1, i + 1), ring(j + 1, i)]);
-            faces.push([ring(j, i), ring(j, i + 1), ring(j + 1, i + 1)]);
-        }
-        faces.push([south, ring(stacks - 1, i), ring(stacks - 1, i + 1)]);
-    }
-    Mesh {
-        normals: positions.clone(),
-        positions,
-        faces,
-    }
-}
 
 /// A torus about the y axis: tube centre radius `major`, tube radius `minor`, `around`
 /// segments along the tube and `across` around it, `2 around across` triangles.
@@ -244,108 +186,6 @@ pub fn heightfield(cells: u32) -> Mesh {
     }
 }
 
-/// The 80,000-triangle sphere of the `ratios` bench: 3 point lights and 1 directional,
-/// all with specular, Blinn. The eye distance 2.175 makes the silhouette's radius 0.625
-/// frame heights.
-const SPHERE_MESH: &str = r#"
-[image]
-width = 480
-height = 360
-background = [0.03, 0.03, 0.04, 1]
-
-[camera]
-position = [0, 0, 2.175]
-look_at = [0, 0, 0]
-fov = 45
-
-[shading]
-model = "blinn"
-ambient = [0.08, 0.08, 0.08]
-
-[[light]]
-type = "point"
-position = [3.2, 0, 2.4]
-diffuse = [0.5, 0.5, 0.5]
-specular = [0.5, 0.5, 0.5]
-attenuation = [1, 0, 0.03125]
-
-[[light]]
-type = "point"
-position = [0, 3.2, 2.4]
-diffuse = [0.5, 0.5, 0.5]
-specular = [0.5, 0.5, 0.5]
-attenuation = [1, 0, 0.03125]
-
-[[light]]
-type = "point"
-position = [-3.2, 0, 2.4]
-diffuse = [0.5, 0.5, 0.5]
-specular = [0.5, 0.5, 0.5]
-attenuation = [1, 0, 0.03125]
-
-[[light]]
-type = "directional"
-direction = [0, 3.2, -2.4]
-diffuse = [0.5, 0.5, 0.5]
-specular = [0.5, 0.5, 0.5]
-
-[[material]]
-name = "glossy"
-ambient = [0.3, 0.15, 0.1]
-diffuse = [0.7, 0.35, 0.2]
-specular = [0.6, 0.6, 0.6]
-shininess = 40
-"#;
-
-/// llvmpipe-bench's `sphere80k` (its mesh as `uv_sphere(200, 201)`: the same vertices and
-/// triangles, exact normals; its camera, 4 point lights without falloff and Blinn-Phong
-/// material, ambient 0.05 of the diffuse colour, local viewer).
-const SPHERE80K: &str = r#"
-[image]
-width = 480
-height = 270
-
-[camera]
-position = [0, 0, 2.2]
-look_at = [0, 0, 0]
-fov = 45
-
-[shading]
-model = "blinn"
-local_viewer = true
-ambient = [0.05, 0.05, 0.05]
-
-[[light]]
-type = "point"
-position = [2, 3, 3]
-diffuse = [0.6, 0.55, 0.5]
-specular = [0.6, 0.55, 0.5]
-
-[[light]]
-type = "point"
-position = [-3, 2, 1]
-diffuse = [0.2, 0.25, 0.5]
-specular = [0.2, 0.25, 0.5]
-
-[[light]]
-type = "point"
-position = [1, 4, -2]
-diffuse = [0.3, 0.3, 0.25]
-specular = [0.3, 0.3, 0.25]
-
-[[light]]
-type = "point"
-position = [-1, 1, 4]
-diffuse = [0.15, 0.15, 0.15]
-specular = [0.15, 0.15, 0.15]
-
-[[material]]
-name = "llvmpipe"
-ambient = [0.8, 0.7, 0.6]
-diffuse = [0.8, 0.7, 0.6]
-specular = [0.3, 0.3, 0.3]
-shininess = 32
-"#;
 
 /// A torus of 24,576 triangles under two spot lights and a directional fill, Phong with
 /// a viewer at infinity.
