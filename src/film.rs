@@ -186,7 +186,11 @@ impl Band<'_> {
     #[inline]
     pub(crate) fn set_sample(&mut self, i: usize, s: &Sample) {
         (self.color[i], self.depth[i]) = s.resolve();
-        self.set_layers(i, s.hit.as_ref());
+        // Checked here: without layers (PNG output) no call per pixel (17 instructions a
+        // hit, callgrind, the bunny's `lit` frame).
+        if self.has_layers() {
+            self.set_layers(i, s.hit.as_ref());
+        }
     }
 
     /// Stores the band's pixel index `i` as a miss of one sample whose resolved colour is

@@ -87,7 +87,6 @@ fn without_meshes(text: &str) -> String {
     kept
 }
 
-
 /// `scenes/models/floor.obj` at the scale `scenes/lights-spot.toml` gives it: 30 x 30 in
 /// the y = 0 plane, facing +y, two triangles in the file's order.
 fn floor() -> Mesh {
@@ -103,7 +102,6 @@ fn floor() -> Mesh {
         faces: vec![[0, 3, 2], [0, 2, 1]],
     }
 }
-
 
 /// A torus about the y axis: tube centre radius `major`, tube radius `minor`, `around`
 /// segments along the tube and `across` around it, `2 around across` triangles.
@@ -185,7 +183,6 @@ pub fn heightfield(cells: u32) -> Mesh {
         faces,
     }
 }
-
 
 /// A torus of 24,576 triangles under two spot lights and a directional fill, Phong with
 /// a viewer at infinity.

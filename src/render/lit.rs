@@ -5,6 +5,7 @@
 use glam::Vec2;
 
 use super::hit::f32s;
+use super::shading::colored;
 use super::tile::{Kernel, Output, Sink, Slot, Traced};
 use super::trace::{Seen, Trace};
 use super::Renderer;
@@ -18,14 +19,27 @@ const TOTALS: usize = 8;
 /// Hits lit together by [`LitTerms`].
 const TERMS: usize = 4;
 
+/// Where a hit waiting in [`LitTotals`] finds its material.
+#[derive(Clone, Copy)]
+enum Side {
+    /// A side of a scene material ([`Shading::material`](super::shading::Shading::material)),
+    /// referred to rather than copied.
+    Scene,
+    /// Its own, with its vertex colour ([`colored`]).
+    Own,
+}
+
 /// `lit` for a film of colour alone, without textures: hits lit [`TOTALS`] at a time, the
 /// colour alone ([`Lights::shade_eight_total`]), depth cued.
 pub(super) struct LitTotals<R: Real> {
-    /// Each waiting hit's point, normal of the side seen, material (vertex colours applied)
-    /// and slot; the first `len` are in use.
+    /// Each waiting hit's point, normal of the side seen, scene material and side of it,
+    /// where its material is, and slot; the first `len` are in use.
     p: [R::V3; TOTALS],
     n: [R::V3; TOTALS],
-    materials: [Material<R>; TOTALS],
+    material: [(u32, bool); TOTALS],
+    side: [Side; TOTALS],
+    /// The materials of the hits whose `side` is [`Side::Own`].
+    own: [Material<R>; TOTALS],
     slot: [Slot; TOTALS],
     len: usize,
 }
@@ -44,7 +58,9 @@ impl<R: Real> Default for LitTotals<R> {
         LitTotals {
             p: [zero; TOTALS],
             n: [zero; TOTALS],
-            materials: [material; TOTALS],
+            material: [(0, false); TOTALS],
+            side: [Side::Scene; TOTALS],
+            own: [material; TOTALS],
             slot: [Slot::default(); TOTALS],
             len: 0,
         }
@@ -60,13 +76,21 @@ impl<R: Trace> LitTotals<R> {
         let k = self.len;
         for l in k..TOTALS {
             (self.p[l], self.n[l]) = (self.p[k - 1], self.n[k - 1]);
-            self.materials[l] = self.materials[k - 1];
         }
-        let m = &self.materials;
-        let materials = [&m[0], &m[1], &m[2], &m[3], &m[4], &m[5], &m[6], &m[7]];
+        let material = |l: usize| {
+            let l = l.min(k - 1);
+            match self.side[l] {
+                Side::Scene => {
+                    let (material, back) = self.material[l];
+                    prepared.material(material, back)
+                }
+                Side::Own => &self.own[l],
+            }
+        };
+        let materials: [&Material<R>; TOTALS] = std::array::from_fn(material);
         let lights: &Lights<R> = &prepared.lights;
         let total = lights.shade_eight_total(self.p, self.n, materials, &prepared.model);
-        let lanes = m.iter().zip(self.p).zip(self.slot).take(k);
+        let lanes = materials.iter().zip(self.p).zip(self.slot).take(k);
         for (l, ((material, p), slot)) in lanes.enumerate() {
             let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
             let depth = prepared.depth(p);
@@ -106,10 +130,17 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
             };
             let (org, dir) = R::ends(t.ray);
             let sp = r.accel.surface(hit, org, dir, tris, spheres);
-            let (n, material) = prepared.side(sp.n, sp.material, sp.back_facing, sp.color);
+            let (n, back) = prepared.facing(sp.n, sp.back_facing);
             let l = self.len;
             (self.p[l], self.n[l], self.slot[l]) = (sp.p, n, t.slot());
-            self.materials[l] = material;
+            self.material[l] = (sp.material, back);
+            self.side[l] = match sp.color {
+                None => Side::Scene,
+                Some(c) => {
+                    self.own[l] = colored(prepared.material(sp.material, back), c);
+                    Side::Own
+                }
+            };
             self.len += 1;
             if self.len == TOTALS {
                 self.light(r, sink);

@@ -77,14 +77,22 @@ impl<R: Real> Shading<R> {
         back_facing: bool,
         color: Option<Vec3>,
     ) -> (R::V3, Material<R>) {
+        let (n, back) = self.facing(n, back_facing);
+        let material = self.material(material, back);
+        (n, color.map_or(*material, |c| colored(material, c)))
+    }
+
+    /// [`Shading::side`]'s normal, and whether the side seen is the back.
+    #[inline]
+    pub(crate) fn facing(&self, n: R::V3, back_facing: bool) -> (R::V3, bool) {
         let back = self.two_sided && back_facing;
-        let n = if back { -n } else { n };
-        let mut material = self.materials[material as usize][back as usize];
-        if let Some(c) = color {
-            material.ambient = R::V3::of(c.as_dvec3().to_array());
-            material.diffuse = material.ambient;
-        }
-        (n, material)
+        (if back { -n } else { n }, back)
+    }
+
+    /// The front or (`back`) back side of scene material `material`.
+    #[inline]
+    pub(crate) fn material(&self, material: u32, back: bool) -> &Material<R> {
+        &self.materials[material as usize][back as usize]
     }
 
     /// The lighting sum at eye-relative point `p` with unit normal `n`: the lights one after
@@ -109,5 +117,17 @@ impl<R: Real> Shading<R> {
             None => rgb,
             Some(cue) => cue.apply::<F>(rgb, depth, || p.length().wide(), self.background),
         }
+    }
+}
+
+/// `material` with the vertex colour `color` as its ambient and diffuse colour
+/// (`GL_COLOR_MATERIAL`, `GL_AMBIENT_AND_DIFFUSE`).
+#[inline]
+pub(crate) fn colored<R: Real>(material: &Material<R>, color: Vec3) -> Material<R> {
+    let c = R::V3::of(color.as_dvec3().to_array());
+    Material {
+        ambient: c,
+        diffuse: c,
+        ..*material
     }
 }
