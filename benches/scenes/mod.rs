@@ -113,13 +113,25 @@ fn with_mesh(text: &str, name: &str, size: (u32, u32), mesh: Mesh, material: &st
 /// `raylit bench`'s `sphere-mesh`: a UV sphere of 80,000 triangles (400 slices, 101 stacks,
 /// exact normals) lit by 3 point lights and 1 directional, all with specular.
 pub fn sphere(size: (u32, u32)) -> Scene {
-    with_mesh(SPHERE_MESH, "sphere-mesh.toml", size, uv_sphere(400, 101), "glossy")
+    with_mesh(
+        SPHERE_MESH,
+        "sphere-mesh.toml",
+        size,
+        uv_sphere(400, 101),
+        "glossy",
+    )
 }
 
 /// `raylit bench`'s `sphere80k`: llvmpipe-bench's sphere (its vertices and triangles, exact
 /// normals), camera, 4 point lights without falloff and Blinn-Phong material.
 pub fn sphere_llvmpipe(size: (u32, u32)) -> Scene {
-    with_mesh(SPHERE80K, "sphere80k.toml", size, uv_sphere(200, 201), "llvmpipe")
+    with_mesh(
+        SPHERE80K,
+        "sphere80k.toml",
+        size,
+        uv_sphere(200, 201),
+        "llvmpipe",
+    )
 }
 
 /// Bare traversal: the renderer's BVH and the same camera rays (pixel centres), traced as
