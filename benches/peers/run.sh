@@ -68,7 +68,7 @@ raylit_rate() {
   for _ in 1 2 3 4 5; do
     "$raylit" render "$here/$scene.toml" --threads "$n" -o "$png" 2>&1 |
       if [ "$unit" = fps ]; then
-        sed -n 's/.*render \([0-9.]*\) s,.*/\1/p' | awk '{print 1 / $1}'
+        sed -n 's/.*render \([0-9.]*\) s,.*/\1/p' | awk '{printf "%.2f\n", 1 / $1}'
       else
         sed -n 's/.*render [0-9.]* s, \([0-9.]*\) Mrays\/s.*/\1/p'
       fi
@@ -102,7 +102,7 @@ for row in "${rows[@]}"; do
   for ((k = 1; k <= rounds; k++)); do
     if [ "$mesh" = sphere80k ]; then
       e=$(env "${llvmpipe_env[@]}" "$LLVMPIPE_BENCH" sphere80k --lp-threads 2 |
-        sed -n 's/.*"fps": \([0-9.e+-]*\).*/\1/p')
+        sed -n 's/.*"fps": \([0-9.e+-]*\).*/\1/p' | awk '{printf "%.2f\n", $1}')
       r=$(raylit_rate "$row" 2 fps)
     else
       e=$("$EMBREE_BENCH" "$obj" "${cam[@]}" --up 0 1 0 --fov 45 --size 1920 1080 --threads "$n" \
