@@ -575,8 +575,8 @@ fn render_loaded(
         },
         &|i, film, ()| {
             let t = Instant::now();
-            let hit = hits.then(|| world_hits(&film, views[i].camera.eye, &ids));
-            let r = write_view(dir, &views[i], &item.outputs, &film, hit.as_deref(), &scene);
+            let hit = hits.then(|| world_hits(film, views[i].camera.eye, &ids));
+            let r = write_view(dir, &views[i], &item.outputs, film, hit.as_deref(), &scene);
             *writing.lock().unwrap_or_else(|e| e.into_inner()) += t.elapsed().as_secs_f64();
             written.fetch_add(1, Ordering::Relaxed);
             r

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
+use std::time::Instant;
 
 use glam::{DMat3, DVec3};
 use serde_json::{Map, Value};
@@ -349,7 +349,7 @@ pub fn output_paths(templates: &[Template], views: &[View]) -> Result<Vec<Vec<Pa
 }
 
 /// Renders every view through `renderer` (on the current rayon pool) and writes view `i`
-/// to `outputs[i]` ([`output::write_all`]) on a writer thread while view `i + 1` renders
+/// to `outputs[i]` ([`output::write_all`]) on the pool while view `i + 1` renders
 /// ([`render_views_with`]). Returns the seconds spent rendering (writing not counted).
 pub fn render_views(
     renderer: &mut Renderer,
@@ -365,57 +365,102 @@ pub fn render_views(
         views,
         stop,
         &|_, _| (),
-        &|i, film, ()| output::write_all(&film, &outputs[i], tonemap, exposure),
+        &|i, film, ()| output::write_all(film, &outputs[i], tonemap, exposure),
         progress,
     )
 }
 
-/// Renders every view through `renderer` (on the current rayon pool); after each,
-/// `extra(renderer, view)` runs while the renderer still sees that view, and then
-/// `write(i, film, extra)` runs on a writer thread while view `i + 1` renders. The
-/// renderer's BVH is rebased to each view's eye, not rebuilt ([`Renderer::set_camera`]).
-/// `progress` is called with the number of views written. Stops at the first failed write,
-/// or before the next view once `stop` is set (earlier views stay written). Returns the
-/// seconds spent rendering and in `extra` (writing not counted).
+/// Renders every view through `renderer`, all on the current rayon pool (its threads are
+/// the only ones working): after view `i` renders, `extra(renderer, view)` runs while the
+/// renderer still sees that view, and then `write(i, film, extra)` runs as a task beside
+/// the rendering of view `i + 1`. With more than one thread, a clone of `renderer` (a second
+/// copy of the BVH) takes view `i + 1`'s camera while view `i` renders, so that the rebase
+/// ([`Renderer::set_camera`]: the BVH rebased to the eye, not rebuilt; mostly serial) never
+/// holds up the render; films are reused from view to view. `progress` is called with the
+/// number of views written. Stops at the first failed write, or before the next view once
+/// `stop` is set (earlier views stay written). Returns the seconds spent rendering and in
+/// `extra` (writing and the set-up beside rendering not counted).
 pub fn render_views_with<T: Send>(
     renderer: &mut Renderer,
     views: &[View],
     stop: Option<&AtomicBool>,
-    extra: &dyn Fn(&Renderer, &View) -> T,
-    write: &(dyn Fn(usize, Film, T) -> Result<()> + Sync),
+    extra: &(dyn Fn(&Renderer, &View) -> T + Sync),
+    write: &(dyn Fn(usize, &Film, T) -> Result<()> + Sync),
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<f64> {
-    let mut rendering = 0.0;
-    std::thread::scope(|s| {
-        // One film waiting while the next renders: two films in memory at most beside the
-        // one being written.
-        let (send, receive) = mpsc::sync_channel::<(usize, Film, T)>(1);
-        let writer = s.spawn(move || -> Result<()> {
-            for (written, (i, film, more)) in receive.into_iter().enumerate() {
-                write(i, film, more)?;
-                progress(written + 1);
-            }
-            Ok(())
-        });
-        for (i, view) in views.iter().enumerate() {
-            if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                break;
-            }
-            let started = std::time::Instant::now();
-            renderer.set_camera(view.camera);
-            let film = renderer.render(&|_| {});
-            if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                break; // The film may be incomplete.
-            }
-            let more = extra(renderer, view);
-            rendering += started.elapsed().as_secs_f64();
-            if send.send((i, film, more)).is_err() {
-                break; // The writer failed: its error is returned below.
-            }
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let camera = |r: &mut Renderer, i: usize| {
+        if let Some(v) = views.get(i) {
+            r.set_camera(v.camera);
         }
-        drop(send);
-        writer.join().expect("the writer thread does not panic")
-    })?;
+    };
+    let mut second =
+        (rayon::current_num_threads() > 1 && views.len() > 1).then(|| renderer.clone());
+    let started = Instant::now();
+    match second.as_mut() {
+        Some(r) => drop(rayon::join(|| camera(renderer, 0), || camera(r, 1))),
+        None => camera(renderer, 0),
+    }
+    let mut rendering = started.elapsed().as_secs_f64();
+    // The last view rendered, waiting to be written; a film written, to render into.
+    let mut pending: Option<(usize, Film, T)> = None;
+    let mut spare: Option<Film> = None;
+    let mut written = 0;
+    let mut done = |result: Result<()>| -> Result<()> {
+        result?;
+        written += 1;
+        progress(written);
+        Ok(())
+    };
+    for (i, view) in views.iter().enumerate() {
+        if stopped() {
+            break;
+        }
+        // View `i`'s renderer, and the one that rendered view `i - 1`.
+        let (current, other) = match second.as_mut() {
+            None => (&mut *renderer, None),
+            Some(r) if i % 2 == 0 => (&mut *renderer, Some(r)),
+            Some(r) => (r, Some(&mut *renderer)),
+        };
+        let started = Instant::now();
+        if other.is_none() && i > 0 {
+            camera(current, i);
+        }
+        let current = &*current;
+        let (rendered, wrote) = rayon::join(
+            || {
+                let film = match spare.take() {
+                    Some(mut film) => {
+                        current.render_into(&mut film, &|_| {});
+                        film
+                    }
+                    None => current.render(&|_| {}),
+                };
+                // Set during the render: the film may be incomplete.
+                let more = (!stopped()).then(|| extra(current, view));
+                (film, more, started.elapsed().as_secs_f64())
+            },
+            || {
+                if let Some(r) = other.filter(|_| i > 0) {
+                    camera(r, i + 1);
+                }
+                (pending.take()).map(|(j, film, more)| (write(j, &film, more), film))
+            },
+        );
+        let (film, more, seconds) = rendered;
+        rendering += seconds;
+        if let Some((result, film)) = wrote {
+            done(result)?;
+            spare = Some(film);
+        }
+        match more {
+            Some(more) => pending = Some((i, film, more)),
+            None => break,
+        }
+    }
+    if let Some((j, film, more)) = pending {
+        done(write(j, &film, more))?;
+    }
     Ok(rendering)
 }
 

@@ -121,6 +121,7 @@ pub struct Hit<R> {
 }
 
 /// The acceleration structure of a scene: build once, trace many rays.
+#[derive(Clone)]
 pub struct Accel {
     bvh: Bvh2,
     bvh4: Bvh4,

@@ -125,6 +125,9 @@ pub(crate) enum Quadrant {
 }
 
 /// A render in progress: the scene prepared for tracing in camera-relative coordinates.
+/// A clone is a second renderer of the same scene and settings (the BVH copied, not
+/// rebuilt), e.g. to [`Renderer::set_camera`] one while the other renders.
+#[derive(Clone)]
 pub struct Renderer<'a> {
     scene: &'a Scene,
     camera: Camera,

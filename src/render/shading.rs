@@ -13,6 +13,7 @@ use crate::scene::{LightDesc, Scene};
 use crate::shade::{Components, Light, LightModel, Lights, Material, Viewer};
 
 /// What shading needs of a scene in precision `R`, relative to the eye.
+#[derive(Clone)]
 pub(crate) struct Shading<R: Real> {
     pub(crate) lights: Lights<R>,
     pub(crate) model: LightModel<R>,
