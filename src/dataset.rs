@@ -17,6 +17,7 @@ use sha2::{Digest, Sha256};
 use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::film::Film;
+use crate::ids::GeometryIds;
 use crate::output::{self, Channel};
 use crate::render::{Mode, Precision, Renderer};
 use crate::scene::{LightDesc, Scene};
@@ -86,8 +87,7 @@ pub enum Output {
     Npz,
 }
 
-/// The id of nothing hit in `ids.exr` (`2^32 - 1`, Open3D's `INVALID_ID`).
-pub const INVALID_ID: u32 = u32::MAX;
+pub use crate::ids::INVALID_ID;
 
 impl Output {
     /// Every output, in the order of their names.
@@ -557,7 +557,7 @@ fn render_loaded(
     }
     let build_seconds = built.elapsed().as_secs_f64();
     let writing = Mutex::new(0.0f64);
-    let ids = GeometryIds::new(&scene);
+    let ids = GeometryIds::of_scene(&scene);
     let halted = || {
         let h = expired.load(Ordering::Relaxed) || stop.is_some_and(|s| s.load(Ordering::Relaxed));
         if h {
@@ -749,50 +749,6 @@ pub fn mesh_scene(path: &Path, [width, height]: [u32; 2]) -> Result<(Scene, Ligh
         *p = (*p - centre) / half;
     }
     Ok((scene, light))
-}
-
-/// Geometry id and primitive index of the renderer's primitives, as the Python package
-/// numbers them: a geometry is an object of a mesh file (an OBJ `o`/`g` group, a glTF
-/// node's mesh instance, a whole PLY or STL file), files in `[[mesh]]` order, then each
-/// sphere; the primitive is the triangle's index among its object's triangles as loaded
-/// (0 for a sphere).
-pub struct GeometryIds {
-    /// Each object's first face (the scene's face order).
-    starts: Vec<usize>,
-    faces: usize,
-}
-
-impl GeometryIds {
-    /// The ids of `scene`'s primitives (a scene whose faces all come from its mesh files,
-    /// in order, as a loaded scene file's do).
-    #[must_use]
-    pub fn new(scene: &Scene) -> GeometryIds {
-        let counts = scene.meshes.iter().flat_map(|m| &m.geometry_faces);
-        let starts = counts
-            .scan(0, |first, &n| {
-                let start = *first;
-                *first += n;
-                Some(start)
-            })
-            .collect();
-        GeometryIds {
-            starts,
-            faces: scene.triangles.faces.len(),
-        }
-    }
-
-    /// `(geometry_id, primitive_id)` of primitive `prim` (faces, then spheres).
-    #[must_use]
-    pub fn of(&self, prim: u32) -> (u32, u32) {
-        let p = prim as usize;
-        if p < self.faces {
-            let g = self.starts.partition_point(|&s| s <= p).saturating_sub(1);
-            let start = self.starts.get(g).copied().unwrap_or(0);
-            (g as u32, (p - start) as u32)
-        } else {
-            ((self.starts.len() + p - self.faces) as u32, 0)
-        }
-    }
 }
 
 /// What a pixel's nearest sample hit: world-space point and ids.

@@ -63,6 +63,7 @@ pub mod dataset;
 pub mod error;
 pub mod film;
 pub mod geometry;
+pub mod ids;
 pub mod modes;
 pub mod output;
 pub mod query;

@@ -628,6 +628,10 @@ fn print_probe(renderer: &Renderer, scene: &Scene, x: u32, y: u32) {
         sp.prim_id,
         sp.p.to_array()
     );
+    // The primitive above counts the scene's faces, then its spheres; the ids are those of
+    // python.md, `ids.exr` and `npz`.
+    let (geometry, primitive) = raylit::ids::GeometryIds::of_scene(scene).of(sp.prim_id);
+    println!("  ids      geometry_id {geometry}, primitive_id {primitive}");
     println!(
         "  material \"{}\"{}",
         scene.materials[sp.material as usize].name,

@@ -674,3 +674,122 @@ fn hit_layers_follow_the_spheres_equations() {
     assert!(npz["position"].contains("(30, 40, 3)"), "{npz:?}");
     assert!(npz["depth"].contains("(30, 40)"), "{npz:?}");
 }
+
+/// Geometry ids of two OBJ objects (two triangles each) and a sphere, seen head-on through
+/// an orthographic camera: the triangle each chosen pixel centre lies in, found from the
+/// squares' corners, is what `render --pixel` prints (`geometry_id`, `primitive_id`, and the
+/// scene's primitive) and what `ids.exr` holds there.
+#[test]
+fn pixel_and_ids_exr_give_each_objects_ids() {
+    let dir = tempfile::tempdir().unwrap();
+    // Squares x in [-1.8, -0.2] (object "left") and [0.2, 1.8] ("right"), y in [-1, 1],
+    // each cut along its diagonal from (x0, -1) to (x1, 1): below it the first triangle.
+    let square = |x0: f64, first: usize| {
+        let x1 = x0 + 1.6;
+        format!(
+            "v {x0} -1 0\nv {x1} -1 0\nv {x1} 1 0\nv {x0} 1 0\nf {a} {b} {c}\nf {a} {c} {d}\n",
+            a = first,
+            b = first + 1,
+            c = first + 2,
+            d = first + 3
+        )
+    };
+    let obj = format!("o left\n{}o right\n{}", square(-1.8, 1), square(0.2, 5));
+    std::fs::write(dir.path().join("two.obj"), obj).unwrap();
+    // 40 x 40 pixels over [-2, 2]^2: pixel (i, j) is centred at (-2 + (i + 0.5) / 10,
+    // 2 - (j + 0.5) / 10).
+    let text = "[image]\nwidth = 40\nheight = 40\n\
+        [camera]\ntype = \"orthographic\"\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nheight = 4\n\
+        [[light]]\ntype = \"point\"\nposition = [0, 0, 5]\n\
+        [[mesh]]\nfile = \"two.obj\"\n\
+        [[sphere]]\ncenter = [0, 1.6, 0]\nradius = 0.3\n";
+    let scene = dir.path().join("s.toml");
+    std::fs::write(&scene, text).unwrap();
+    let centre = |i: u32, j: u32| {
+        (
+            -2.0 + (f64::from(i) + 0.5) / 10.0,
+            2.0 - (f64::from(j) + 0.5) / 10.0,
+        )
+    };
+    // (geometry, primitive within it, the scene's primitive) of the point (x, y).
+    let expected = |(x, y): (f64, f64)| -> (u32, u32, u32) {
+        if x.hypot(y - 1.6) < 0.3 {
+            return (2, 0, 4);
+        }
+        let (g, x0) = if x < 0.0 { (0, -1.8) } else { (1, 0.2) };
+        assert!(
+            (x0..x0 + 1.6).contains(&x) && y.abs() < 1.0,
+            "({x}, {y}) on a square"
+        );
+        let below = y < -1.0 + (x - x0) * 2.0 / 1.6;
+        let k = if below { 0 } else { 1 };
+        (g, k, 2 * g + k)
+    };
+    let pixels = [(8, 28), (4, 12), (30, 28), (34, 12), (20, 4)];
+    let mut seen = BTreeSet::new();
+    let ids_of = |stdout: &str, label: &str| -> u32 {
+        let at = stdout
+            .find(label)
+            .unwrap_or_else(|| panic!("{label} in {stdout}"));
+        let digits: String = stdout[at + label.len()..]
+            .chars()
+            .skip_while(|c| *c == ' ')
+            .take_while(char::is_ascii_digit)
+            .collect();
+        digits.parse().unwrap()
+    };
+    for (i, j) in pixels {
+        let want = expected(centre(i, j));
+        seen.insert(want);
+        let r = raylit(
+            &[
+                "render",
+                scene.to_str().unwrap(),
+                "-q",
+                "--pixel",
+                &format!("{i},{j}"),
+            ],
+            &[],
+        );
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let stdout = String::from_utf8_lossy(&r.stdout);
+        let got = (
+            ids_of(&stdout, "geometry_id"),
+            ids_of(&stdout, "primitive_id"),
+            ids_of(&stdout, "hit primitive"),
+        );
+        assert_eq!(got, want, "pixel ({i}, {j}):\n{stdout}");
+    }
+    assert_eq!(
+        seen.len(),
+        pixels.len(),
+        "every triangle and the sphere once"
+    );
+    let m = dir.path().join("m.jsonl");
+    let line = serde_json::json!({"id": "s", "scene": "s.toml", "outputs": ["ids.exr"]});
+    std::fs::write(&m, format!("{line}\n")).unwrap();
+    let out = dir.path().join("out");
+    let r = run_dataset(&m, &out, &[], &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let image =
+        exr::prelude::read_all_flat_layers_from_file(out.join("s").join("0.ids.exr")).unwrap();
+    let channel = |name: &str| -> Vec<u32> {
+        let c = (image.layer_data[0].channel_data.list.iter())
+            .find(|c| c.name == *name)
+            .unwrap();
+        let exr::prelude::FlatSamples::U32(v) = &c.sample_data else {
+            panic!("u32 ids")
+        };
+        v.clone()
+    };
+    let (g, p) = (channel("geometry_id"), channel("primitive_id"));
+    for (i, j) in pixels {
+        let (geometry, primitive, _) = expected(centre(i, j));
+        let at = (j * 40 + i) as usize;
+        assert_eq!(
+            (g[at], p[at]),
+            (geometry, primitive),
+            "ids.exr at ({i}, {j})"
+        );
+    }
+}
