@@ -391,8 +391,8 @@ impl Default for Options {
     }
 }
 
-/// Seconds an item spent in each step. Writing runs beside rendering (a writer thread),
-/// so the steps can add up to more than `total`.
+/// Seconds an item spent in each step. Writing runs beside the rendering of the next view
+/// (on the same pool), so the steps can add up to more than `total`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Timings {
     /// Reading the scene, its meshes and views, and hashing its file.
@@ -401,7 +401,7 @@ pub struct Timings {
     pub build: f64,
     /// Rendering the views (and tracing the hits of `ids.exr` and `npz`).
     pub render: f64,
-    /// Encoding and writing the files (on the writer thread).
+    /// Encoding and writing the files.
     pub write: f64,
     /// Wall time of the item.
     pub total: f64,
