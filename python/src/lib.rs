@@ -18,6 +18,7 @@ use rayon::prelude::*;
 use raylit::camera::{Camera as LibCamera, CameraDesc, Intrinsics, Projection};
 use raylit::film::PixelHit;
 use raylit::geometry::{Accel, BvhPreset, Hit};
+use raylit::ids::{Geometry, GeometryIds};
 use raylit::output::Tonemap;
 use raylit::scene::arrays::MeshArrays;
 use raylit::{Error, Mode, Precision, Renderer, Scene};
@@ -156,9 +157,7 @@ fn rows<const N: usize, T: numpy::Element + Copy>(
 /// the geometry as given; the ray-cast BVH once built.
 struct Built {
     scene: Scene,
-    face_geometry: Vec<u32>,
-    face_index: Vec<u32>,
-    sphere_geometry: Vec<u32>,
+    ids: GeometryIds,
     /// How many geometry ids each part has, in part order.
     part_ids: Vec<usize>,
     cast: Option<Accel>,
@@ -167,13 +166,7 @@ struct Built {
 impl Built {
     /// Geometry id and primitive index of the renderer's `prim_id`.
     fn ids(&self, prim: u32) -> (u32, u32) {
-        let faces = self.face_geometry.len();
-        let p = prim as usize;
-        if p < faces {
-            (self.face_geometry[p], self.face_index[p])
-        } else {
-            (self.sphere_geometry[p - faces], 0)
-        }
+        self.ids.of(prim)
     }
 }
 
@@ -241,7 +234,6 @@ fn build(
     // included: `append_scene` maps indices below `shared_materials` to themselves.
     // Per part, its faces and its geometries' face counts (one after the other).
     let mut ranges: Vec<(std::ops::Range<usize>, Vec<usize>)> = Vec::new();
-    let mut sphere_geometry = vec![0u32; scene.spheres.len()];
     let mut part_ids = Vec::with_capacity(parts.len());
     // The geometries of a part loaded as a scene: those of its mesh files.
     let geometries = |part: &Scene| -> Vec<usize> {
@@ -329,51 +321,31 @@ fn build(
                 part_ids.push(1);
                 ranges.push((range.clone(), vec![range.len()]));
             }
-            Part::Sphere(i) => {
-                if let Some(g) = sphere_geometry.get_mut(*i) {
-                    // Its id: one after every geometry of the parts before it.
-                    *g = part_ids.iter().sum::<usize>() as u32;
-                }
-                part_ids.push(1);
-            }
+            Part::Sphere(_) => part_ids.push(1),
         }
     }
-    let face_count = scene.triangles.faces.len();
-    let mut given_geometry = vec![0u32; face_count];
-    let mut given_index = vec![0u32; face_count];
     // Ids in part order, each part's geometries in turn.
-    let mut id = 0u32;
+    let mut geometries = Vec::new();
     let mut ranges = ranges.into_iter();
-    for (part, ids) in (parts.iter()).zip(&part_ids) {
-        if let Part::Sphere(_) = part {
-            id += 1;
+    for part in parts {
+        if let Part::Sphere(i) = part {
+            geometries.push(Geometry::Sphere(*i));
             continue;
         }
         let (range, faces) = ranges.next().expect("a range per mesh part");
         let mut f = range.start;
         for &count in &faces {
-            for k in 0..count {
-                given_geometry[f + k] = id;
-                given_index[f + k] = k as u32;
-            }
+            geometries.push(Geometry::Faces(f..f + count));
             f += count;
-            id += 1;
         }
-        debug_assert_eq!((f, faces.len()), (range.end, *ids));
+        debug_assert_eq!(f, range.end);
     }
+    let (faces, spheres) = (scene.triangles.faces.len(), scene.spheres.len());
+    let mut ids = GeometryIds::new(faces, spheres, geometries);
     let (kept_faces, kept_spheres) = scene.drop_coincident(path);
-    let pick = |given: &[u32], kept: &[bool]| -> Vec<u32> {
-        given
-            .iter()
-            .zip(kept)
-            .filter(|(_, &k)| k)
-            .map(|(&g, _)| g)
-            .collect()
-    };
+    ids.retain(&kept_faces, &kept_spheres);
     Ok(Ok(Built {
-        face_geometry: pick(&given_geometry, &kept_faces),
-        face_index: pick(&given_index, &kept_faces),
-        sphere_geometry: pick(&sphere_geometry, &kept_spheres),
+        ids,
         part_ids,
         scene,
         cast: None,
