@@ -372,20 +372,16 @@ impl Accel {
     /// signs, as one packet.
     fn packet_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         // Per group of eight rays, their shears as lanes if they share their axis
-        // permutation (as neighbouring camera rays do).
-        let groups: [Option<RayShear8>; PACKET / WIDTH] = std::array::from_fn(|g| {
-            let at = (WIDTH * g).min(rays.len())..(WIDTH * (g + 1)).min(rays.len());
-            (!at.is_empty())
-                .then(|| RayShear8::new(&rays[at]))
-                .flatten()
-        });
+        // permutation (as neighbouring camera rays do), made when the group first reaches
+        // a leaf (groups that reach none, as most of a background block's, need none).
+        let mut groups: [Option<Option<RayShear8>>; PACKET / WIDTH] = [None; PACKET / WIDTH];
         hits.fill(None);
         let traced =
             self.bvh4
                 .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
                     let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
                     let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
-                    match &groups[g] {
+                    match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
                         // Each triangle against all the group's rays where that takes at most
                         // about as many tests as each ray against the blocks of four (`4 rays
                         // blocks >= 3 triangles`: least instructions of 2 to 6 in place of 3,

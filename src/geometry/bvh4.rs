@@ -262,11 +262,52 @@ struct Packet {
     /// Best distance so far; `-inf` in lanes without a ray, so they never enter a box.
     tmax: [f32x8; GROUPS],
     groups: usize,
-    /// The least and greatest inverse direction and origin of the rays, per axis.
+    /// The bounds of all the rays.
+    bounds: Bounds,
+    /// The bounds of each group's rays, made when the group first meets a node (bit `g`
+    /// of `bounded`).
+    group_bounds: [Bounds; GROUPS],
+    bounded: u32,
+}
+
+/// The least and greatest inverse direction and origin of a set of rays, per axis, each
+/// splatted.
+#[derive(Clone, Copy)]
+struct Bounds {
     inv_lo: [Vec4; 3],
     inv_hi: [Vec4; 3],
     o_lo: [Vec4; 3],
     o_hi: [Vec4; 3],
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds {
+        inv_lo: [Vec4::ZERO; 3],
+        inv_hi: [Vec4::ZERO; 3],
+        o_lo: [Vec4::ZERO; 3],
+        o_hi: [Vec4::ZERO; 3],
+    };
+
+    /// The bounds of the rays of group `g` of `p` (its lanes without a ray repeat the last
+    /// one, so all lanes count).
+    #[inline(always)]
+    fn of_group(p: &Packet, g: usize) -> Bounds {
+        let fold = |v: f32x8| {
+            let a = v.to_array();
+            let (x, y) = (Vec4::from_slice(&a[..4]), Vec4::from_slice(&a[4..]));
+            (
+                Vec4::splat(x.min(y).min_element()),
+                Vec4::splat(x.max(y).max_element()),
+            )
+        };
+        let (mut b, mut lo, mut hi) = (Bounds::EMPTY, [Vec4::ZERO; 3], [Vec4::ZERO; 3]);
+        for axis in 0..3 {
+            (b.inv_lo[axis], b.inv_hi[axis]) = fold(p.inv[axis][g]);
+            (lo[axis], hi[axis]) = fold(p.o[axis][g]);
+        }
+        (b.o_lo, b.o_hi) = (lo, hi);
+        b
+    }
 }
 
 /// The working memory of the packet traversal, kept per thread (writing it anew for every
@@ -284,10 +325,9 @@ impl Scratch {
                 inv: [[f32x8::ZERO; GROUPS]; 3],
                 tmax: [f32x8::ZERO; GROUPS],
                 groups: 0,
-                inv_lo: [Vec4::ZERO; 3],
-                inv_hi: [Vec4::ZERO; 3],
-                o_lo: [Vec4::ZERO; 3],
-                o_hi: [Vec4::ZERO; 3],
+                bounds: Bounds::EMPTY,
+                group_bounds: [Bounds::EMPTY; GROUPS],
+                bounded: 0,
             },
             stack: Vec::new(),
         }
@@ -383,10 +423,13 @@ impl Bvh4 {
         let least = |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::INFINITY, f32::min));
         let most =
             |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max));
-        p.inv_lo = lo.map(least);
-        p.inv_hi = hi.map(most);
-        p.o_lo = olo.map(least);
-        p.o_hi = ohi.map(most);
+        p.bounds = Bounds {
+            inv_lo: lo.map(least),
+            inv_hi: hi.map(most),
+            o_lo: olo.map(least),
+            o_hi: ohi.map(most),
+        };
+        p.bounded = 0;
         let negative = (0..3).fold(0, |m, axis| m | u32::from(negative[axis] != 0) << axis);
         let near = [0, 1, 2].map(|axis| {
             if negative & (1 << axis) == 0 {
@@ -498,12 +541,14 @@ fn leaf_rays(
 /// enter each child and each child's nearest entry. First, for the whole packet, interval
 /// arithmetic over the rays' origins and inverse directions against `reach` (the largest
 /// best distance) sets aside the children that no ray can enter; the others are tested
-/// group by group over the groups `mask` holds. With `SHARED`, every ray starts at the
-/// first lane's origin, so the planes are moved there once per node.
+/// group by group over the groups `mask` holds, each group's rays first by the same
+/// interval test over their own bounds, then ray by ray for the children that pass. With
+/// `SHARED`, every ray starts at the first lane's origin, so the planes are moved there
+/// once per node.
 #[inline(always)]
 fn node_test<const SHARED: bool>(
     node: &Node4,
-    p: &Packet,
+    p: &mut Packet,
     mask: &Mask,
     near: [usize; 3],
     far: [usize; 3],
@@ -512,29 +557,13 @@ fn node_test<const SHARED: bool>(
 ) -> ([Mask; 4], [f32; 4]) {
     let b = node.bounds.map(|v| v.to_array());
     let origin = [0, 1, 2].map(|axis| p.o[axis][0].as_array_ref()[0]);
-    // Per axis, `(plane - origin) * inv` is monotonic in the origin and in `inv` (rounding
-    // included, `inv` of one sign), so its values at the extreme origins and inverses
-    // bound every ray's: a child whose least entry exceeds its greatest exit (or `reach`)
-    // is entered by none.
-    let q = |k: usize, axis: usize| {
-        let (ilo, ihi) = (p.inv_lo[axis], p.inv_hi[axis]);
-        if SHARED {
-            let plane = node.bounds[k] - Vec4::splat(origin[axis]);
-            let (a, c) = (plane * ilo, plane * ihi);
-            (a.min(c), a.max(c))
-        } else {
-            let (pl, ph) = (node.bounds[k] - p.o_hi[axis], node.bounds[k] - p.o_lo[axis]);
-            let (a, c, d, e) = (pl * ilo, pl * ihi, ph * ilo, ph * ihi);
-            (a.min(c).min(d).min(e), a.max(c).max(d).max(e))
-        }
-    };
-    let (n0, n1, n2) = (q(near[0], 0).0, q(near[1], 1).0, q(near[2], 2).0);
-    let (f0, f1, f2) = (q(far[0], 0).1, q(far[1], 1).1, q(far[2], 2).1);
-    let entry = n0.max(n1).max(n2).max(Vec4::ZERO);
-    let exit = (f0.min(f1).min(f2) * grow).min(Vec4::splat(reach));
-    let can = entry.cmple(exit).bitmask();
-    let live: [bool; 4] = std::array::from_fn(|c| node.child[c] != EMPTY && can & (1 << c) != 0);
-    if !live.contains(&true) {
+    let rel: [Vec4; 6] = std::array::from_fn(|k| node.bounds[k] - Vec4::splat(origin[k % 3]));
+    let reach4 = Vec4::splat(reach);
+    let can = reachable::<SHARED>(node, &rel, &p.bounds, near, far, grow, reach4);
+    let live = (0..4).fold(0u32, |m, c| {
+        m | u32::from(node.child[c] != EMPTY && can & (1 << c) != 0) << c
+    });
+    if live == 0 {
         return ([[0; WORDS]; 4], [f32::INFINITY; 4]);
     }
     // Per child: its near and far planes, splatted (minus the shared origin).
@@ -552,7 +581,7 @@ fn node_test<const SHARED: bool>(
             }
         })
     });
-    let (zero, grow) = (f32x8::ZERO, f32x8::splat(grow.x));
+    let (zero, grow8) = (f32x8::ZERO, f32x8::splat(grow.x));
     let mut kids = [[0u64; WORDS]; 4];
     let mut entries = [f32x8::splat(f32::INFINITY); 4];
     let (g0, g1) = group_range(mask);
@@ -561,10 +590,19 @@ fn node_test<const SHARED: bool>(
         if active == 0 {
             continue;
         }
+        if p.bounded & (1 << g) == 0 {
+            p.group_bounds[g] = Bounds::of_group(p, g);
+            p.bounded |= 1 << g;
+        }
+        let group = reachable::<SHARED>(node, &rel, &p.group_bounds[g], near, far, grow, reach4);
+        let live = live & group;
+        if live == 0 {
+            continue;
+        }
         let [ix, iy, iz] = [p.inv[0][g], p.inv[1][g], p.inv[2][g]];
         let tmax = p.tmax[g];
         for c in 0..4 {
-            if !live[c] {
+            if live & (1 << c) == 0 {
                 continue;
             }
             let q = &planes[c];
@@ -586,13 +624,50 @@ fn node_test<const SHARED: bool>(
                 )
             };
             let tn = tn.fast_max(zero);
-            let hit = tn.cmp_le((tf * grow).fast_min(tmax));
+            let hit = tn.cmp_le((tf * grow8).fast_min(tmax));
             kids[c][g / 8] |= u64::from(hit.move_mask() as u32 & active) << (8 * (g % 8));
             entries[c] = entries[c].fast_min(hit.blend(tn, f32x8::splat(f32::INFINITY)));
         }
     }
     let nearest = |e: f32x8| e.to_array().into_iter().fold(f32::INFINITY, f32::min);
     (kids, entries.map(nearest))
+}
+
+/// The children of `node` (bit per lane) that a ray within `bounds` can enter before
+/// `reach`, by interval arithmetic: per axis, `(plane - origin) * inv` is monotonic in the
+/// origin and in `inv` (rounding included, `inv` of one sign), so its values at the
+/// extreme origins and inverses bound every ray's; a child whose least entry exceeds its
+/// greatest exit (enlarged by `grow`) or `reach` is entered by none. With `SHARED`, `rel`
+/// holds the node's planes minus the rays' one origin.
+#[inline(always)]
+fn reachable<const SHARED: bool>(
+    node: &Node4,
+    rel: &[Vec4; 6],
+    bounds: &Bounds,
+    near: [usize; 3],
+    far: [usize; 3],
+    grow: Vec4,
+    reach: Vec4,
+) -> u32 {
+    let q = |k: usize, axis: usize| {
+        let (ilo, ihi) = (bounds.inv_lo[axis], bounds.inv_hi[axis]);
+        if SHARED {
+            let (a, c) = (rel[k] * ilo, rel[k] * ihi);
+            (a.min(c), a.max(c))
+        } else {
+            let (pl, ph) = (
+                node.bounds[k] - bounds.o_hi[axis],
+                node.bounds[k] - bounds.o_lo[axis],
+            );
+            let (a, c, d, e) = (pl * ilo, pl * ihi, ph * ilo, ph * ihi);
+            (a.min(c).min(d).min(e), a.max(c).max(d).max(e))
+        }
+    };
+    let (n0, n1, n2) = (q(near[0], 0).0, q(near[1], 1).0, q(near[2], 2).0);
+    let (f0, f1, f2) = (q(far[0], 0).1, q(far[1], 1).1, q(far[2], 2).1);
+    let entry = n0.max(n1).max(n2).max(Vec4::ZERO);
+    let exit = (f0.min(f1).min(f2) * grow).min(reach);
+    entry.cmple(exit).bitmask()
 }
 
 /// Pushes the `reached` children (bit per lane; each a stack entry and its entry distance)
