@@ -172,7 +172,7 @@ fn triangles4(
 ) -> Option<(usize, f32, f32, f32)> {
     let [ox, oy, oz] = o.map(Vec4::splat);
     let rel = |j: usize| (c[3 * j + kx] - ox, c[3 * j + ky] - oy, c[3 * j + kz] - oz);
-    let e = lanewise(rel, s.map(Vec4::splat), Vec4::splat(tmax));
+    let e = lanewise(rel, s.map(Vec4::splat), Vec4::splat(tmax), active)?;
     let (v, w, det, t_scaled) = (e.v, e.w, e.det, e.t_scaled);
     let special = Vec4::bits(e.special) & active;
     let mut candidates = (Vec4::bits(e.hit) & active) | special;
@@ -225,41 +225,50 @@ struct Lanewise<L: Lanes<f32>> {
 
 /// [`Lanewise`] from each lane's corners `rel(j)` (corner `j` minus the ray's origin, on
 /// the axes `kx, ky, kz`), shear `s` and best distance `tmax`: the operations of
-/// [`RayShear::triangle`] in the same order, so each lane's numbers are the same.
+/// [`RayShear::triangle`] in the same order, so each lane's numbers are the same. `None`
+/// when every lane of `active` (bit per lane) is strictly outside its triangle, off its
+/// edges (no hit, and nothing for the one-triangle test).
 #[inline(always)]
 fn lanewise<L: Lanes<f32>>(
     rel: impl Fn(usize) -> (L, L, L),
     [sx, sy, sz]: [L; 3],
     tmax: L,
-) -> Lanewise<L> {
+    active: u32,
+) -> Option<Lanewise<L>> {
     // A corner's 2-D coordinates in the ray's frame and its scaled distance; the products
     // by the shear rows' zeros and ones in `triangle` are exact, so these are the same.
-    let corner = |j: usize| {
-        let (x, y, z) = rel(j);
-        (x - sx * z, y - sy * z, z * sz)
+    let corners = [rel(0), rel(1), rel(2)];
+    let flat = |j: usize| {
+        let (x, y, z) = corners[j];
+        (x - sx * z, y - sy * z)
     };
-    let (ax, ay, az) = corner(0);
-    let (bx, by, bz) = corner(1);
-    let (cx, cy, cz) = corner(2);
+    let (ax, ay) = flat(0);
+    let (bx, by) = flat(1);
+    let (cx, cy) = flat(2);
     let u = cx * by - cy * bx;
     let v = ax * cy - ay * cx;
     let w = bx * ay - by * ax;
     let zero = L::splat(0.0);
     let on_edge = Lanes::eq(u, zero) | Lanes::eq(v, zero) | Lanes::eq(w, zero);
     let outside = (zero.gt(u) | zero.gt(v) | zero.gt(w)) & (u.gt(zero) | v.gt(zero) | w.gt(zero));
+    // Most triangles of a leaf miss all of a group's rays: the distance is not needed.
+    if L::bits(!outside | on_edge) & active == 0 {
+        return None;
+    }
+    let [az, bz, cz] = corners.map(|(_, _, z)| z * sz);
     let det = u + v + w;
     let t_scaled = u * az + v * bz + w * cz;
     let limit = tmax * det;
     let inside = (det.gt(zero) & t_scaled.gt(zero) & limit.gt(t_scaled))
         | (zero.gt(det) & zero.gt(t_scaled) & t_scaled.gt(limit));
-    Lanewise {
+    Some(Lanewise {
         v,
         w,
         det,
         t_scaled,
         hit: inside & !outside,
         special: on_edge | !t_scaled.finite(),
-    }
+    })
 }
 
 /// Eight rays' [`RayShear`]s, one per lane of `wide`'s `f32x8`, for rays with the same
@@ -362,11 +371,20 @@ impl RayShear8 {
                 at(3 * j + kz) - oz,
             )
         };
-        let e = lanewise(rel, self.s, tmax);
+        let zero = f32x8::ZERO;
+        let Some(e) = lanewise(rel, self.s, tmax, f32x8::bits(active)) else {
+            return Hits8 {
+                mask: zero,
+                lanes: 0,
+                t: zero,
+                b1: zero,
+                b2: zero,
+                one_by_one: 0,
+            };
+        };
         let mask = e.hit & !e.special & active;
         let lanes = f32x8::bits(mask);
         let one_by_one = f32x8::bits(e.special & active);
-        let zero = f32x8::ZERO;
         if lanes == 0 {
             return Hits8 {
                 mask,
