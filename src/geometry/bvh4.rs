@@ -264,13 +264,9 @@ struct Packet {
     groups: usize,
     /// The bounds of all the rays.
     bounds: Bounds,
-    /// The bounds of each group's rays, made when the group first meets a node (bit `g`
-    /// of `bounded`).
-    group_bounds: [Bounds; GROUPS],
-    bounded: u32,
 }
 
-/// The least and greatest inverse direction and origin of a set of rays, per axis, each
+/// The least and greatest inverse direction and origin of a packet's rays, per axis, each
 /// splatted.
 #[derive(Clone, Copy)]
 struct Bounds {
@@ -287,27 +283,6 @@ impl Bounds {
         o_lo: [Vec4::ZERO; 3],
         o_hi: [Vec4::ZERO; 3],
     };
-
-    /// The bounds of the rays of group `g` of `p` (its lanes without a ray repeat the last
-    /// one, so all lanes count).
-    #[inline(always)]
-    fn of_group(p: &Packet, g: usize) -> Bounds {
-        let fold = |v: f32x8| {
-            let a = v.to_array();
-            let (x, y) = (Vec4::from_slice(&a[..4]), Vec4::from_slice(&a[4..]));
-            (
-                Vec4::splat(x.min(y).min_element()),
-                Vec4::splat(x.max(y).max_element()),
-            )
-        };
-        let (mut b, mut lo, mut hi) = (Bounds::EMPTY, [Vec4::ZERO; 3], [Vec4::ZERO; 3]);
-        for axis in 0..3 {
-            (b.inv_lo[axis], b.inv_hi[axis]) = fold(p.inv[axis][g]);
-            (lo[axis], hi[axis]) = fold(p.o[axis][g]);
-        }
-        (b.o_lo, b.o_hi) = (lo, hi);
-        b
-    }
 }
 
 /// The working memory of the packet traversal, kept per thread (writing it anew for every
@@ -326,8 +301,6 @@ impl Scratch {
                 tmax: [f32x8::ZERO; GROUPS],
                 groups: 0,
                 bounds: Bounds::EMPTY,
-                group_bounds: [Bounds::EMPTY; GROUPS],
-                bounded: 0,
             },
             stack: Vec::new(),
         }
@@ -429,7 +402,6 @@ impl Bvh4 {
             o_lo: olo.map(least),
             o_hi: ohi.map(most),
         };
-        p.bounded = 0;
         let negative = (0..3).fold(0, |m, axis| m | u32::from(negative[axis] != 0) << axis);
         let near = [0, 1, 2].map(|axis| {
             if negative & (1 << axis) == 0 {
@@ -541,14 +513,14 @@ fn leaf_rays(
 /// enter each child and each child's nearest entry. First, for the whole packet, interval
 /// arithmetic over the rays' origins and inverse directions against `reach` (the largest
 /// best distance) sets aside the children that no ray can enter; the others are tested
-/// group by group over the groups `mask` holds, each group's rays first by the same
-/// interval test over their own bounds, then ray by ray for the children that pass. With
-/// `SHARED`, every ray starts at the first lane's origin, so the planes are moved there
-/// once per node.
+/// group by group over the groups `mask` holds. (The same interval test per group first
+/// costs more than it saves: 38 M instructions more in the bunny's 1080p `depth` frame,
+/// callgrind, it rejects 8 % of the groups.) With `SHARED`, every ray starts at the first
+/// lane's origin, so the planes are moved there once per node.
 #[inline(always)]
 fn node_test<const SHARED: bool>(
     node: &Node4,
-    p: &mut Packet,
+    p: &Packet,
     mask: &Mask,
     near: [usize; 3],
     far: [usize; 3],
@@ -558,8 +530,7 @@ fn node_test<const SHARED: bool>(
     let b = node.bounds.map(|v| v.to_array());
     let origin = [0, 1, 2].map(|axis| p.o[axis][0].as_array_ref()[0]);
     let rel: [Vec4; 6] = std::array::from_fn(|k| node.bounds[k] - Vec4::splat(origin[k % 3]));
-    let reach4 = Vec4::splat(reach);
-    let can = reachable::<SHARED>(node, &rel, &p.bounds, near, far, grow, reach4);
+    let can = reachable::<SHARED>(node, &rel, &p.bounds, near, far, grow, Vec4::splat(reach));
     let live = (0..4).fold(0u32, |m, c| {
         m | u32::from(node.child[c] != EMPTY && can & (1 << c) != 0) << c
     });
@@ -588,15 +559,6 @@ fn node_test<const SHARED: bool>(
     for g in g0..g1 {
         let active = lanes(mask, g);
         if active == 0 {
-            continue;
-        }
-        if p.bounded & (1 << g) == 0 {
-            p.group_bounds[g] = Bounds::of_group(p, g);
-            p.bounded |= 1 << g;
-        }
-        let group = reachable::<SHARED>(node, &rel, &p.group_bounds[g], near, far, grow, reach4);
-        let live = live & group;
-        if live == 0 {
             continue;
         }
         let [ix, iy, iz] = [p.inv[0][g], p.inv[1][g], p.inv[2][g]];
