@@ -268,7 +268,7 @@ struct Packet {
 
 /// The least and greatest inverse direction and origin of a packet's rays, per axis, each
 /// splatted.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct Bounds {
     inv_lo: [Vec4; 3],
     inv_hi: [Vec4; 3],
@@ -276,14 +276,6 @@ struct Bounds {
     o_hi: [Vec4; 3],
 }
 
-impl Bounds {
-    const EMPTY: Bounds = Bounds {
-        inv_lo: [Vec4::ZERO; 3],
-        inv_hi: [Vec4::ZERO; 3],
-        o_lo: [Vec4::ZERO; 3],
-        o_hi: [Vec4::ZERO; 3],
-    };
-}
 
 /// The working memory of the packet traversal, kept per thread (writing it anew for every
 /// packet costs more than tracing some of them): the packet and the traversal stack.
@@ -300,7 +292,7 @@ impl Scratch {
                 inv: [[f32x8::ZERO; GROUPS]; 3],
                 tmax: [f32x8::ZERO; GROUPS],
                 groups: 0,
-                bounds: Bounds::EMPTY,
+                bounds: Bounds::default(),
             },
             stack: Vec::new(),
         }
