@@ -276,7 +276,6 @@ struct Bounds {
     o_hi: [Vec4; 3],
 }
 
-
 /// The working memory of the packet traversal, kept per thread (writing it anew for every
 /// packet costs more than tracing some of them): the packet and the traversal stack.
 struct Scratch {
