@@ -505,7 +505,7 @@ fn leaf_rays(
 /// arithmetic over the rays' origins and inverse directions against `reach` (the largest
 /// best distance) sets aside the children that no ray can enter; the others are tested
 /// group by group over the groups `mask` holds. (The same interval test per group first
-/// costs more than it saves: 38 M instructions more in the bunny's 1080p `depth` frame,
+/// costs more than it saves: 63.9 M instructions more in the bunny's 1080p `depth` frame,
 /// callgrind, it rejects 8 % of the groups.) With `SHARED`, every ray starts at the first
 /// lane's origin, so the planes are moved there once per node.
 #[inline(always)]
