@@ -202,6 +202,18 @@ impl Band<'_> {
         }
     }
 
+    /// Stores the depth and normal (if the film has layers) of the band's pixel index `i`
+    /// from the hit of its one sample, its planar depth and shading normal (`None` for a
+    /// miss), as [`Band::set_sample`] stores them; its colour and components are not
+    /// written.
+    #[inline]
+    pub(crate) fn set_geometry(&mut self, i: usize, hit: Option<(f32, Vec3)>) {
+        self.depth[i] = hit.map_or(f32::INFINITY, |h| h.0);
+        if let Some(normal) = self.normal.get_mut(i) {
+            *normal = hit.map_or(Vec3::ZERO, |h| (Vec3::ZERO + h.1).normalize_or_zero());
+        }
+    }
+
     /// Whether the film has normal and component layers.
     #[inline]
     pub(crate) fn has_layers(&self) -> bool {

@@ -4,9 +4,9 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
-use glam::{DAffine3, DMat3, DVec3, Vec3, Vec3A};
+use glam::{DAffine3, DMat3, DVec3, Vec3A};
 use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::create_exception;
@@ -17,9 +17,10 @@ use rayon::prelude::*;
 
 use raylit::camera::{Camera as LibCamera, CameraDesc, Intrinsics, Projection};
 use raylit::film::PixelHit;
-use raylit::geometry::{Accel, BvhPreset, Hit};
+use raylit::geometry::{Accel, BvhPreset, Hit, PACKET};
 use raylit::output::Tonemap;
 use raylit::scene::arrays::MeshArrays;
+use raylit::render::Bounds;
 use raylit::{Error, Mode, Precision, Renderer, Scene};
 
 create_exception!(
@@ -61,9 +62,22 @@ fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> PyResult<T> + Send) -> 
         })
 }
 
-/// Runs `f` on a pool of `threads` workers (all cores for `None`).
+/// Runs `f` on a pool of `threads` workers (all cores for `None`), started on the first
+/// call with that count and kept for the next ones (no threads started per call).
 fn on_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
-    let pool = raylit::render::thread_pool(threads).map_err(to_py)?;
+    type Pools = Mutex<Vec<(Option<usize>, Arc<rayon::ThreadPool>)>>;
+    static POOLS: Pools = Mutex::new(Vec::new());
+    let pool = {
+        let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
+        match pools.iter().find(|(n, _)| *n == threads) {
+            Some((_, pool)) => Arc::clone(pool),
+            None => {
+                let pool = Arc::new(raylit::render::thread_pool(threads).map_err(to_py)?);
+                pools.push((threads, Arc::clone(&pool)));
+                pool
+            }
+        }
+    };
     Ok(pool.install(f))
 }
 
@@ -161,7 +175,8 @@ struct Built {
     sphere_geometry: Vec<u32>,
     /// How many geometry ids each part has, in part order.
     part_ids: Vec<usize>,
-    cast: Option<Accel>,
+    /// The ray-cast BVH and a box around the scene, world space.
+    cast: Option<(Accel, Bounds)>,
 }
 
 impl Built {
@@ -738,13 +753,16 @@ fn shade_points(
     )
 }
 
-/// The ray-cast BVH of `state`, built on first use.
-fn cast_accel(state: &mut Built) -> &Accel {
+/// The ray-cast BVH of `state` and a box around the scene, built on first use.
+fn cast_accel(state: &mut Built) -> &(Accel, Bounds) {
     state.cast.get_or_insert_with(|| {
         let s = &state.scene;
         let prims = s.triangles.faces.len() + s.spheres.len();
         let preset = BvhPreset::auto(prims, 1920 * 1080);
-        Accel::build(&s.triangles, &s.spheres, DVec3::ZERO, preset)
+        (
+            Accel::build(&s.triangles, &s.spheres, DVec3::ZERO, preset),
+            Bounds::new(&s.triangles, &s.spheres, DVec3::ZERO),
+        )
     })
 }
 
@@ -757,31 +775,41 @@ struct CastOut {
     normals: Vec<f32>,
 }
 
-/// Rows of rays traced per task, and the rays of a packet: 8 x 8 from as many rows where
-/// the rays are an image of rows of `width` (neighbours in both directions are alike),
-/// else 64 along one row.
+/// Rows of rays traced per task, and the rays of a packet: 16 x 16 from as many rows
+/// where the rays are an image of rows of `width` (neighbours in both directions are
+/// alike; the renderer's blocks), else 256 along one row.
 fn packet_shape(width: usize, height: usize) -> (usize, usize) {
-    if width >= 8 && height >= 8 {
-        (8, 8)
+    let side = (PACKET as f64).sqrt() as usize;
+    if width >= side && height >= side {
+        (side, side)
     } else {
-        (64, 1)
+        (PACKET, 1)
     }
 }
 
+/// `n` copies of `v`, written in parallel by the pool's threads: no serial pass (calloc
+/// clears reused memory in the calling thread: 66 MB for a 1080p cast) and each page first
+/// touched by a worker.
+fn filled<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
+    let mut a = Vec::with_capacity(n);
+    a.par_extend(rayon::iter::repeat_n(v, n));
+    a
+}
+
 /// The closest hit of each of the `rays` (origin, direction: 6 floats each), the rays an
-/// image of rows of `width`: packets of neighbouring rays traced together, each task a
-/// band of rows written straight into the arrays.
-fn cast(state: &Built, accel: &Accel, rays: &[f32], width: usize) -> CastOut {
+/// image of rows of `width`: packets of neighbouring rays traced together (not at all when
+/// none of them meets the box around the scene), each task a band of rows written straight
+/// into the arrays, which start as misses.
+fn cast(state: &Built, (accel, bounds): &(Accel, Bounds), rays: &[f32], width: usize) -> CastOut {
     let n = rays.len() / 6;
     let width = width.clamp(1, n.max(1));
     let (tw, th) = packet_shape(width, n / width);
-    // Every entry is written below: no pass over the arrays before.
     let mut out = CastOut {
-        t: bytemuck::zeroed_vec(n),
-        geometry: bytemuck::zeroed_vec(n),
-        primitive: bytemuck::zeroed_vec(n),
-        uvs: bytemuck::zeroed_vec(2 * n),
-        normals: bytemuck::zeroed_vec(3 * n),
+        t: filled(n, f32::INFINITY),
+        geometry: filled(n, INVALID_ID),
+        primitive: filled(n, INVALID_ID),
+        uvs: filled(2 * n, 0.0),
+        normals: filled(3 * n, 0.0),
     };
     let band = th * width;
     let (tris, spheres) = (&state.scene.triangles, &state.scene.spheres);
@@ -800,21 +828,6 @@ fn cast(state: &Built, accel: &Accel, rays: &[f32], width: usize) -> CastOut {
         .for_each_init(
             || -> Packet { (Vec::new(), Vec::new(), Vec::new()) },
             |(traced, which, hits), (((((t, g), p), uv), nrm), rays)| {
-                // Each ray's entries, written once.
-                let mut put = |k: usize, hit: Option<(f32, u32, u32, [f32; 2], Vec3)>| {
-                    let (tk, gk, pk, b, n) = hit.unwrap_or((
-                        f32::INFINITY,
-                        INVALID_ID,
-                        INVALID_ID,
-                        [0.0; 2],
-                        Vec3::ZERO,
-                    ));
-                    t[k] = tk;
-                    g[k] = gk;
-                    p[k] = pk;
-                    uv[2 * k..2 * k + 2].copy_from_slice(&b);
-                    nrm[3 * k..3 * k + 3].copy_from_slice(&n.to_array());
-                };
                 let count = rays.len() / 6;
                 let rows = count.div_ceil(width);
                 for x0 in (0..width).step_by(tw) {
@@ -828,26 +841,28 @@ fn cast(state: &Built, accel: &Accel, rays: &[f32], width: usize) -> CastOut {
                             let o = Vec3A::new(r[0], r[1], r[2]);
                             let d = Vec3A::new(r[3], r[4], r[5]);
                             let len = d.length();
+                            // A zero or non-finite ray stays a miss.
                             if o.is_finite() && d.is_finite() && len > 0.0 && len.is_finite() {
                                 traced.push((o, d / len));
                                 which.push((k, len));
-                            } else {
-                                put(k, None);
                             }
                         }
+                    }
+                    if traced.is_empty() || !bounds.meets_any(traced) {
+                        continue;
                     }
                     hits.clear();
                     hits.resize(traced.len(), None);
                     accel.closest_hits(traced, hits);
                     for ((&(o, d), hit), &(k, len)) in traced.iter().zip(&*hits).zip(&*which) {
-                        put(
-                            k,
-                            hit.as_ref().map(|hit| {
-                                let (geometry, index) = state.ids(accel.prim_id(hit));
-                                let ng = accel.geometric_normal(hit, o, d, tris, spheres);
-                                (hit.t / len, geometry, index, hit.b, ng)
-                            }),
-                        );
+                        let Some(hit) = hit else { continue };
+                        let (geometry, index) = state.ids(accel.prim_id(hit));
+                        let ng = accel.geometric_normal(hit, o, d, tris, spheres);
+                        t[k] = hit.t / len;
+                        g[k] = geometry;
+                        p[k] = index;
+                        uv[2 * k..2 * k + 2].copy_from_slice(&hit.b);
+                        nrm[3 * k..3 * k + 3].copy_from_slice(&ng.to_array());
                     }
                 }
             },
@@ -1118,6 +1133,7 @@ impl NativeScene {
                         let view = lib_camera(&built.scene, cam);
                         let renderer = Renderer::with_camera(&built.scene, view, None, precision)
                             .with_layers(layers)
+                            .with_color(colour)
                             .with_hits(hits);
                         frames.put(b, &mut renderer.render(&|_| {}), view.eye, built);
                     }
@@ -1127,6 +1143,7 @@ impl NativeScene {
                 let first = lib_camera(&built.scene, &cameras[0]);
                 let mut renderer = Renderer::with_camera(&built.scene, first, None, precision)
                     .with_layers(layers)
+                    .with_color(colour)
                     .with_hits(hits);
                 let mut film = raylit::Film::new(0, 0, false);
                 for (b, cam) in cameras.iter().enumerate() {

@@ -3,11 +3,11 @@
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
 
-use super::tile::{Kernel, Output, Sink, Traced};
+use super::tile::{Kernel, Output, Shaded, Sink, Traced};
 use super::trace::{Seen, Trace};
 use super::{Mode, Quadrant, Renderer};
 use crate::camera::Camera;
-use crate::film::{Sample, SampleHit};
+use crate::film::{Band, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::SurfacePoint;
 use crate::modes::{primid_color, sphere_coverage, triangle_coverage};
 use crate::real::{Real, Vector};
@@ -54,6 +54,88 @@ impl<'a, R: Trace> Kernel<'a, R> for PerHit {
             };
             let sample = r.sample(&sp, org, dir, t.pos, &t.at.seen, None);
             sink.put(t.slot(), sample);
+        }
+    }
+}
+
+/// The kernel of a render without colour ([`Renderer::with_color`]): each hit's planar
+/// depth and the shading normal of the side seen, as [`Renderer::sample`] gives them,
+/// nothing lit or coloured.
+pub(super) struct GeometryOnly {
+    /// Whether the film has a normal layer: else a triangle's vertex normals are not
+    /// interpolated.
+    shading_normal: bool,
+}
+
+impl GeometryOnly {
+    pub(super) fn new(shading_normal: bool) -> Self {
+        GeometryOnly { shading_normal }
+    }
+}
+
+/// A sample of [`GeometryOnly`]: its hit's planar depth and unit shading normal, `None`
+/// for a miss.
+#[derive(Clone, Copy, Default)]
+pub(super) struct Geometry(Option<(f32, Vec3)>);
+
+impl Shaded for Geometry {
+    #[inline]
+    fn store(&self, band: &mut Band, i: usize) {
+        band.set_geometry(i, self.0);
+    }
+    #[inline]
+    fn add_to(&self, pixel: &mut PixelSum, layers: Option<&mut LayerSum>) {
+        // A colourless sample with this depth and normal: the film's colour and components
+        // are not asked for.
+        let s = Sample {
+            color: [0.0; 4],
+            hit: self.0.map(|(depth, normal)| SampleHit {
+                depth,
+                normal,
+                components: [Vec3::ZERO; 4],
+            }),
+        };
+        s.add_to(pixel, layers);
+    }
+    #[inline]
+    fn miss_color(&self) -> [f32; 4] {
+        [0.0; 4]
+    }
+    #[inline]
+    fn store_miss(band: &mut Band, i: usize, _: [f32; 4]) {
+        band.set_geometry(i, None);
+    }
+}
+
+impl<'a, R: Trace> Kernel<'a, R> for GeometryOnly {
+    type Shaded = Geometry;
+
+    fn miss(&self, _: &Renderer) -> Geometry {
+        Geometry(None)
+    }
+
+    fn shade<O: Output>(
+        &mut self,
+        r: &Renderer,
+        block: &Traced<'_, 'a, R>,
+        sink: &mut Sink<'_, '_, Geometry, O>,
+    ) {
+        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
+        let prepared = R::shading(r);
+        for t in block.each() {
+            let Some(hit) = t.hit else {
+                sink.put_miss(t.slot());
+                continue;
+            };
+            let (org, dir) = R::ends(t.ray);
+            let sp = if self.shading_normal {
+                r.accel.surface(hit, org, dir, tris, spheres)
+            } else {
+                r.accel.surface_unshaded(hit, org, dir, tris, spheres)
+            };
+            let n = prepared.seen_normal(sp.n, sp.back_facing);
+            let depth = prepared.depth(sp.p) as f32;
+            sink.put(t.slot(), Geometry(Some((depth, f32s::<R>(n)))));
         }
     }
 }

@@ -15,6 +15,7 @@
 //! [`shading`] holds the fixed-function steps around the lighting sum, shared with the
 //! shading query; [`trace`] the rays and hits in either precision.
 
+mod cull;
 mod depth;
 mod hit;
 mod lit;
@@ -37,9 +38,10 @@ use crate::scene::{ImageDesc, LightDesc, Scene};
 use crate::shade::Lights;
 
 pub use crate::modes::Mode;
+pub use cull::Bounds;
 
 use depth::{DepthKernel, Span};
-use hit::PerHit;
+use hit::{GeometryOnly, PerHit};
 use lit::{LitTerms, LitTotals};
 use shading::Shading;
 use tile::{Block, Direct, Kernel, Output, Sums};
@@ -129,10 +131,15 @@ pub struct Renderer<'a> {
     scene: &'a Scene,
     camera: Camera,
     accel: Accel,
+    /// A box around the scene relative to the eye: packets of rays that miss it are not
+    /// traced.
+    bounds: Bounds,
     precision: Precision,
     shading32: Shading<f32>,
     shading64: Shading<f64>,
     layers: bool,
+    /// Whether colour is computed ([`Renderer::with_color`]).
+    color: bool,
     /// Whether the film keeps each pixel's nearest hit ([`Film::hits`]).
     hits: bool,
     /// Trace f32 rays in packets (else one by one: same hits, the bench's baseline).
@@ -188,10 +195,12 @@ impl<'a> Renderer<'a> {
             scene,
             camera,
             accel,
+            bounds: Bounds::new(&scene.triangles, &scene.spheres, camera.eye),
             precision,
             shading32: Shading::new(scene, &camera, &[]),
             shading64: Shading::new(scene, &camera, &[]),
             layers: true,
+            color: true,
             hits: false,
             packets: true,
             stop: None,
@@ -221,6 +230,7 @@ impl<'a> Renderer<'a> {
     pub fn set_camera(&mut self, camera: Camera) {
         self.accel
             .rebase(&self.scene.triangles, &self.scene.spheres, camera.eye);
+        self.bounds = Bounds::new(&self.scene.triangles, &self.scene.spheres, camera.eye);
         self.shading32 = Shading::new(self.scene, &camera, &self.eye_lights);
         self.shading64 = Shading::new(self.scene, &camera, &self.eye_lights);
         self.camera = camera;
@@ -251,6 +261,15 @@ impl<'a> Renderer<'a> {
     #[must_use]
     pub fn with_layers(mut self, layers: bool) -> Self {
         self.layers = layers;
+        self
+    }
+
+    /// Whether colour is computed (the default). Without it, in every mode but `depth`
+    /// and `components`, nothing is lit or coloured: the film's depth, normal and hits are
+    /// those of a render with colour, its colour and components are not written.
+    #[must_use]
+    pub fn with_color(mut self, color: bool) -> Self {
+        self.color = color;
         self
     }
 
@@ -381,6 +400,13 @@ impl<'a> Renderer<'a> {
             spp: self.scene.image.samples as usize,
         };
         let run = (region, film, progress);
+        if !self.color && !matches!(mode, Mode::Depth | Mode::Components) {
+            let geometry = || GeometryOnly::new(layers);
+            return match direct {
+                true => self.bands::<R, _>(run, geometry, Direct),
+                false => self.bands::<R, _>(run, geometry, sums),
+            };
+        }
         match (mode, direct) {
             (Mode::Depth, true) => self.bands::<R, _>(run, depth, Direct),
             (Mode::Depth, false) => self.bands::<R, _>(run, depth, sums),

@@ -78,13 +78,23 @@ impl<R: Real> Shading<R> {
         color: Option<Vec3>,
     ) -> (R::V3, Material<R>) {
         let back = self.two_sided && back_facing;
-        let n = if back { -n } else { n };
+        let n = self.seen_normal(n, back_facing);
         let mut material = self.materials[material as usize][back as usize];
         if let Some(c) = color {
             material.ambient = R::V3::of(c.as_dvec3().to_array());
             material.diffuse = material.ambient;
         }
         (n, material)
+    }
+
+    /// The unit shading normal `n` of the side seen, as [`Shading::side`] gives it.
+    #[inline]
+    pub(crate) fn seen_normal(&self, n: R::V3, back_facing: bool) -> R::V3 {
+        if self.two_sided && back_facing {
+            -n
+        } else {
+            n
+        }
     }
 
     /// The lighting sum at eye-relative point `p` with unit normal `n`: the lights one after

@@ -147,6 +147,12 @@ pub(super) trait Shaded: Copy + Default {
     /// The colour [`Shaded::store`] writes for this, a miss (it writes an infinite depth
     /// and zero layers besides).
     fn miss_color(&self) -> [f32; 4];
+    /// Stores pixel `i` of `band` from its one sample, a miss whose resolved colour is
+    /// `color` ([`Shaded::miss_color`]).
+    #[inline]
+    fn store_miss(band: &mut Band, i: usize, color: [f32; 4]) {
+        band.set_miss(i, color);
+    }
 }
 
 impl Shaded for Sample {
@@ -200,7 +206,7 @@ impl Output for Direct {
     }
     #[inline]
     fn put_miss<S: Shaded>(self, band: &mut Band, _: &mut [S], slot: Slot, miss: &Miss<S>) {
-        band.set_miss(slot.pixel as usize, miss.color);
+        S::store_miss(band, slot.pixel as usize, miss.color);
     }
     fn end_block<S: Shaded>(self, _: &mut Band, _: &[S], _: &[SampleAt]) {}
 }

@@ -5,7 +5,7 @@ use glam::{DVec3, Vec2, Vec3, Vec3A};
 use super::shading::Shading;
 use super::{half_size, Mode, Quadrant, Renderer};
 use crate::camera::Camera;
-use crate::geometry::{Hit, SurfacePoint};
+use crate::geometry::{Hit, SurfacePoint, PACKET};
 use crate::real::{Real, Vector};
 
 /// Tracing in one precision: camera rays and closest hits.
@@ -45,7 +45,15 @@ impl Trace for f32 {
     }
     fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         if r.packets {
-            r.accel.closest_hits(rays, hits);
+            // The packets `closest_hits` makes, each traced only if a ray of it may hit
+            // something (the same hits: a packet is traced whole or not at all).
+            for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
+                if r.bounds.meets_any(rays) {
+                    r.accel.closest_hits(rays, hits);
+                } else {
+                    hits.fill(None);
+                }
+            }
         } else {
             one_by_one(r, rays, hits);
         }
