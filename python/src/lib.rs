@@ -19,8 +19,8 @@ use raylit::camera::{Camera as LibCamera, CameraDesc, Intrinsics, Projection};
 use raylit::film::PixelHit;
 use raylit::geometry::{Accel, BvhPreset, Hit, PACKET};
 use raylit::output::Tonemap;
-use raylit::scene::arrays::MeshArrays;
 use raylit::render::Bounds;
+use raylit::scene::arrays::MeshArrays;
 use raylit::{Error, Mode, Precision, Renderer, Scene};
 
 create_exception!(
@@ -1614,7 +1614,11 @@ impl Manifest {
         let timeout = match timeout {
             None => None,
             Some(s) if s > 0.0 && s.is_finite() => Some(std::time::Duration::from_secs_f64(s)),
-            Some(s) => return Err(scene_error(format!("timeout: expected seconds > 0, got {s}"))),
+            Some(s) => {
+                return Err(scene_error(format!(
+                    "timeout: expected seconds > 0, got {s}"
+                )))
+            }
         };
         if views_per_item == 0 {
             return Err(scene_error("views_per_item: expected at least 1"));
@@ -1627,9 +1631,8 @@ impl Manifest {
         };
         let result = detached(py, || {
             on_pool(threads, || -> PyResult<Result<Outcome, String>> {
-                std::fs::create_dir_all(&out_dir).map_err(|e| {
-                    PyOSError::new_err(format!("{}: {e}", out_dir.display()))
-                })?;
+                std::fs::create_dir_all(&out_dir)
+                    .map_err(|e| PyOSError::new_err(format!("{}: {e}", out_dir.display())))?;
                 match dataset::render_item(item, &out_dir, &options, None, &|_| {}) {
                     Ok(outcome) => Ok(Ok(outcome)),
                     Err(e) => {

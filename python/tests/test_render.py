@@ -103,6 +103,27 @@ def test_render_batch_is_the_single_renders():
             np.testing.assert_array_equal(batch[k][b], one[k], err_msg=f"{k} of view {b}")
 
 
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_outputs_not_asked_are_absent_and_the_asked_ones_those_of_a_full_render(path):
+    scene = raylit.Scene.load(path)
+    cam = scene.camera
+    w, h = max(1, cam.width // 4), max(1, cam.height // 4)
+    scene.set("image.width", w)
+    scene.set("image.height", h)
+    for samples in (1, 2):
+        full = scene.render(outputs=raylit.OUTPUTS, samples=samples)
+        for asked in [("depth",), ("normal",), ("depth", "normal", "geometry_id", "primitive_id"),
+                      ("distance", "position"), ("diffuse", "depth")]:
+            out = scene.render(outputs=asked, samples=samples)
+            assert sorted(out) == sorted(asked)
+            for k in asked:
+                np.testing.assert_array_equal(out[k], full[k], err_msg=f"{k} of {asked}, {samples} spp")
+        batch = scene.render_batch([scene.camera] * 2, outputs=("depth", "normal"), samples=samples)
+        assert sorted(batch) == ["depth", "normal"]
+        for k in batch:
+            np.testing.assert_array_equal(batch[k][1], full[k], err_msg=f"batch {k}, {samples} spp")
+
+
 def test_other_threads_run_while_a_render_runs():
     scene = raylit.Scene.load(ROOT / "scenes" / "bunny.toml")
     cam = raylit.Camera.look_at([-0.017, 0.11, 0.34], [-0.017, 0.11, 0], width=1200, height=1200)

@@ -38,7 +38,10 @@ impl Bounds {
         }
         // The f32 leaves, the traversal's boxes and this slab test each round by about 1e-7
         // of the coordinates: a thousandth of the box's size and distance is far beyond.
-        let pad = 1e-3 * (hi - lo).max_element().max(lo.abs().max(hi.abs()).max_element());
+        let pad = 1e-3
+            * (hi - lo)
+                .max_element()
+                .max(lo.abs().max(hi.abs()).max_element());
         Bounds {
             lo: (lo - pad).as_vec3a(),
             hi: (hi + pad).as_vec3a(),

@@ -414,6 +414,19 @@ fn nearest_hits<R: Trace>(
     hits: &[Option<Hit<R>>],
     band: &mut Band,
 ) {
+    if spp == 1 {
+        // Each pixel's one sample: its hit, if any, is the nearest (a finite point's z).
+        for ((at, ray), hit) in samples.iter().zip(rays).zip(hits) {
+            band.hits[at.pixel as usize] = match hit {
+                Some(hit) => PixelHit {
+                    prim_id: r.accel.prim_id(hit),
+                    point: R::point(r, hit, ray),
+                },
+                None => PixelHit::MISS,
+            };
+        }
+        return;
+    }
     let pixels = samples
         .chunks_exact(spp)
         .zip(rays.chunks_exact(spp).zip(hits.chunks_exact(spp)));
