@@ -58,11 +58,12 @@ impl Bounds {
         let inv = d.recip();
         let t1 = (self.lo - pad - o) * inv;
         let t2 = (self.hi + pad - o) * inv;
-        // `f32::min` / `max` return the other operand for a NaN one.
+        // `f32::min` / `max` return the other operand for a NaN one: `t0` is a number, `t1`
+        // NaN only when every slab is dropped.
         let (near, far) = (t1.min(t2), t1.max(t2));
         let t0 = near.x.max(near.y).max(near.z).max(0.0);
         let t1 = far.x.min(far.y).min(far.z);
-        !(t1 < t0)
+        t1 >= t0 || t1.is_nan()
     }
 
     /// Whether any of `rays` (origin, direction) may meet the box ([`Bounds::meets`]).
