@@ -8,7 +8,7 @@ use super::trace::{Seen, Trace};
 use super::{Mode, Quadrant, Renderer};
 use crate::camera::Camera;
 use crate::film::{Band, LayerSum, PixelSum, Sample, SampleHit};
-use crate::geometry::SurfacePoint;
+use crate::geometry::{Hit, SurfacePoint};
 use crate::modes::{primid_color, sphere_coverage, triangle_coverage};
 use crate::real::{Real, Vector};
 use crate::shade::Components;
@@ -40,21 +40,36 @@ impl<'a, R: Trace> Kernel<'a, R> for PerHit {
         block: &Traced<'_, 'a, R>,
         sink: &mut Sink<'_, '_, Sample, O>,
     ) {
-        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
         for t in block.each() {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
                 continue;
             };
             let (org, dir) = R::ends(t.ray);
-            let sp = if self.shading_normal {
-                r.accel.surface(hit, org, dir, tris, spheres)
-            } else {
-                r.accel.surface_unshaded(hit, org, dir, tris, spheres)
-            };
+            let sp = surface_at(r, hit, org, dir, self.shading_normal);
             let sample = r.sample(&sp, org, dir, t.pos, &t.at.seen, None);
             sink.put(t.slot(), sample);
         }
+    }
+}
+
+/// The surface at `hit` of the ray `org + t dir`: with the triangle's interpolated shading
+/// normal when `shading_normal`, else with its geometric normal ([`Accel::surface_unshaded`]).
+///
+/// [`Accel::surface_unshaded`]: crate::geometry::Accel::surface_unshaded
+#[inline]
+fn surface_at<R: Trace>(
+    r: &Renderer,
+    hit: &Hit<R>,
+    org: R::V3,
+    dir: R::V3,
+    shading_normal: bool,
+) -> SurfacePoint<R> {
+    let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
+    if shading_normal {
+        r.accel.surface(hit, org, dir, tris, spheres)
+    } else {
+        r.accel.surface_unshaded(hit, org, dir, tris, spheres)
     }
 }
 
@@ -120,7 +135,6 @@ impl<'a, R: Trace> Kernel<'a, R> for GeometryOnly {
         block: &Traced<'_, 'a, R>,
         sink: &mut Sink<'_, '_, Geometry, O>,
     ) {
-        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
         let prepared = R::shading(r);
         for t in block.each() {
             let Some(hit) = t.hit else {
@@ -128,11 +142,7 @@ impl<'a, R: Trace> Kernel<'a, R> for GeometryOnly {
                 continue;
             };
             let (org, dir) = R::ends(t.ray);
-            let sp = if self.shading_normal {
-                r.accel.surface(hit, org, dir, tris, spheres)
-            } else {
-                r.accel.surface_unshaded(hit, org, dir, tris, spheres)
-            };
+            let sp = surface_at(r, hit, org, dir, self.shading_normal);
             let n = prepared.facing(sp.n, sp.back_facing).0;
             let depth = prepared.depth(sp.p) as f32;
             sink.put(t.slot(), Geometry(Some((depth, f32s::<R>(n)))));
