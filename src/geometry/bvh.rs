@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use wide::{f32x8, i32x8, CmpEq};
 
 use super::bvh4::{Bvh4, PACKET, WIDTH};
-use super::intersect::{one_triangle, sphere, RayShear, RayShear8, Triangles4};
+use super::intersect::{one_triangle, sphere, Fixed, RayShear, RayShear8, Triangles4};
 use super::leaves::{Leaves, Shape};
 use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
 use crate::real::{Real, Vector};
@@ -383,19 +383,15 @@ impl Accel {
                     let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
                     let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
                     match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
-                        // Each triangle against all the group's rays where that takes at most
-                        // about as many tests as each ray against the blocks of four (`4 rays
-                        // blocks >= 3 triangles`: least instructions of 2 to 6 in place of 3,
-                        // callgrind, bunny, sphere80k, terrain).
-                        Some(wide) if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count => {
-                            self.leaf_hits8(first, count, wide, rays, lanes, tmax, hits);
-                        }
-                        Some(wide) => {
-                            let four = |l: usize, c: &Triangles4, active, tmax| {
-                                wide.triangles4(l, rays[l], c, active, tmax)
-                            };
-                            self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
-                        }
+                        Some(wide) => wide.fixed(GroupLeaf {
+                            accel: self,
+                            first,
+                            count,
+                            rays,
+                            lanes,
+                            tmax,
+                            hits,
+                        }),
                         // Rays of different permutations (rare for camera rays: only across a
                         // 45 degree line), their shears made as needed.
                         None => {
@@ -435,10 +431,11 @@ impl Accel {
     /// [`Accel::leaf_hit`] for the `lanes` (bit per lane) of a group of up to eight
     /// `rays`, each triangle against all of them at once: lowers their best distances,
     /// the lanes of `tmax`, and updates their `best`. Tests each ray's primitives in the
-    /// same order as [`Accel::leaf_hit`], so it finds the same hits.
+    /// same order as [`Accel::leaf_hit`], so it finds the same hits. `KX, KY, KZ, AT_ZERO`
+    /// are `group`'s ([`Fixed`]).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn leaf_hits8(
+    fn leaf_hits8<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
         &self,
         first: u32,
         count: u32,
@@ -454,7 +451,7 @@ impl Accel {
         for (slot, block, triangles, spheres) in self.leaves.blocks(first, count) {
             for lane in bits(triangles) {
                 let leaf = (slot + lane) as u32;
-                let found = group.triangle(block, lane, *tmax, active);
+                let found = group.triangle::<KX, KY, KZ, AT_ZERO>(block, lane, *tmax, active);
                 if found.lanes != 0 {
                     *tmax = found.mask.blend(found.t, *tmax);
                     let (t, b1, b2) = (
@@ -800,6 +797,51 @@ impl Accel {
                     prim_id: self.face_count + index,
                 }
             }
+        }
+    }
+}
+
+/// The leaf test of one leaf for a group of rays that share a [`RayShear8`]: the
+/// arguments of [`Accel::leaf_hits8`] and [`Accel::leaf_hits`], compiled for the group's
+/// axes and origins ([`Fixed`]).
+struct GroupLeaf<'a> {
+    accel: &'a Accel,
+    first: u32,
+    count: u32,
+    rays: &'a [(Vec3A, Vec3A)],
+    lanes: u32,
+    tmax: &'a mut f32x8,
+    hits: &'a mut [Option<Hit<f32>>],
+}
+
+impl Fixed for GroupLeaf<'_> {
+    type Out = ();
+
+    #[inline(always)]
+    fn run<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
+        self,
+        wide: &RayShear8,
+    ) {
+        let GroupLeaf {
+            accel,
+            first,
+            count,
+            rays,
+            lanes,
+            tmax,
+            hits,
+        } = self;
+        // Each triangle against all the group's rays where that takes at most about as
+        // many tests as each ray against the blocks of four (`4 rays blocks >= 3
+        // triangles`: least instructions of 2 to 6 in place of 3, callgrind, bunny,
+        // sphere80k, terrain).
+        if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count {
+            accel.leaf_hits8::<KX, KY, KZ, AT_ZERO>(first, count, wide, rays, lanes, tmax, hits);
+        } else {
+            let four = |l: usize, c: &Triangles4, active, tmax| {
+                wide.triangles4::<KX, KY, KZ, AT_ZERO>(l, rays[l], c, active, tmax)
+            };
+            accel.leaf_hits(first, count, four, rays, lanes, tmax, hits);
         }
     }
 }

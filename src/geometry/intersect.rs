@@ -151,27 +151,25 @@ impl RayShear<f32, Vec3A> {
         tmax: f32,
     ) -> Option<(usize, f32, f32, f32)> {
         let [kx, ky, kz] = self.k;
-        let o = [self.origin[kx], self.origin[ky], self.origin[kz]];
-        triangles4(self.k, o, self.s, c, active, tmax, |v, tmax| {
+        let [ox, oy, oz] = [kx, ky, kz].map(|k| Vec4::splat(self.origin[k]));
+        let rel = |j: usize| (c[3 * j + kx] - ox, c[3 * j + ky] - oy, c[3 * j + kz] - oz);
+        triangles4(rel, self.s, c, active, tmax, |v, tmax| {
             self.triangle(v, tmax)
         })
     }
 }
 
-/// [`RayShear::triangles4`] of the ray with axes `k`, origin `o` on those axes and shear
-/// `s`; `one(corners, tmax)` is its one-triangle test.
+/// [`RayShear::triangles4`] of the ray with shear `s`, whose corners relative to its origin
+/// on its axes `kx, ky, kz` are `rel(corner)`; `one(corners, tmax)` is its one-triangle test.
 #[inline(always)]
 fn triangles4(
-    [kx, ky, kz]: [usize; 3],
-    o: [f32; 3],
+    rel: impl Fn(usize) -> (Vec4, Vec4, Vec4),
     s: [f32; 3],
     c: &Triangles4,
     active: u32,
     tmax: f32,
     one: impl Fn(&[Vec3A; 3], f32) -> Option<(f32, f32, f32)>,
 ) -> Option<(usize, f32, f32, f32)> {
-    let [ox, oy, oz] = o.map(Vec4::splat);
-    let rel = |j: usize| (c[3 * j + kx] - ox, c[3 * j + ky] - oy, c[3 * j + kz] - oz);
     let e = lanewise(rel, s.map(Vec4::splat), Vec4::splat(tmax), active)?;
     let (v, w, det, t_scaled) = (e.v, e.w, e.det, e.t_scaled);
     let special = Vec4::bits(e.special) & active;
@@ -280,6 +278,9 @@ pub struct RayShear8 {
     /// `sx, sy, sz` per lane.
     s: [f32x8; 3],
     k: [usize; 3],
+    /// Every origin is `+0.0` on every axis (camera rays from the eye, which the leaves
+    /// are relative to): a corner minus the origin is the corner itself, bit for bit.
+    at_zero: bool,
 }
 
 /// What [`RayShear8::triangle`] found, lane by lane.
@@ -298,6 +299,19 @@ pub struct Hits8 {
     pub one_by_one: u32,
 }
 
+/// Work on a group of rays compiled for its [`RayShear8`]'s axes `KX, KY, KZ` and for
+/// whether its origins are all `+0.0` (`AT_ZERO`), so that the corners are read at fixed
+/// offsets and not shifted when they need not be ([`RayShear8::fixed`]).
+pub trait Fixed {
+    /// What the work returns.
+    type Out;
+    /// Does the work for `group`, whose axes and origins the parameters are.
+    fn run<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
+        self,
+        group: &RayShear8,
+    ) -> Self::Out;
+}
+
 impl RayShear8 {
     /// The shears of up to eight rays `(origin, dir)` as lanes (lanes past the last ray
     /// repeat it), or `None` unless they share their axis permutation. Each lane holds
@@ -305,11 +319,14 @@ impl RayShear8 {
     #[must_use]
     pub fn new(rays: &[(Vec3A, Vec3A)]) -> Option<RayShear8> {
         let last = rays.len() - 1;
-        let lanes = |f: &dyn Fn(&(Vec3A, Vec3A)) -> f32| {
-            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| f(&rays[l.min(last)])))
+        let rays: [(Vec3A, Vec3A); 8] = match rays.try_into() {
+            Ok(all) => all,
+            Err(_) => std::array::from_fn(|l| rays[l.min(last)]),
         };
-        let dir = |axis: usize| lanes(&|r| r.1[axis]);
-        let d = [dir(0), dir(1), dir(2)];
+        let lanes = |f: &dyn Fn(&(Vec3A, Vec3A)) -> f32| {
+            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| f(&rays[l])))
+        };
+        let d = [lanes(&|r| r.1.x), lanes(&|r| r.1.y), lanes(&|r| r.1.z)];
         // `permutation` lane by lane: its comparisons, and the signs, as bits.
         let [ax, ay, az] = d.map(f32x8::abs);
         let tests = [
@@ -326,20 +343,49 @@ impl RayShear8 {
         if !kz_agrees || !same(tests[2 + k[2]]) {
             return None;
         }
-        let o = k.map(|axis| lanes(&|r| r.0[axis]));
+        let at_zero = rays
+            .iter()
+            .all(|r| r.0.to_array().map(f32::to_bits) == [0; 3]);
+        let o = if at_zero {
+            [f32x8::ZERO; 3]
+        } else {
+            let o = [lanes(&|r| r.0.x), lanes(&|r| r.0.y), lanes(&|r| r.0.z)];
+            k.map(|axis| o[axis])
+        };
         let d = k.map(|axis| d[axis]);
         Some(RayShear8 {
             o,
             s: [d[0] / d[2], d[1] / d[2], f32x8::ONE / d[2]],
             k,
+            at_zero,
         })
     }
 
+    /// `work.run` with this group's axes and origins as parameters.
+    #[inline(always)]
+    pub fn fixed<F: Fixed>(&self, work: F) -> F::Out {
+        match (self.k, self.at_zero) {
+            ([1, 2, 0], true) => work.run::<1, 2, 0, true>(self),
+            ([2, 1, 0], true) => work.run::<2, 1, 0, true>(self),
+            ([2, 0, 1], true) => work.run::<2, 0, 1, true>(self),
+            ([0, 2, 1], true) => work.run::<0, 2, 1, true>(self),
+            ([0, 1, 2], true) => work.run::<0, 1, 2, true>(self),
+            ([1, 0, 2], true) => work.run::<1, 0, 2, true>(self),
+            ([1, 2, 0], false) => work.run::<1, 2, 0, false>(self),
+            ([2, 1, 0], false) => work.run::<2, 1, 0, false>(self),
+            ([2, 0, 1], false) => work.run::<2, 0, 1, false>(self),
+            ([0, 2, 1], false) => work.run::<0, 2, 1, false>(self),
+            ([0, 1, 2], false) => work.run::<0, 1, 2, false>(self),
+            ([1, 0, 2], false) => work.run::<1, 0, 2, false>(self),
+            _ => unreachable!("{:?} is one of `permutation`'s axes", self.k),
+        }
+    }
+
     /// [`RayShear::triangles4`] for the ray in lane `l`, whose origin and direction are
-    /// `ray` (for the rare one-triangle test).
+    /// `ray` (for the rare one-triangle test); `KX, KY, KZ, AT_ZERO` as in [`Fixed`].
     #[inline(always)]
     #[must_use]
-    pub fn triangles4(
+    pub fn triangles4<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
         &self,
         l: usize,
         (origin, dir): (Vec3A, Vec3A),
@@ -347,29 +393,46 @@ impl RayShear8 {
         active: u32,
         tmax: f32,
     ) -> Option<(usize, f32, f32, f32)> {
-        let o = self.o.map(|v| v.as_array_ref()[l]);
+        debug_assert!(self.k == [KX, KY, KZ] && (self.at_zero || !AT_ZERO));
+        let [ox, oy, oz] = self.o.map(|v| Vec4::splat(v.as_array_ref()[l]));
         let s = self.s.map(|v| v.as_array_ref()[l]);
-        triangles4(self.k, o, s, c, active, tmax, |v, tmax| {
+        let rel = |j: usize| {
+            let [x, y, z] = [c[3 * j + KX], c[3 * j + KY], c[3 * j + KZ]];
+            if AT_ZERO {
+                (x, y, z)
+            } else {
+                (x - ox, y - oy, z - oz)
+            }
+        };
+        triangles4(rel, s, c, active, tmax, |v, tmax| {
             one_triangle(origin, dir, v, tmax)
         })
     }
 
     /// [`RayShear::triangle`] of lane `lane` of the four triangles `c` against the `active`
-    /// rays (lanes with all bits set), each against its own `tmax`. Bit for bit what each ray's own
-    /// test gives (the same operations in the same order as [`RayShear::triangles4`]), but
-    /// for the rays it leaves to that test (`one_by_one`).
+    /// rays (lanes with all bits set), each against its own `tmax`; `KX, KY, KZ, AT_ZERO`
+    /// as in [`Fixed`]. Bit for bit what each ray's own test gives (the same operations in
+    /// the same order as [`RayShear::triangles4`]), but for the rays it leaves to that test
+    /// (`one_by_one`).
     #[inline(always)]
     #[must_use]
-    pub fn triangle(&self, c: &Triangles4, lane: usize, tmax: f32x8, active: f32x8) -> Hits8 {
-        let [kx, ky, kz] = self.k;
+    pub fn triangle<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
+        &self,
+        c: &Triangles4,
+        lane: usize,
+        tmax: f32x8,
+        active: f32x8,
+    ) -> Hits8 {
+        debug_assert!(self.k == [KX, KY, KZ] && (self.at_zero || !AT_ZERO));
         let [ox, oy, oz] = self.o;
         let at = |j: usize| f32x8::splat(c[j].as_ref()[lane]);
         let rel = |j: usize| {
-            (
-                at(3 * j + kx) - ox,
-                at(3 * j + ky) - oy,
-                at(3 * j + kz) - oz,
-            )
+            let [x, y, z] = [at(3 * j + KX), at(3 * j + KY), at(3 * j + KZ)];
+            if AT_ZERO {
+                (x, y, z)
+            } else {
+                (x - ox, y - oy, z - oz)
+            }
         };
         let zero = f32x8::ZERO;
         let Some(e) = lanewise(rel, self.s, tmax, f32x8::bits(active)) else {
@@ -565,17 +628,59 @@ mod tests {
         assert!(hits > 3000, "only {hits} hits");
     }
 
+    /// [`RayShear8::triangle`] of lane `lane` of `c`, through [`RayShear8::fixed`].
+    struct Wide<'a> {
+        c: &'a Triangles4,
+        lane: usize,
+        tmax: f32x8,
+        active: f32x8,
+    }
+
+    impl Fixed for Wide<'_> {
+        type Out = Hits8;
+        fn run<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
+            self,
+            group: &RayShear8,
+        ) -> Hits8 {
+            group.triangle::<KX, KY, KZ, AT_ZERO>(self.c, self.lane, self.tmax, self.active)
+        }
+    }
+
+    /// [`RayShear8::triangles4`] of ray `l` against `c`, through [`RayShear8::fixed`].
+    struct View<'a> {
+        l: usize,
+        ray: (Vec3A, Vec3A),
+        c: &'a Triangles4,
+        tmax: f32,
+    }
+
+    impl Fixed for View<'_> {
+        type Out = Option<(usize, f32, f32, f32)>;
+        fn run<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
+            self,
+            group: &RayShear8,
+        ) -> Self::Out {
+            group.triangles4::<KX, KY, KZ, AT_ZERO>(self.l, self.ray, self.c, 0b1111, self.tmax)
+        }
+    }
+
     /// Eight rays against four triangles: each lane of [`RayShear8::triangle`] (and of its
     /// one-ray view, `triangles4`) is bit for bit that ray's own test; lanes it leaves to
     /// the one-ray test are exactly those on an edge; mixed axis permutations give `None`.
+    /// Rays from `+0.0` (as camera rays from the eye) take the path without the shift by
+    /// the origin, rays from `-0.0` not.
     #[test]
     fn eight_rays_give_each_rays_result_bit_for_bit() {
         let mut rnd = uniform(11);
         let bits = |h: Option<(f32, f32, f32)>| h.map(|(t, b1, b2)| [t, b1, b2].map(f32::to_bits));
-        let (mut hits, mut edges, mut mixed) = (0, 0, 0);
+        let (mut hits, mut edges, mut mixed, mut at_zero) = (0, 0, 0, 0);
         for case in 0..4_000 {
             let (tris, c) = random_block(&mut rnd);
-            let shared = Vec3A::new(rnd(), rnd(), 1.0 + rnd());
+            let shared = match case % 8 {
+                0 | 2 => Vec3A::ZERO,
+                4 => Vec3A::new(-0.0, 0.0, -0.0),
+                _ => Vec3A::new(rnd(), rnd(), 1.0 + rnd()),
+            };
             let n = 1 + case % 8;
             let rays: Vec<(Vec3A, Vec3A)> = (0..n)
                 .map(|l| {
@@ -607,6 +712,9 @@ mod tests {
                 continue;
             };
             assert!(shears.iter().all(|s| s.k == shears[0].k), "case {case}");
+            let zero = |o: Vec3A| o.to_array().map(f32::to_bits) == [0; 3];
+            assert_eq!(wide.at_zero, rays.iter().all(|r| zero(r.0)), "case {case}");
+            at_zero += u32::from(wide.at_zero);
             let tmax: [f32; 8] =
                 std::array::from_fn(|l| if l % 3 == 0 { 3.0 } else { f32::INFINITY });
             let active_bits = ((case as u32 * 37) % 256) & ((1 << n) - 1);
@@ -618,7 +726,12 @@ mod tests {
                 })
             }));
             for (lane, tri) in tris.iter().enumerate() {
-                let got = wide.triangle(&c, lane, f32x8::from(tmax), active);
+                let got = wide.fixed(Wide {
+                    c: &c,
+                    lane,
+                    tmax: f32x8::from(tmax),
+                    active,
+                });
                 assert_eq!(got.one_by_one & !active_bits, 0);
                 assert_eq!(got.lanes & !active_bits, 0);
                 for l in 0..n {
@@ -639,7 +752,12 @@ mod tests {
                 }
             }
             for (l, ray) in rays.iter().enumerate() {
-                let view = wide.triangles4(l, *ray, &c, 0b1111, tmax[l]);
+                let view = wide.fixed(View {
+                    l,
+                    ray: *ray,
+                    c: &c,
+                    tmax: tmax[l],
+                });
                 let own = shears[l].triangles4(&c, 0b1111, tmax[l]);
                 let key = |h: Option<(usize, f32, f32, f32)>| {
                     h.map(|(k, t, b1, b2)| (k, [t, b1, b2].map(f32::to_bits)))
@@ -648,8 +766,8 @@ mod tests {
             }
         }
         assert!(
-            hits > 1500 && edges > 20 && mixed > 100,
-            "{hits} hits, {edges} on edges, {mixed} mixed"
+            hits > 1500 && edges > 20 && mixed > 100 && at_zero > 500,
+            "{hits} hits, {edges} on edges, {mixed} mixed, {at_zero} from +0"
         );
     }
 
