@@ -1,7 +1,7 @@
 //! Ray–primitive tests: a watertight triangle test and a numerically careful sphere test.
 
 use glam::{Vec3A, Vec4};
-use wide::{f32x8, CmpGe, CmpLt};
+use wide::{f32x8, i32x8, CmpEq, CmpGe, CmpLt};
 
 use crate::real::{Lanes, Real, Vector};
 
@@ -323,10 +323,11 @@ impl RayShear8 {
             Ok(all) => all,
             Err(_) => std::array::from_fn(|l| rays[l.min(last)]),
         };
-        let lanes = |f: &dyn Fn(&(Vec3A, Vec3A)) -> f32| {
-            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| f(&rays[l])))
-        };
-        let d = [lanes(&|r| r.1.x), lanes(&|r| r.1.y), lanes(&|r| r.1.z)];
+        // A ray is one row `[origin, 0, dir, 0]`; its columns are the lanes.
+        let row =
+            |r: &(Vec3A, Vec3A)| -> f32x8 { bytemuck::cast([r.0.extend(0.0), r.1.extend(0.0)]) };
+        let [ox, oy, oz, _, dx, dy, dz, _] = f32x8::transpose(rays.each_ref().map(row));
+        let d = [dx, dy, dz];
         // `permutation` lane by lane: its comparisons, and the signs, as bits.
         let [ax, ay, az] = d.map(f32x8::abs);
         let tests = [
@@ -343,15 +344,13 @@ impl RayShear8 {
         if !kz_agrees || !same(tests[2 + k[2]]) {
             return None;
         }
-        let at_zero = rays
-            .iter()
-            .all(|r| r.0.to_array().map(f32::to_bits) == [0; 3]);
-        let o = if at_zero {
-            [f32x8::ZERO; 3]
-        } else {
-            let o = [lanes(&|r| r.0.x), lanes(&|r| r.0.y), lanes(&|r| r.0.z)];
-            k.map(|axis| o[axis])
-        };
+        let bits = |v: f32x8| -> i32x8 { bytemuck::cast(v) };
+        let at_zero = (bits(ox) | bits(oy) | bits(oz))
+            .cmp_eq(i32x8::ZERO)
+            .move_mask()
+            == 0xff;
+        let o = [ox, oy, oz];
+        let o = k.map(|axis| o[axis]);
         let d = k.map(|axis| d[axis]);
         Some(RayShear8 {
             o,
