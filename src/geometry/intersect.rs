@@ -281,6 +281,9 @@ pub struct RayShear8 {
     /// Every origin is `+0.0` on every axis (camera rays from the eye, which the leaves
     /// are relative to): a corner minus the origin is the corner itself, bit for bit.
     at_zero: bool,
+    /// `k` and `at_zero` as one number for [`RayShear8::fixed`]: `2 kz`, plus 1 if `kx, ky`
+    /// are swapped, plus 6 unless `at_zero`.
+    variant: u8,
 }
 
 /// What [`RayShear8::triangle`] found, lane by lane.
@@ -352,31 +355,34 @@ impl RayShear8 {
         let o = [ox, oy, oz];
         let o = k.map(|axis| o[axis]);
         let d = k.map(|axis| d[axis]);
+        let swapped = k[0] != (k[2] + 1) % 3;
         Some(RayShear8 {
             o,
             s: [d[0] / d[2], d[1] / d[2], f32x8::ONE / d[2]],
             k,
             at_zero,
+            variant: (2 * k[2] + usize::from(swapped) + 6 * usize::from(!at_zero)) as u8,
         })
     }
 
     /// `work.run` with this group's axes and origins as parameters.
     #[inline(always)]
     pub fn fixed<F: Fixed>(&self, work: F) -> F::Out {
-        match (self.k, self.at_zero) {
-            ([1, 2, 0], true) => work.run::<1, 2, 0, true>(self),
-            ([2, 1, 0], true) => work.run::<2, 1, 0, true>(self),
-            ([2, 0, 1], true) => work.run::<2, 0, 1, true>(self),
-            ([0, 2, 1], true) => work.run::<0, 2, 1, true>(self),
-            ([0, 1, 2], true) => work.run::<0, 1, 2, true>(self),
-            ([1, 0, 2], true) => work.run::<1, 0, 2, true>(self),
-            ([1, 2, 0], false) => work.run::<1, 2, 0, false>(self),
-            ([2, 1, 0], false) => work.run::<2, 1, 0, false>(self),
-            ([2, 0, 1], false) => work.run::<2, 0, 1, false>(self),
-            ([0, 2, 1], false) => work.run::<0, 2, 1, false>(self),
-            ([0, 1, 2], false) => work.run::<0, 1, 2, false>(self),
-            ([1, 0, 2], false) => work.run::<1, 0, 2, false>(self),
-            _ => unreachable!("{:?} is one of `permutation`'s axes", self.k),
+        // One jump table (the variants in the order of `variant`).
+        match self.variant {
+            0 => work.run::<1, 2, 0, true>(self),
+            1 => work.run::<2, 1, 0, true>(self),
+            2 => work.run::<2, 0, 1, true>(self),
+            3 => work.run::<0, 2, 1, true>(self),
+            4 => work.run::<0, 1, 2, true>(self),
+            5 => work.run::<1, 0, 2, true>(self),
+            6 => work.run::<1, 2, 0, false>(self),
+            7 => work.run::<2, 1, 0, false>(self),
+            8 => work.run::<2, 0, 1, false>(self),
+            9 => work.run::<0, 2, 1, false>(self),
+            10 => work.run::<0, 1, 2, false>(self),
+            11 => work.run::<1, 0, 2, false>(self),
+            _ => unreachable!("variant {} of axes {:?}", self.variant, self.k),
         }
     }
 
@@ -568,14 +574,17 @@ mod tests {
     }
 
     /// Four triangles, and the same as a block of lanes. Small integer-ish corners make
-    /// shared edges, vertex hits and ties common.
-    fn random_block(rnd: &mut impl FnMut() -> f32) -> ([[Vec3A; 3]; 4], Triangles4) {
+    /// shared edges, vertex hits and ties common. `turn` maps each corner.
+    fn random_block(
+        rnd: &mut impl FnMut() -> f32,
+        turn: impl Fn(Vec3A) -> Vec3A,
+    ) -> ([[Vec3A; 3]; 4], Triangles4) {
         let mut corner = || {
-            Vec3A::new(
+            turn(Vec3A::new(
                 (rnd() * 3.0).round(),
                 (rnd() * 3.0).round(),
                 -2.0 - (rnd() * 2.0).round(),
-            )
+            ))
         };
         let tris: [[Vec3A; 3]; 4] = std::array::from_fn(|_| [corner(), corner(), corner()]);
         let mut c = [Vec4::ZERO; 9];
@@ -594,7 +603,7 @@ mod tests {
         let mut rnd = uniform(7);
         let mut hits = 0;
         for case in 0..20_000 {
-            let (tris, c) = random_block(&mut rnd);
+            let (tris, c) = random_block(&mut rnd, |v| v);
             let origin =
                 Vec3A::new(rnd(), rnd(), 1.0 + rnd()) * if case % 2 == 0 { 0.0 } else { 1.0 };
             // Half the rays aim exactly at a corner.
@@ -627,7 +636,8 @@ mod tests {
         assert!(hits > 3000, "only {hits} hits");
     }
 
-    /// [`RayShear8::triangle`] of lane `lane` of `c`, through [`RayShear8::fixed`].
+    /// [`RayShear8::triangle`] of lane `lane` of `c`, through [`RayShear8::fixed`], which
+    /// must pass the group's own axes and origin.
     struct Wide<'a> {
         c: &'a Triangles4,
         lane: usize,
@@ -641,11 +651,13 @@ mod tests {
             self,
             group: &RayShear8,
         ) -> Hits8 {
+            assert_eq!((group.k, group.at_zero), ([KX, KY, KZ], AT_ZERO));
             group.triangle::<KX, KY, KZ, AT_ZERO>(self.c, self.lane, self.tmax, self.active)
         }
     }
 
-    /// [`RayShear8::triangles4`] of ray `l` against `c`, through [`RayShear8::fixed`].
+    /// [`RayShear8::triangles4`] of ray `l` against `c`, through [`RayShear8::fixed`], as
+    /// `Wide`.
     struct View<'a> {
         l: usize,
         ray: (Vec3A, Vec3A),
@@ -659,6 +671,7 @@ mod tests {
             self,
             group: &RayShear8,
         ) -> Self::Out {
+            assert_eq!((group.k, group.at_zero), ([KX, KY, KZ], AT_ZERO));
             group.triangles4::<KX, KY, KZ, AT_ZERO>(self.l, self.ray, self.c, 0b1111, self.tmax)
         }
     }
@@ -673,12 +686,27 @@ mod tests {
         let mut rnd = uniform(11);
         let bits = |h: Option<(f32, f32, f32)>| h.map(|(t, b1, b2)| [t, b1, b2].map(f32::to_bits));
         let (mut hits, mut edges, mut mixed, mut at_zero) = (0, 0, 0, 0);
+        let mut variants = 0u32;
         for case in 0..4_000 {
-            let (tris, c) = random_block(&mut rnd);
+            // The scene mirrored in z (`0 - z` keeps `+0.0`) and its axes rotated, so
+            // that groups of every axis permutation occur.
+            let turn = move |v: Vec3A| {
+                let v = if case / 8 % 2 == 0 {
+                    v
+                } else {
+                    Vec3A::new(v.x, v.y, 0.0 - v.z)
+                };
+                match case / 16 % 3 {
+                    0 => v,
+                    1 => Vec3A::new(v.z, v.x, v.y),
+                    _ => Vec3A::new(v.y, v.z, v.x),
+                }
+            };
+            let (tris, c) = random_block(&mut rnd, turn);
             let shared = match case % 8 {
                 0 | 2 => Vec3A::ZERO,
                 4 => Vec3A::new(-0.0, 0.0, -0.0),
-                _ => Vec3A::new(rnd(), rnd(), 1.0 + rnd()),
+                _ => turn(Vec3A::new(rnd(), rnd(), 1.0 + rnd())),
             };
             let n = 1 + case % 8;
             let rays: Vec<(Vec3A, Vec3A)> = (0..n)
@@ -686,17 +714,17 @@ mod tests {
                     let origin = if case % 2 == 0 {
                         shared
                     } else {
-                        Vec3A::new(rnd(), rnd(), 1.0 + rnd())
+                        turn(Vec3A::new(rnd(), rnd(), 1.0 + rnd()))
                     };
                     // Some rays aim exactly at a corner; every tenth case has one ray
                     // along x, so its permutation differs.
                     let target = if (case + l) % 3 == 0 {
                         tris[l % 4][l % 3]
                     } else {
-                        Vec3A::new(rnd() * 3.0, rnd() * 3.0, -3.0)
+                        turn(Vec3A::new(rnd() * 3.0, rnd() * 3.0, -3.0))
                     };
                     let dir = if case % 10 == 9 && l == n - 1 && n > 1 {
-                        Vec3A::new(1.0, 0.1, 0.2)
+                        turn(Vec3A::new(1.0, 0.1, 0.2))
                     } else {
                         target - origin
                     };
@@ -714,6 +742,8 @@ mod tests {
             let zero = |o: Vec3A| o.to_array().map(f32::to_bits) == [0; 3];
             assert_eq!(wide.at_zero, rays.iter().all(|r| zero(r.0)), "case {case}");
             at_zero += u32::from(wide.at_zero);
+            assert_eq!(wide.k, shears[0].k, "case {case}");
+            variants |= 1 << wide.variant;
             let tmax: [f32; 8] =
                 std::array::from_fn(|l| if l % 3 == 0 { 3.0 } else { f32::INFINITY });
             let active_bits = ((case as u32 * 37) % 256) & ((1 << n) - 1);
@@ -768,6 +798,7 @@ mod tests {
             hits > 1500 && edges > 20 && mixed > 100 && at_zero > 500,
             "{hits} hits, {edges} on edges, {mixed} mixed, {at_zero} from +0"
         );
+        assert_eq!(variants, 0xfff, "every axis permutation, from +0 and not");
     }
 
     #[test]
