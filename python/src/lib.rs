@@ -22,6 +22,7 @@ use raylit::ids::{Geometry, GeometryIds};
 use raylit::output::Tonemap;
 use raylit::render::Bounds;
 use raylit::scene::arrays::MeshArrays;
+use raylit::views::View;
 use raylit::{Error, Mode, Precision, Renderer, Scene};
 
 create_exception!(
@@ -887,18 +888,20 @@ const MISS: u32 = PixelHit::MISS.prim_id;
 /// Pixels per task where a film's layers are copied into a batch.
 const PIXELS: usize = 1 << 14;
 
-/// `src` into view `b`'s block of `dst`; with one view `src` is taken as it is (no copy).
-fn put_view<S: bytemuck::Pod, T: bytemuck::Pod + Send + Sync>(
+/// `src` as the whole of `dst` (one view), without a copy.
+fn take<S: bytemuck::Pod, T: bytemuck::Pod>(dst: &mut Option<Vec<T>>, src: &mut Vec<S>) {
+    if let Some(all) = dst {
+        *all = bytemuck::cast_vec(std::mem::take(src));
+    }
+}
+
+/// `src` into view `b`'s block of `dst`.
+fn copy_view<S: bytemuck::Pod, T: bytemuck::Pod + Send + Sync>(
     dst: &mut Option<Vec<T>>,
-    src: &mut Vec<S>,
+    src: &[S],
     b: usize,
-    views: usize,
 ) {
     let Some(all) = dst else { return };
-    if views == 1 {
-        *all = bytemuck::cast_vec(std::mem::take(src));
-        return;
-    }
     let src: &[T] = bytemuck::cast_slice(src);
     let n = src.len();
     all[b * n..(b + 1) * n]
@@ -928,18 +931,42 @@ impl Frames {
         }
     }
 
-    /// Takes `film` as view `b` (its arrays taken when there is one view, else copied):
-    /// its layers, and the arrays of its hits (relative to `eye`, primitive ids mapped to
-    /// geometry ids by `built`).
+    /// `film` as view `b`: taken when there is one view ([`Frames::take`]), else copied.
     fn put(&mut self, b: usize, film: &mut raylit::Film, eye: DVec3, built: &Built) {
-        let views = self.views;
-        put_view(&mut self.color, &mut film.color, b, views);
-        put_view(&mut self.depth, &mut film.depth, b, views);
-        put_view(&mut self.normal, &mut film.normal, b, views);
-        for (k, c) in film.components.iter_mut().enumerate() {
-            put_view(&mut self.components[k], c, b, views);
+        if self.views == 1 {
+            self.take(film, eye, built);
+        } else {
+            self.copy(b, film, eye, built);
         }
-        let hits = &film.hits;
+    }
+
+    /// Takes `film`'s arrays as those of the one view, and the arrays of its hits
+    /// ([`Frames::put_hits`]).
+    fn take(&mut self, film: &mut raylit::Film, eye: DVec3, built: &Built) {
+        take(&mut self.color, &mut film.color);
+        take(&mut self.depth, &mut film.depth);
+        take(&mut self.normal, &mut film.normal);
+        for (k, c) in film.components.iter_mut().enumerate() {
+            take(&mut self.components[k], c);
+        }
+        self.put_hits(0, &film.hits, eye, built);
+    }
+
+    /// Copies `film` into view `b`: its layers, and the arrays of its hits
+    /// ([`Frames::put_hits`]).
+    fn copy(&mut self, b: usize, film: &raylit::Film, eye: DVec3, built: &Built) {
+        copy_view(&mut self.color, &film.color, b);
+        copy_view(&mut self.depth, &film.depth, b);
+        copy_view(&mut self.normal, &film.normal, b);
+        for (k, c) in film.components.iter().enumerate() {
+            copy_view(&mut self.components[k], c, b);
+        }
+        self.put_hits(b, &film.hits, eye, built);
+    }
+
+    /// View `b`'s arrays of `hits` (points relative to `eye`, primitive ids mapped to
+    /// geometry ids by `built`).
+    fn put_hits(&mut self, b: usize, hits: &[PixelHit], eye: DVec3, built: &Built) {
         let n = hits.len();
         if n == 0 {
             return;
@@ -965,11 +992,12 @@ impl Frames {
                 (g as i32, k as i32)
             }
         };
-        if let Some(g) = &mut self.geometry_id {
-            (g[at(1)].par_iter_mut().zip(hits)).for_each(|(g, h)| *g = ids(h).0);
-        }
-        if let Some(p) = &mut self.primitive_id {
-            (p[at(1)].par_iter_mut().zip(hits)).for_each(|(p, h)| *p = ids(h).1);
+        match (&mut self.geometry_id, &mut self.primitive_id) {
+            (Some(g), Some(p)) => (g[at(1)].par_iter_mut().zip(&mut p[at(1)]).zip(hits))
+                .for_each(|((g, p), h)| (*g, *p) = ids(h)),
+            (Some(g), None) => (g[at(1)].par_iter_mut().zip(hits)).for_each(|(g, h)| *g = ids(h).0),
+            (None, Some(p)) => (p[at(1)].par_iter_mut().zip(hits)).for_each(|(p, h)| *p = ids(h).1),
+            (None, None) => {}
         }
     }
 
@@ -1117,15 +1145,33 @@ impl NativeScene {
                     .with_layers(layers)
                     .with_color(colour)
                     .with_hits(hits);
-                let mut film = raylit::Film::new(0, 0, false);
-                for (b, cam) in cameras.iter().enumerate() {
-                    let view = lib_camera(&built.scene, cam);
-                    if b > 0 {
-                        renderer.set_camera(view);
-                    }
-                    renderer.render_into(&mut film, &|_| {});
-                    frames.put(b, &mut film, view.eye, built);
+                if cameras.len() == 1 {
+                    frames.put(0, &mut renderer.render(&|_| {}), first.eye, built);
+                    return frames;
                 }
+                // Each view copied into the arrays beside the rendering of the next, the
+                // BVH rebased for the next beside the rendering of this one.
+                let views: Vec<View> = (cameras.iter())
+                    .map(|c| View {
+                        name: String::new(),
+                        camera: lib_camera(&built.scene, c),
+                    })
+                    .collect();
+                let frames = Mutex::new(frames);
+                let wrote = raylit::views::render_views_with(
+                    &mut renderer,
+                    &views,
+                    None,
+                    &|_, _| (),
+                    &|b, film, ()| {
+                        let mut frames = frames.lock().unwrap();
+                        frames.copy(b, film, views[b].camera.eye, built);
+                        Ok(())
+                    },
+                    &|_| {},
+                );
+                wrote.expect("the copies cannot fail");
+                let frames = frames.into_inner().unwrap();
                 frames
             });
             let scene = &mut state.scene;

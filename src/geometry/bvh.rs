@@ -126,6 +126,8 @@ pub struct Accel {
     bvh: Bvh2,
     bvh4: Bvh4,
     leaves: Leaves,
+    /// The [`Bvh2`] leaves in slot order (each starts a block of [`Leaves`]).
+    leaf_nodes: Vec<u32>,
     /// Per leaf slot, a triangle's unit geometric normal as [`Accel::surface`] computes it
     /// in f32 (zero for spheres and unused slots).
     normals: Vec<Vec3>,
@@ -221,6 +223,7 @@ impl Accel {
             bvh4: Bvh4::from_bvh2(&bvh),
             bvh,
             leaves,
+            leaf_nodes: leaf_nodes.iter().map(|&n| n as u32).collect(),
             normals,
             vertex_normals: tris.normals.iter().map(|n| n.as_vec3()).collect(),
             origin,
@@ -230,66 +233,35 @@ impl Accel {
     }
 
     /// The same tree with its leaf data relative to `origin` instead: every primitive
-    /// rounded to f32 from `origin` exactly as [`Accel::build`] rounds it, and the node
-    /// bounds refitted to those corners (a new eye without a new build). Hits are those of
+    /// rounded to f32 from `origin` exactly as [`Accel::build`] rounds it, in place, and the
+    /// node bounds refitted to those corners, the shape of both trees kept (a new eye
+    /// without a new build). Hits are those of
     /// a tree built at `origin` but for which of two primitives at exactly the same
-    /// distance is reported. Runs on the current rayon pool.
+    /// distance is reported. Nothing changes when `origin` is already the tree's. Runs on
+    /// the current rayon pool.
     pub fn rebase(&mut self, tris: &Triangles, spheres: &[Sphere], origin: DVec3) {
+        if origin == self.origin {
+            return;
+        }
         let local = |p: DVec3| Vec3A::from((p - origin).as_vec3());
-        // A primitive from its reference: its shape and its index among faces or spheres.
+        // A primitive's shape from its reference.
         let shape = |r: u32| match Leaves::unpack(r) {
-            Ok(face) => (
-                Shape::Triangle(tris.corners(&tris.faces[face as usize]).map(local)),
-                face,
-            ),
-            Err(s) => (
-                Shape::Sphere {
-                    center: local(spheres[s as usize].center),
-                    radius: spheres[s as usize].radius as f32,
-                },
-                s,
-            ),
+            Ok(face) => Shape::Triangle(tris.corners(&tris.faces[face as usize]).map(local)),
+            Err(s) => Shape::Sphere {
+                center: local(spheres[s as usize].center),
+                radius: spheres[s as usize].radius as f32,
+            },
         };
-        let mut leaf_nodes: Vec<usize> = (0..self.bvh.nodes.len())
-            .filter(|&n| self.bvh.nodes[n].is_leaf())
+        let nodes = &self.bvh.nodes;
+        let leaves: Vec<(u32, u32)> = (self.leaf_nodes.iter())
+            .map(|&n| (nodes[n as usize].first_index, nodes[n as usize].prim_count))
             .collect();
-        leaf_nodes.sort_unstable_by_key(|&n| self.bvh.nodes[n].first_index);
-        let refs: Vec<&[u32]> = (leaf_nodes.iter())
-            .map(|&n| {
-                let node = &self.bvh.nodes[n];
-                let first = node.first_index as usize;
-                self.leaves.refs(first..first + node.prim_count as usize)
-            })
-            .collect();
-        let (leaves, _, firsts) = Leaves::build(&refs, |r| {
-            let (s, index) = shape(r);
-            (s, index, ())
-        });
-        let bounds: Vec<Aabb> = (leaf_nodes.par_iter().zip(&firsts))
-            .map(|(&n, &first)| {
-                let count = self.bvh.nodes[n].prim_count as usize;
-                (first as usize..first as usize + count).fold(Aabb::empty(), |b, slot| {
-                    b.union(&match leaves.get(slot).0 {
-                        Shape::Triangle([a, b, c]) => Triangle {
-                            v0: a,
-                            v1: b,
-                            v2: c,
-                        }
-                        .aabb(),
-                        Shape::Sphere { center, radius } => {
-                            Aabb::new(center - radius, center + radius)
-                        }
-                    })
-                })
-            })
-            .collect();
-        for ((&n, first), b) in leaf_nodes.iter().zip(firsts).zip(bounds) {
-            debug_assert_eq!(self.bvh.nodes[n].first_index, first);
-            self.bvh.nodes[n].set_aabb(b);
+        let boxes = self.leaves.reshape(&leaves, shape);
+        for (&n, [lo, hi]) in self.leaf_nodes.iter().zip(boxes) {
+            self.bvh.nodes[n as usize].set_aabb(Aabb::new(lo, hi));
         }
         self.bvh.refit_all();
-        self.bvh4 = Bvh4::from_bvh2(&self.bvh);
-        self.leaves = leaves;
+        self.bvh4.refit(&self.bvh);
         self.origin = origin;
     }
 

@@ -9,6 +9,7 @@ use std::cell::RefCell;
 
 use glam::{Vec3A, Vec4};
 use obvhs::bvh2::Bvh2;
+use rayon::prelude::*;
 use wide::{f32x8, CmpEq, CmpLe};
 
 /// Leaf flag of a child reference; the low bits are `first << 4 | count`.
@@ -35,6 +36,8 @@ pub struct Bvh4 {
     root: u32,
     /// Levels of nodes below the root.
     depth: usize,
+    /// Per node, the [`Bvh2`] node each child lane was collapsed from ([`Bvh4::refit`]).
+    sources: Vec<[u32; 4]>,
 }
 
 impl Bvh4 {
@@ -62,10 +65,12 @@ impl Bvh4 {
             };
         }
         let mut nodes: Vec<Node4> = Vec::with_capacity(n2.len() / 2);
+        let mut sources: Vec<[u32; 4]> = Vec::with_capacity(n2.len() / 2);
         // (bvh2 inner node, node4 slot to fill)
         let mut work = vec![(0usize, 0usize, 0usize)];
         let mut depth = 0;
         nodes.push(empty_node());
+        sources.push([0; 4]);
         while let Some((src, slot, level)) = work.pop() {
             depth = depth.max(level);
             let first = n2[src].first_index as usize;
@@ -89,6 +94,7 @@ impl Bvh4 {
             }
             let mut node = empty_node();
             for (lane, &k) in kids.iter().enumerate() {
+                sources[slot][lane] = k as u32;
                 let b = n2[k].aabb();
                 for axis in 0..3 {
                     node.bounds[axis][lane] = b.min[axis];
@@ -98,6 +104,7 @@ impl Bvh4 {
                     leaf_ref(k)
                 } else {
                     nodes.push(empty_node());
+                    sources.push([0; 4]);
                     work.push((k, nodes.len() - 1, level + 1));
                     (nodes.len() - 1) as u32
                 };
@@ -108,7 +115,25 @@ impl Bvh4 {
             nodes,
             root: 0,
             depth,
+            sources,
         }
+    }
+
+    /// Sets every box to that of the [`Bvh2`] node it was collapsed from ([`Bvh4::from_bvh2`]
+    /// of this `bvh2`, since refitted: same nodes, new boxes), keeping the tree's shape.
+    pub fn refit(&mut self, bvh2: &Bvh2) {
+        (self.nodes.par_iter_mut().zip(&self.sources)).for_each(|(node, sources)| {
+            for (lane, &k) in sources.iter().enumerate() {
+                if node.child[lane] == EMPTY {
+                    continue;
+                }
+                let b = bvh2.nodes[k as usize].aabb();
+                for axis in 0..3 {
+                    node.bounds[axis][lane] = b.min[axis];
+                    node.bounds[axis + 3][lane] = b.max[axis];
+                }
+            }
+        });
     }
 
     /// Bytes of the node array.

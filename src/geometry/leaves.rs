@@ -94,6 +94,58 @@ impl Leaves {
         (all, values, firsts)
     }
 
+    /// Rewrites the corners of every used slot in place, in parallel (groups of leaves per
+    /// task): `leaves` each leaf's first slot and primitive count, in slot order (as
+    /// [`Leaves::build`] returned them), and `shape` the new shape of a reference
+    /// ([`Leaves::refs`]), which must be of the same kind. The references and the layout are
+    /// kept. Returns each leaf's box, least and greatest corner of its primitives' boxes.
+    pub fn reshape(
+        &mut self,
+        leaves: &[(u32, u32)],
+        shape: impl Fn(u32) -> Shape + Sync,
+    ) -> Vec<[Vec3A; 2]> {
+        const GROUP: usize = 2048;
+        let mut boxes = vec![[Vec3A::MAX, Vec3A::MIN]; leaves.len()];
+        let mut parts = Vec::with_capacity(leaves.len().div_ceil(GROUP));
+        let (mut blocks, mut rest) = (&mut self.blocks[..], &mut boxes[..]);
+        let mut start = 0;
+        for group in leaves.chunks(GROUP) {
+            let last = group.last().expect("non-empty");
+            let end = (last.0 + last.1).next_multiple_of(4) as usize / 4;
+            let (b, r);
+            (b, blocks) = std::mem::take(&mut blocks).split_at_mut(end - start);
+            (r, rest) = std::mem::take(&mut rest).split_at_mut(group.len());
+            parts.push((group, b, r, start));
+            start = end;
+        }
+        let refs = &self.refs;
+        parts
+            .into_par_iter()
+            .for_each(|(group, blocks, boxes, base)| {
+                for (&(first, count), bounds) in group.iter().zip(boxes) {
+                    let first = first as usize;
+                    for slot in first..first + count as usize {
+                        let (block, lane) = (slot / 4 - base, slot % 4);
+                        let (corners, lo, hi) = match shape(refs[slot]) {
+                            Shape::Triangle(v) => (v, v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])),
+                            Shape::Sphere { center, radius } => (
+                                [center, Vec3A::splat(radius), Vec3A::ZERO],
+                                center - radius,
+                                center + radius,
+                            ),
+                        };
+                        for (j, v) in corners.iter().enumerate() {
+                            for axis in 0..3 {
+                                blocks[block][3 * j + axis][lane] = v[axis];
+                            }
+                        }
+                        *bounds = [bounds[0].min(lo), bounds[1].max(hi)];
+                    }
+                }
+            });
+        boxes
+    }
+
     /// The primitive in `slot` and its index among the faces or spheres.
     #[inline(always)]
     #[must_use]
