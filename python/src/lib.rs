@@ -801,7 +801,8 @@ fn cast(state: &Built, (accel, bounds): &(Accel, Bounds), rays: &[f32], width: u
         .for_each_init(
             || -> Packet { (Vec::new(), Vec::new(), Vec::new()) },
             |(traced, which, hits), (((((t, g), p), uv), nrm), rays)| {
-                let count = rays.len() / 6;
+                let rays: &[[f32; 6]] = bytemuck::cast_slice(rays);
+                let count = rays.len();
                 let rows = count.div_ceil(width);
                 for x0 in (0..width).step_by(tw) {
                     traced.clear();
@@ -809,13 +810,16 @@ fn cast(state: &Built, (accel, bounds): &(Accel, Bounds), rays: &[f32], width: u
                     for y in 0..rows {
                         let row = y * width;
                         let end = (row + width).min(count);
-                        for k in (row + x0).min(end)..(row + x0 + tw).min(end) {
-                            let r = &rays[6 * k..6 * k + 6];
+                        let start = (row + x0).min(end);
+                        let end = (row + x0 + tw).min(end);
+                        for (k, r) in (start..end).zip(&rays[start..end]) {
                             let o = Vec3A::new(r[0], r[1], r[2]);
                             let d = Vec3A::new(r[3], r[4], r[5]);
                             let len = d.length();
-                            // A zero or non-finite ray stays a miss.
-                            if o.is_finite() && d.is_finite() && len > 0.0 && len.is_finite() {
+                            // A zero or non-finite ray stays a miss: `x - x` is 0 for every
+                            // finite `x`, NaN for the others (one SIMD test for six).
+                            let finite = ((o - o) + (d - d)).cmpeq(Vec3A::ZERO).all();
+                            if finite && len > 0.0 && len.is_finite() {
                                 traced.push((o, d / len));
                                 which.push((k, len));
                             }

@@ -887,6 +887,52 @@ mod tests {
     }
 
     #[test]
+    fn a_rebased_tree_finds_the_hits_of_a_tree_built_at_its_origin() {
+        let (tris, spheres) = soup();
+        let (start, far, eye) = (
+            DVec3::new(0.0, 0.0, 9.0),
+            DVec3::new(300.0, -40.0, 1e4),
+            DVec3::new(1.5, -0.5, 7.0),
+        );
+        let built = Accel::build(&tris, &spheres, eye, BvhPreset::Medium);
+        let mut rebased = Accel::build(&tris, &spheres, start, BvhPreset::Medium);
+        // Through a far origin: nothing of it may stay.
+        rebased.rebase(&tris, &spheres, far);
+        rebased.rebase(&tris, &spheres, eye);
+        assert_eq!(rebased.origin(), eye);
+        let rays: Vec<(Vec3A, Vec3A)> = (0..4000)
+            .map(|i| {
+                let a = i as f32 * 0.618;
+                let d = Vec3A::new(0.4 * a.sin() - 0.1, 0.4 * (1.3 * a).cos() + 0.05, -1.0);
+                (Vec3A::ZERO, d.normalize())
+            })
+            .collect();
+        let mut packets = vec![None; rays.len()];
+        rebased.closest_hits(&rays, &mut packets);
+        let mut hits = 0;
+        for (i, (&(o, d), packet)) in rays.iter().zip(&packets).enumerate() {
+            let want = built.closest_hit(o, d);
+            // The packet traversal, the single-ray one and obvhs's on the refitted BVH2.
+            for got in [
+                *packet,
+                rebased.closest_hit(o, d),
+                rebased.closest_hit_stock(o, d),
+            ] {
+                match (want, got) {
+                    (Some(x), Some(y)) => {
+                        assert_eq!((x.t, x.b), (y.t, y.b), "ray {i}");
+                        assert_eq!(built.prim_id(&x), rebased.prim_id(&y), "ray {i}");
+                    }
+                    (None, None) => {}
+                    other => panic!("ray {i}: {other:?}"),
+                }
+            }
+            hits += usize::from(want.is_some());
+        }
+        assert!(hits > 1000, "only {hits} hits");
+    }
+
+    #[test]
     fn the_automatic_preset_builds_very_slow_only_where_it_pays() {
         let per = BvhPreset::VERY_SLOW_RAYS_PER_PRIMITIVE;
         // The bunny: 1080p at 4 samples is 119 rays per primitive; at 140 samples 4180.

@@ -127,7 +127,9 @@ impl Leaves {
                     for slot in first..first + count as usize {
                         let (block, lane) = (slot / 4 - base, slot % 4);
                         let (corners, lo, hi) = match shape(refs[slot]) {
-                            Shape::Triangle(v) => (v, v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])),
+                            Shape::Triangle(v) => {
+                                (v, v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
+                            }
                             Shape::Sphere { center, radius } => (
                                 [center, Vec3A::splat(radius), Vec3A::ZERO],
                                 center - radius,
