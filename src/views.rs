@@ -375,7 +375,7 @@ pub fn render_views(
 /// renderer still sees that view, and then `write(i, film, extra)` runs as a task beside
 /// the rendering of view `i + 1`. With more than one thread, a clone of `renderer` (a second
 /// copy of the BVH) takes view `i + 1`'s camera while view `i` renders, so that the rebase
-/// ([`Renderer::set_camera`]: the BVH rebased to the eye, not rebuilt; mostly serial) never
+/// ([`Renderer::set_camera`]: the BVH rebased to the eye, not rebuilt) never
 /// holds up the render; films are reused from view to view. `progress` is called with the
 /// number of views written. Stops at the first failed write, or before the next view once
 /// `stop` is set (earlier views stay written). Returns the seconds spent rendering and in
