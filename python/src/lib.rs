@@ -761,40 +761,12 @@ fn packet_shape(width: usize, height: usize) -> (usize, usize) {
 }
 
 /// `n` copies of `v`, written in parallel by the pool's threads: no serial pass (calloc
-/// clears reused memory in the calling thread: 66 MB for a 1080p cast), each page first
-/// touched by a worker, in 2 MB pages where the system gives them ([`advise_huge`]).
+/// clears reused memory in the calling thread: 66 MB for a 1080p cast) and each page first
+/// touched by a worker.
 fn filled<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
     let mut a = Vec::with_capacity(n);
-    advise_huge(&a);
     a.par_extend(rayon::iter::repeat_n(v, n));
     a
-}
-
-/// Asks Linux to back the not yet touched memory of `v`'s allocation with 2 MB pages (the
-/// kernel's transparent huge pages, "madvise" mode): first touching a large output array
-/// then takes a page fault per 2 MB instead of per 4 kB, the system time that otherwise
-/// weighs as much as a ray cast's tracing (64 MB: 32 faults instead of 16384, a third of
-/// the system time). Advice only: where it is refused the pages stay small. No crate wraps
-/// `madvise` for memory a `Vec` owns (NumPy takes the `Vec`), hence `libc`.
-fn advise_huge<T>(v: &Vec<T>) {
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let bytes = v.capacity() * std::mem::size_of::<T>();
-        if bytes < 2 * HUGE {
-            return;
-        }
-        // SAFETY: sysconf has no preconditions; madvise only advises on whole pages
-        // inside the allocation (MADV_HUGEPAGE changes no contents).
-        unsafe {
-            let page = libc::sysconf(libc::_SC_PAGESIZE).max(1) as usize;
-            let start = (v.as_ptr() as usize).next_multiple_of(page);
-            let end = (v.as_ptr() as usize + bytes) / page * page;
-            libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = v;
 }
 
 /// The closest hit of each of the `rays` (origin, direction: 6 floats each), the rays an
@@ -946,26 +918,17 @@ impl Frames {
     /// Room for `views` renders of `width` x `height` pixels of the outputs `want` says.
     fn new(views: usize, width: usize, height: usize, want: impl Fn(&str) -> bool) -> Frames {
         let n = views * width * height;
-        // Touched first by the copies, in 2 MB pages.
-        let own = |len: usize| {
-            let v = vec![0i32; len];
-            advise_huge(&v);
-            v
-        };
-        // One view's layers are the film's own ([`Frames::take`]).
-        let layer = |len: usize| if views == 1 { Vec::new() } else { own(len) };
-        let f32s = |k: &str, c: usize| want(k).then(|| bytemuck::cast_vec(layer(n * c)));
-        let hit_f32s = |k: &str, c: usize| want(k).then(|| bytemuck::cast_vec(own(n * c)));
-        let ids = |k: &str| want(k).then(|| own(n));
+        let f32s = |k: &str, c: usize| want(k).then(|| vec![0.0f32; n * c]);
+        let ids = |k: &str| want(k).then(|| vec![0i32; n]);
         Frames {
             views,
             width,
             height,
             color: f32s("color", 4),
             depth: f32s("depth", 1),
-            distance: hit_f32s("distance", 1),
+            distance: f32s("distance", 1),
             normal: f32s("normal", 3),
-            position: hit_f32s("position", 3),
+            position: f32s("position", 3),
             geometry_id: ids("geometry_id"),
             primitive_id: ids("primitive_id"),
             components: COMPONENTS.map(|k| f32s(k, 3)),
