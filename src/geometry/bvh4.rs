@@ -136,10 +136,11 @@ impl Bvh4 {
         });
     }
 
-    /// Bytes of the node array.
+    /// Bytes of the node array and of its sources.
     #[must_use]
     pub fn bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Node4>()
+            + self.sources.len() * std::mem::size_of::<[u32; 4]>()
     }
 
     /// Closest hit of the ray `origin + t dir`, `0 < t < tmax`: `leaf(first, count, tmax)`
