@@ -283,6 +283,7 @@ impl Accel {
         let bytes = self.bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
             + self.bvh4.bytes()
             + self.leaves.bytes()
+            + self.leaf_nodes.len() * std::mem::size_of::<u32>()
             + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
