@@ -124,9 +124,10 @@ impl Leaves {
             .for_each(|(group, blocks, boxes, base)| {
                 for (&(first, count), bounds) in group.iter().zip(boxes) {
                     let first = first as usize;
-                    for slot in first..first + count as usize {
+                    let slots = first..first + count as usize;
+                    for (slot, &r) in slots.clone().zip(&refs[slots]) {
                         let (block, lane) = (slot / 4 - base, slot % 4);
-                        let (corners, lo, hi) = match shape(refs[slot]) {
+                        let (corners, lo, hi) = match shape(r) {
                             Shape::Triangle(v) => {
                                 (v, v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
                             }
