@@ -816,9 +816,9 @@ fn cast(state: &Built, (accel, bounds): &(Accel, Bounds), rays: &[f32], width: u
                             let o = Vec3A::new(r[0], r[1], r[2]);
                             let d = Vec3A::new(r[3], r[4], r[5]);
                             let len = d.length();
-                            // A zero or non-finite ray stays a miss: `x - x` is 0 for every
-                            // finite `x`, NaN for the others (one SIMD test for six).
-                            let finite = ((o - o) + (d - d)).cmpeq(Vec3A::ZERO).all();
+                            // A zero or non-finite ray stays a miss (one SIMD comparison per
+                            // vector, not one branch per coordinate).
+                            let finite = (o.is_finite_mask() & d.is_finite_mask()).all();
                             if finite && len > 0.0 && len.is_finite() {
                                 traced.push((o, d / len));
                                 which.push((k, len));
@@ -1175,8 +1175,7 @@ impl NativeScene {
                     &|_| {},
                 );
                 wrote.expect("the copies cannot fail");
-                let frames = frames.into_inner().unwrap();
-                frames
+                frames.into_inner().unwrap()
             });
             let scene = &mut state.scene;
             (scene.image, scene.camera, scene.shading.mode) = kept;
