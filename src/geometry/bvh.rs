@@ -126,6 +126,8 @@ pub struct Accel {
     bvh: Bvh2,
     bvh4: Bvh4,
     leaves: Leaves,
+    /// The [`Bvh2`] leaves in slot order (each starts a block of [`Leaves`]).
+    leaf_nodes: Vec<u32>,
     /// Per leaf slot, a triangle's unit geometric normal as [`Accel::surface`] computes it
     /// in f32 (zero for spheres and unused slots).
     normals: Vec<Vec3>,
@@ -221,6 +223,7 @@ impl Accel {
             bvh4: Bvh4::from_bvh2(&bvh),
             bvh,
             leaves,
+            leaf_nodes: leaf_nodes.iter().map(|&n| n as u32).collect(),
             normals,
             vertex_normals: tris.normals.iter().map(|n| n.as_vec3()).collect(),
             origin,
@@ -230,66 +233,35 @@ impl Accel {
     }
 
     /// The same tree with its leaf data relative to `origin` instead: every primitive
-    /// rounded to f32 from `origin` exactly as [`Accel::build`] rounds it, and the node
-    /// bounds refitted to those corners (a new eye without a new build). Hits are those of
+    /// rounded to f32 from `origin` exactly as [`Accel::build`] rounds it, in place, and the
+    /// node bounds refitted to those corners, the shape of both trees kept (a new eye
+    /// without a new build). Hits are those of
     /// a tree built at `origin` but for which of two primitives at exactly the same
-    /// distance is reported. Runs on the current rayon pool.
+    /// distance is reported. Nothing changes when `origin` is already the tree's. Runs on
+    /// the current rayon pool.
     pub fn rebase(&mut self, tris: &Triangles, spheres: &[Sphere], origin: DVec3) {
+        if origin == self.origin {
+            return;
+        }
         let local = |p: DVec3| Vec3A::from((p - origin).as_vec3());
-        // A primitive from its reference: its shape and its index among faces or spheres.
+        // A primitive's shape from its reference.
         let shape = |r: u32| match Leaves::unpack(r) {
-            Ok(face) => (
-                Shape::Triangle(tris.corners(&tris.faces[face as usize]).map(local)),
-                face,
-            ),
-            Err(s) => (
-                Shape::Sphere {
-                    center: local(spheres[s as usize].center),
-                    radius: spheres[s as usize].radius as f32,
-                },
-                s,
-            ),
+            Ok(face) => Shape::Triangle(tris.corners(&tris.faces[face as usize]).map(local)),
+            Err(s) => Shape::Sphere {
+                center: local(spheres[s as usize].center),
+                radius: spheres[s as usize].radius as f32,
+            },
         };
-        let mut leaf_nodes: Vec<usize> = (0..self.bvh.nodes.len())
-            .filter(|&n| self.bvh.nodes[n].is_leaf())
+        let nodes = &self.bvh.nodes;
+        let leaves: Vec<(u32, u32)> = (self.leaf_nodes.iter())
+            .map(|&n| (nodes[n as usize].first_index, nodes[n as usize].prim_count))
             .collect();
-        leaf_nodes.sort_unstable_by_key(|&n| self.bvh.nodes[n].first_index);
-        let refs: Vec<&[u32]> = (leaf_nodes.iter())
-            .map(|&n| {
-                let node = &self.bvh.nodes[n];
-                let first = node.first_index as usize;
-                self.leaves.refs(first..first + node.prim_count as usize)
-            })
-            .collect();
-        let (leaves, _, firsts) = Leaves::build(&refs, |r| {
-            let (s, index) = shape(r);
-            (s, index, ())
-        });
-        let bounds: Vec<Aabb> = (leaf_nodes.par_iter().zip(&firsts))
-            .map(|(&n, &first)| {
-                let count = self.bvh.nodes[n].prim_count as usize;
-                (first as usize..first as usize + count).fold(Aabb::empty(), |b, slot| {
-                    b.union(&match leaves.get(slot).0 {
-                        Shape::Triangle([a, b, c]) => Triangle {
-                            v0: a,
-                            v1: b,
-                            v2: c,
-                        }
-                        .aabb(),
-                        Shape::Sphere { center, radius } => {
-                            Aabb::new(center - radius, center + radius)
-                        }
-                    })
-                })
-            })
-            .collect();
-        for ((&n, first), b) in leaf_nodes.iter().zip(firsts).zip(bounds) {
-            debug_assert_eq!(self.bvh.nodes[n].first_index, first);
-            self.bvh.nodes[n].set_aabb(b);
+        let boxes = self.leaves.reshape(&leaves, shape);
+        for (&n, [lo, hi]) in self.leaf_nodes.iter().zip(boxes) {
+            self.bvh.nodes[n as usize].set_aabb(Aabb::new(lo, hi));
         }
         self.bvh.refit_all();
-        self.bvh4 = Bvh4::from_bvh2(&self.bvh);
-        self.leaves = leaves;
+        self.bvh4.refit(&self.bvh);
         self.origin = origin;
     }
 
@@ -311,6 +283,7 @@ impl Accel {
         let bytes = self.bvh.nodes.len() * std::mem::size_of::<obvhs::bvh2::node::Bvh2Node>()
             + self.bvh4.bytes()
             + self.leaves.bytes()
+            + self.leaf_nodes.len() * std::mem::size_of::<u32>()
             + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
@@ -954,6 +927,52 @@ mod tests {
             }
             assert!(hits > 1000, "only {hits} hits");
         }
+    }
+
+    #[test]
+    fn a_rebased_tree_finds_the_hits_of_a_tree_built_at_its_origin() {
+        let (tris, spheres) = soup();
+        let (start, far, eye) = (
+            DVec3::new(0.0, 0.0, 9.0),
+            DVec3::new(300.0, -40.0, 1e4),
+            DVec3::new(1.5, -0.5, 7.0),
+        );
+        let built = Accel::build(&tris, &spheres, eye, BvhPreset::Medium);
+        let mut rebased = Accel::build(&tris, &spheres, start, BvhPreset::Medium);
+        // Through a far origin: nothing of it may stay.
+        rebased.rebase(&tris, &spheres, far);
+        rebased.rebase(&tris, &spheres, eye);
+        assert_eq!(rebased.origin(), eye);
+        let rays: Vec<(Vec3A, Vec3A)> = (0..4000)
+            .map(|i| {
+                let a = i as f32 * 0.618;
+                let d = Vec3A::new(0.4 * a.sin() - 0.1, 0.4 * (1.3 * a).cos() + 0.05, -1.0);
+                (Vec3A::ZERO, d.normalize())
+            })
+            .collect();
+        let mut packets = vec![None; rays.len()];
+        rebased.closest_hits(&rays, &mut packets);
+        let mut hits = 0;
+        for (i, (&(o, d), packet)) in rays.iter().zip(&packets).enumerate() {
+            let want = built.closest_hit(o, d);
+            // The packet traversal, the single-ray one and obvhs's on the refitted BVH2.
+            for got in [
+                *packet,
+                rebased.closest_hit(o, d),
+                rebased.closest_hit_stock(o, d),
+            ] {
+                match (want, got) {
+                    (Some(x), Some(y)) => {
+                        assert_eq!((x.t, x.b), (y.t, y.b), "ray {i}");
+                        assert_eq!(built.prim_id(&x), rebased.prim_id(&y), "ray {i}");
+                    }
+                    (None, None) => {}
+                    other => panic!("ray {i}: {other:?}"),
+                }
+            }
+            hits += usize::from(want.is_some());
+        }
+        assert!(hits > 1000, "only {hits} hits");
     }
 
     #[test]
