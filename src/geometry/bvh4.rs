@@ -410,14 +410,20 @@ impl Bvh4 {
                 (1u64 << bits) - 1
             }
         });
-        // The largest best distance of any ray: entries beyond it reach no ray.
+        // The largest best distance of any ray (entries beyond it reach no ray) and the
+        // smallest: lanes without a ray hold `-inf`, the others distances `>= 0` (or
+        // `inf`), so the absolute values leave the former out of the least.
         let reach = |p: &Packet| {
-            let most = p.tmax[..p.groups]
-                .iter()
-                .fold(f32x8::splat(f32::NEG_INFINITY), |m, &t| m.fast_max(t));
-            most.to_array()
-                .into_iter()
-                .fold(f32::NEG_INFINITY, f32::max)
+            let (most, least) = p.tmax[..p.groups].iter().fold(
+                (f32x8::splat(f32::NEG_INFINITY), f32x8::splat(f32::INFINITY)),
+                |(m, l), &t| (m.fast_max(t), l.fast_min(t.abs())),
+            );
+            (
+                most.to_array()
+                    .into_iter()
+                    .fold(f32::NEG_INFINITY, f32::max),
+                least.to_array().into_iter().fold(f32::INFINITY, f32::min),
+            )
         };
         if self.root & LEAF != 0 {
             leaf_rays(&mut leaf, p, self.root, &all);
@@ -433,7 +439,7 @@ impl Bvh4 {
         }
         let mut top = 1usize;
         stack[0] = (self.root, all, 0.0);
-        let mut most = f32::INFINITY;
+        let (mut most, mut least) = (f32::INFINITY, f32::INFINITY);
         while top > 0 {
             top -= 1;
             let (r, mask, entry) = stack[top];
@@ -442,7 +448,7 @@ impl Bvh4 {
             }
             if r & LEAF != 0 {
                 leaf_rays(&mut leaf, p, r, &mask);
-                most = reach(p);
+                (most, least) = reach(p);
                 continue;
             }
             if mask.iter().map(|w| w.count_ones()).sum::<u32>() <= SINGLE {
@@ -462,14 +468,14 @@ impl Bvh4 {
                         });
                     }
                 }
-                most = reach(p);
+                (most, least) = reach(p);
                 continue;
             }
             let node = &self.nodes[r as usize];
             let (kids, entries) = if shared {
-                node_test::<true>(node, p, &mask, near, far, grow, most)
+                node_test::<true>(node, p, &mask, near, far, grow, most, least)
             } else {
-                node_test::<false>(node, p, &mask, near, far, grow, most)
+                node_test::<false>(node, p, &mask, near, far, grow, most, least)
             };
             let children = std::array::from_fn(|lane| {
                 ((node.child[lane], kids[lane], entries[lane]), entries[lane])
@@ -502,12 +508,15 @@ fn leaf_rays(
 
 /// Slab tests of a node's four boxes against the `mask` rays of packet `p`: the rays that
 /// enter each child and each child's nearest entry. First, for the whole packet, interval
-/// arithmetic over the rays' origins and inverse directions against `reach` (the largest
-/// best distance) sets aside the children that no ray can enter; the others are tested
-/// group by group over the groups `mask` holds. (The same interval test per group first
-/// costs more than it saves: 63.9 M instructions more in the bunny's 1080p `depth` frame,
-/// callgrind, it rejects 8 % of the groups.) With `SHARED`, every ray starts at the first
-/// lane's origin, so the planes are moved there once per node.
+/// arithmetic over the rays' origins and inverse directions ([`reachable`]) sets aside the
+/// children that no ray can enter before `reach` (the largest best distance) and finds
+/// those that every ray with a best distance of at least `least` (the smallest) enters:
+/// these take `mask` whole. The others are tested group by group over the groups `mask`
+/// holds. (The same interval test per group first costs more than it saves: 63.9 M
+/// instructions more in the bunny's 1080p `depth` frame, callgrind, it rejects 8 % of the
+/// groups.) With `SHARED`, every ray starts at the first lane's origin, so the planes are
+/// moved there once per node.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn node_test<const SHARED: bool>(
     node: &Node4,
@@ -517,16 +526,46 @@ fn node_test<const SHARED: bool>(
     far: [usize; 3],
     grow: Vec4,
     reach: f32,
+    least: f32,
 ) -> ([Mask; 4], [f32; 4]) {
     let b = node.bounds.map(|v| v.to_array());
     let origin = [0, 1, 2].map(|axis| p.o[axis][0].as_array_ref()[0]);
     let rel: [Vec4; 6] = std::array::from_fn(|k| node.bounds[k] - Vec4::splat(origin[k % 3]));
-    let can = reachable::<SHARED>(node, &rel, &p.bounds, near, far, grow, Vec4::splat(reach));
+    let (can, every, entry_lo) = reachable::<SHARED>(
+        node,
+        &rel,
+        &p.bounds,
+        near,
+        far,
+        grow,
+        Vec4::splat(reach),
+        Vec4::splat(least),
+    );
     let live = (0..4).fold(0u32, |m, c| {
         m | u32::from(node.child[c] != EMPTY && can & (1 << c) != 0) << c
     });
     if live == 0 {
         return ([[0; WORDS]; 4], [f32::INFINITY; 4]);
+    }
+    let every = every & live;
+    let test = live & !every;
+    let mut kids = [[0u64; WORDS]; 4];
+    for c in 0..4 {
+        if every & (1 << c) != 0 {
+            kids[c] = *mask;
+        }
+    }
+    // Their entries: the interval's least (which changes no image of `scenes/`; the least
+    // over their rays' exact entries costs a pass over the groups).
+    let entry_lo = entry_lo.to_array();
+    let mut nearest = [f32::INFINITY; 4];
+    for c in 0..4 {
+        if every & (1 << c) != 0 {
+            nearest[c] = entry_lo[c];
+        }
+    }
+    if test == 0 {
+        return (kids, nearest);
     }
     // Per child: its near and far planes, splatted (minus the shared origin).
     let planes: [[f32x8; 6]; 4] = std::array::from_fn(|c| {
@@ -543,9 +582,12 @@ fn node_test<const SHARED: bool>(
             }
         })
     });
-    let (zero, grow8) = (f32x8::ZERO, f32x8::splat(grow.x));
-    let mut kids = [[0u64; WORDS]; 4];
-    let mut entries = [f32x8::splat(f32::INFINITY); 4];
+    let (zero, grow8, inf) = (
+        f32x8::ZERO,
+        f32x8::splat(grow.x),
+        f32x8::splat(f32::INFINITY),
+    );
+    let mut entries = [inf; 4];
     let (g0, g1) = group_range(mask);
     for g in g0..g1 {
         let active = lanes(mask, g);
@@ -553,9 +595,10 @@ fn node_test<const SHARED: bool>(
             continue;
         }
         let [ix, iy, iz] = [p.inv[0][g], p.inv[1][g], p.inv[2][g]];
+        let [ox, oy, oz] = [p.o[0][g], p.o[1][g], p.o[2][g]];
         let tmax = p.tmax[g];
         for c in 0..4 {
-            if live & (1 << c) == 0 {
+            if test & (1 << c) == 0 {
                 continue;
             }
             let q = &planes[c];
@@ -566,7 +609,6 @@ fn node_test<const SHARED: bool>(
                     (q[3] * ix).fast_min(q[4] * iy).fast_min(q[5] * iz),
                 )
             } else {
-                let [ox, oy, oz] = [p.o[0][g], p.o[1][g], p.o[2][g]];
                 (
                     ((q[0] - ox) * ix)
                         .fast_max((q[1] - oy) * iy)
@@ -579,19 +621,35 @@ fn node_test<const SHARED: bool>(
             let tn = tn.fast_max(zero);
             let hit = tn.cmp_le((tf * grow8).fast_min(tmax));
             kids[c][g / 8] |= u64::from(hit.move_mask() as u32 & active) << (8 * (g % 8));
-            entries[c] = entries[c].fast_min(hit.blend(tn, f32x8::splat(f32::INFINITY)));
+            entries[c] = entries[c].fast_min(hit.blend(tn, inf));
         }
     }
-    let nearest = |e: f32x8| e.to_array().into_iter().fold(f32::INFINITY, f32::min);
-    (kids, entries.map(nearest))
+    let fold = |e: f32x8| e.to_array().into_iter().fold(f32::INFINITY, f32::min);
+    for c in 0..4 {
+        if test & (1 << c) != 0 {
+            nearest[c] = fold(entries[c]);
+        }
+    }
+    (kids, nearest)
 }
 
-/// The children of `node` (bit per lane) that a ray within `bounds` can enter before
-/// `reach`, by interval arithmetic: per axis, `(plane - origin) * inv` is monotonic in the
-/// origin and in `inv` (rounding included, `inv` of one sign), so its values at the
-/// extreme origins and inverses bound every ray's; a child whose least entry exceeds its
-/// greatest exit (enlarged by `grow`) or `reach` is entered by none. With `SHARED`, `rel`
-/// holds the node's planes minus the rays' one origin.
+/// Interval arithmetic over the rays within `bounds` against the children of `node`: per
+/// axis, `(plane - origin) * inv` is monotonic in the origin and in `inv` (rounding
+/// included, as f32 subtraction and multiplication round monotonically, `inv` of one
+/// sign), so its values at the extreme origins and inverses bound every ray's. Returns,
+/// bit per lane, the children that some ray can enter before `reach` (a child whose least
+/// entry exceeds its greatest exit, enlarged by `grow`, or `reach` is entered by none), the
+/// children that every ray of `bounds` with a best distance of at least `least` enters,
+/// and each child's least entry.
+///
+/// The second set is exact for [`node_test`]'s per-group test: a ray's entry `tn` there is
+/// at most the greatest entry `hi` here (each of its three terms and 0 are), and its exit
+/// `tf * grow` at least the least exit `lo * grow` here (`tf >= lo`, and multiplying by
+/// `grow > 0` rounds monotonically); so `hi <= lo * grow` and `hi <= least <= tmax` give
+/// `tn <= min(tf * grow, tmax)`, the per-group test's hit. (No NaN arises: the planes of a
+/// child are finite, and so are the inverses.) With `SHARED`, `rel` holds the node's planes
+/// minus the rays' one origin.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn reachable<const SHARED: bool>(
     node: &Node4,
@@ -601,7 +659,8 @@ fn reachable<const SHARED: bool>(
     far: [usize; 3],
     grow: Vec4,
     reach: Vec4,
-) -> u32 {
+    least: Vec4,
+) -> (u32, u32, Vec4) {
     let q = |k: usize, axis: usize| {
         let (ilo, ihi) = (bounds.inv_lo[axis], bounds.inv_hi[axis]);
         if SHARED {
@@ -616,11 +675,15 @@ fn reachable<const SHARED: bool>(
             (a.min(c).min(d).min(e), a.max(c).max(d).max(e))
         }
     };
-    let (n0, n1, n2) = (q(near[0], 0).0, q(near[1], 1).0, q(near[2], 2).0);
-    let (f0, f1, f2) = (q(far[0], 0).1, q(far[1], 1).1, q(far[2], 2).1);
-    let entry = n0.max(n1).max(n2).max(Vec4::ZERO);
-    let exit = (f0.min(f1).min(f2) * grow).min(reach);
-    entry.cmple(exit).bitmask()
+    let (n0, n1, n2) = (q(near[0], 0), q(near[1], 1), q(near[2], 2));
+    let (f0, f1, f2) = (q(far[0], 0), q(far[1], 1), q(far[2], 2));
+    let entry_lo = n0.0.max(n1.0).max(n2.0).max(Vec4::ZERO);
+    let entry_hi = n0.1.max(n1.1).max(n2.1).max(Vec4::ZERO);
+    let exit_hi = f0.1.min(f1.1).min(f2.1) * grow;
+    let exit_lo = f0.0.min(f1.0).min(f2.0) * grow;
+    let some = entry_lo.cmple(exit_hi.min(reach)).bitmask();
+    let every = entry_hi.cmple(exit_lo.min(least)).bitmask();
+    (some, every, entry_lo)
 }
 
 /// Pushes the `reached` children (bit per lane; each a stack entry and its entry distance)
