@@ -9,7 +9,7 @@ use std::cell::RefCell;
 
 use glam::{Vec3A, Vec4};
 use obvhs::bvh2::Bvh2;
-use wide::{f32x8, CmpEq, CmpLe};
+use wide::{f32x8, CmpLe, CmpNe};
 
 /// Leaf flag of a child reference; the low bits are `first << 4 | count`.
 const LEAF: u32 = 1 << 31;
@@ -340,50 +340,72 @@ impl Bvh4 {
         let groups = n.div_ceil(WIDTH);
         let Scratch { packet: p, stack } = scratch;
         p.groups = groups;
-        // The rays by coordinate, eight at a time, with their extremes; lanes without a ray
+        // The rays by coordinate, eight at a time (one 8 x 8 transpose of their origins and
+        // directions), with the extremes of their inverse directions; lanes without a ray
         // repeat the last one, and their `tmax` keeps them out.
+        let (o0, d0) = rays[0];
+        let first_o = [o0.x, o0.y, o0.z].map(f32x8::splat);
+        let first_d = [d0.x, d0.y, d0.z].map(f32x8::splat);
         let (mut lo, mut hi) = (
             [f32x8::splat(f32::INFINITY); 3],
             [f32x8::splat(f32::NEG_INFINITY); 3],
         );
-        let (mut olo, mut ohi) = (lo, hi);
-        let (mut negative, mut positive) = ([0i32; 3], [0i32; 3]);
-        let mut shared = true;
-        let first = rays[0].0;
-        for (g, group) in rays.chunks(WIDTH).enumerate() {
-            let last = group.len() - 1;
-            let lane = |f: &dyn Fn(&(Vec3A, Vec3A)) -> f32| {
-                f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| {
-                    f(&group[l.min(last)])
-                }))
+        // Lanes whose origin differs from the first ray's (all bits), and whose direction's
+        // sign does on some axis (sign bit; it decides the sign of `safe_inverse`, also for
+        // zeros).
+        let (mut moved, mut flipped) = (f32x8::ZERO, f32x8::ZERO);
+        let row =
+            |&(o, d): &(Vec3A, Vec3A)| -> f32x8 { bytemuck::cast([o.extend(0.0), d.extend(0.0)]) };
+        for g in 0..groups {
+            let at = WIDTH * g;
+            let full = at + WIDTH <= n;
+            let rows: [f32x8; WIDTH] = if full {
+                std::array::from_fn(|l| row(&rays[at + l]))
+            } else {
+                std::array::from_fn(|l| row(&rays[(at + l).min(n - 1)]))
             };
-            for axis in 0..3 {
-                let o = lane(&|r| r.0[axis]);
-                let d = lane(&|r| r.1[axis]);
+            let [ox, oy, oz, _, dx, dy, dz, _] = f32x8::transpose(rows);
+            for (axis, (o, d)) in [(ox, dx), (oy, dy), (oz, dz)].into_iter().enumerate() {
                 let inv = safe_inverse8(d);
-                // The sign bit decides the sign of `safe_inverse`, also for zeros.
-                let neg = d.move_mask();
-                negative[axis] |= neg;
-                positive[axis] |= !neg & 0xff;
-                shared &= o.cmp_eq(f32x8::splat(first[axis])).move_mask() == 0xff;
+                flipped |= d ^ first_d[axis];
+                moved |= o.cmp_ne(first_o[axis]);
                 (p.o[axis][g], p.inv[axis][g]) = (o, inv);
                 lo[axis] = lo[axis].fast_min(inv);
                 hi[axis] = hi[axis].fast_max(inv);
-                olo[axis] = olo[axis].fast_min(o);
-                ohi[axis] = ohi[axis].fast_max(o);
             }
-            let live = f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| {
-                if l < group.len() {
-                    f32::INFINITY
-                } else {
-                    f32::NEG_INFINITY
-                }
-            }));
-            p.tmax[g] = live;
+            p.tmax[g] = if full {
+                f32x8::splat(f32::INFINITY)
+            } else {
+                f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| {
+                    if at + l < n {
+                        f32::INFINITY
+                    } else {
+                        f32::NEG_INFINITY
+                    }
+                }))
+            };
         }
-        if (0..3).any(|axis| negative[axis] != 0 && positive[axis] != 0) {
+        if flipped.move_mask() != 0 {
             return false;
         }
+        let shared = moved.move_mask() == 0;
+        let (olo, ohi) = if shared {
+            (first_o, first_o)
+        } else {
+            let o = &p.o;
+            (
+                std::array::from_fn(|axis| {
+                    o[axis][..groups]
+                        .iter()
+                        .fold(f32x8::splat(f32::INFINITY), |m, &v| m.fast_min(v))
+                }),
+                std::array::from_fn(|axis| {
+                    o[axis][..groups]
+                        .iter()
+                        .fold(f32x8::splat(f32::NEG_INFINITY), |m, &v| m.fast_max(v))
+                }),
+            )
+        };
         let least = |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::INFINITY, f32::min));
         let most =
             |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max));
@@ -393,7 +415,7 @@ impl Bvh4 {
             o_lo: olo.map(least),
             o_hi: ohi.map(most),
         };
-        let negative = (0..3).fold(0, |m, axis| m | u32::from(negative[axis] != 0) << axis);
+        let negative = d0.is_negative_bitmask();
         let near = [0, 1, 2].map(|axis| {
             if negative & (1 << axis) == 0 {
                 axis
