@@ -305,7 +305,8 @@ impl Bvh4 {
     /// over the rays' origins and inverse directions: a child no ray can enter is set
     /// aside), then only for the groups of eight rays that reach it, eight rays per SIMD
     /// operation; a node that at most [`SINGLE`] rays reach is traced ray by ray. Children
-    /// are visited in the order of the nearest ray's entry. `leaf(group, lanes, first,
+    /// are visited in the order of the nearest ray's entry (for a child that the interval
+    /// test proves every ray enters, a lower bound of it). `leaf(group, lanes, first,
     /// count, tmax)` tests the primitives for the rays `8 group + lane` of each lane in
     /// `lanes` (bit per lane) and lowers their best distances, the lanes of `tmax`.
     #[inline]
@@ -571,21 +572,23 @@ fn node_test<const SHARED: bool>(
     }
     let every = every & live;
     let test = live & !every;
-    let mut kids = [[0u64; WORDS]; 4];
-    for c in 0..4 {
+    let mut kids: [Mask; 4] = std::array::from_fn(|c| {
         if every & (1 << c) != 0 {
-            kids[c] = *mask;
+            *mask
+        } else {
+            [0; WORDS]
         }
-    }
+    });
     // Their entries: the interval's least (which changes no image of `scenes/`; the least
     // over their rays' exact entries costs a pass over the groups).
     let entry_lo = entry_lo.to_array();
-    let mut nearest = [f32::INFINITY; 4];
-    for c in 0..4 {
+    let mut nearest: [f32; 4] = std::array::from_fn(|c| {
         if every & (1 << c) != 0 {
-            nearest[c] = entry_lo[c];
+            entry_lo[c]
+        } else {
+            f32::INFINITY
         }
-    }
+    });
     if test == 0 {
         return (kids, nearest);
     }
@@ -647,9 +650,9 @@ fn node_test<const SHARED: bool>(
         }
     }
     let fold = |e: f32x8| e.to_array().into_iter().fold(f32::INFINITY, f32::min);
-    for c in 0..4 {
+    for (c, (n, &e)) in nearest.iter_mut().zip(&entries).enumerate() {
         if test & (1 << c) != 0 {
-            nearest[c] = fold(entries[c]);
+            *n = fold(e);
         }
     }
     (kids, nearest)
