@@ -1,7 +1,7 @@
 //! The camera and the sample pattern: which ray each sample of each pixel shoots.
 
 use glam::{DVec2, DVec3, Vec2, Vec3A, Vec4};
-use wide::f64x4;
+use wide::{f32x4, f32x8, f64x4};
 
 /// Perspective (pinhole) or orthographic projection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -235,6 +235,86 @@ impl Camera {
                 }
             }
         }
+    }
+
+    /// The rays through the centres of the pixels `x0 <= x < x1`, `y0 <= y < y1`, row by
+    /// row, into `out` (resized to their number), as (origin, direction): [`Camera::rays`]
+    /// at the centres, bit for bit. Eight columns at a time: `right * sx` once per column
+    /// and `up * sy` once per row of them, the f32 steps eight lanes wide.
+    pub fn centre_rays(&self, [x0, y0, x1, y1]: [u32; 4], out: &mut Vec<(Vec3A, Vec3A)>) {
+        let width = x1.saturating_sub(x0) as usize;
+        let n = width * y1.saturating_sub(y0) as usize;
+        out.resize(n, (Vec3A::ZERO, Vec3A::ZERO));
+        let (scale, half) = (self.scale, self.half);
+        let (right, up, forward) = (self.right, self.up, self.forward);
+        let narrow = |v: [f64x4; 2]| {
+            let (a, b) = (v[0].to_array(), v[1].to_array());
+            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
+                (if l < 4 { a[l] } else { b[l - 4] }) as f32
+            }))
+        };
+        for c0 in (x0..x1).step_by(8) {
+            let lanes = (x1 - c0).min(8) as usize;
+            // `rays`' `sx` of each column (lanes beyond the block repeat its last), and its
+            // product with `right`.
+            let sx: [f64x4; 2] = std::array::from_fn(|h| {
+                f64x4::from(std::array::from_fn::<f64, 4, _>(|l| {
+                    let x = c0 + (4 * h + l).min(lanes - 1) as u32;
+                    let px = f64::from(x as f32 + 0.5);
+                    (px * scale[0] - 1.0) * half[0]
+                }))
+            });
+            let across = |k: f64| sx.map(|s| f64x4::splat(k) * s);
+            let rx = [across(right.x), across(right.y), across(right.z)];
+            for y in y0..y1 {
+                let py = f64::from(y as f32 + 0.5);
+                let sy = (1.0 - py * scale[1]) * half[1];
+                let d = |k: usize, up: f64| rx[k].map(|r| r + f64x4::splat(up * sy));
+                let d = [d(0, up.x), d(1, up.y), d(2, up.z)];
+                let start = (y - y0) as usize * width + (c0 - x0) as usize;
+                let rays = &mut out[start..start + lanes];
+                match self.projection {
+                    Projection::Perspective => {
+                        let f = [forward.x, forward.y, forward.z];
+                        let [x, y, z]: [f32x8; 3] =
+                            std::array::from_fn(|k| narrow(d[k].map(|v| f64x4::splat(f[k]) + v)));
+                        let inverse = f32x8::ONE / (x * x + y * y + z * z).sqrt();
+                        let d = vectors([x * inverse, y * inverse, z * inverse]);
+                        store(rays, |l| (Vec3A::ZERO, d[l]));
+                    }
+                    Projection::Orthographic => {
+                        let o = vectors(d.map(narrow));
+                        let forward = forward.as_vec3a();
+                        store(rays, |l| (o[l], forward));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The eight vectors whose coordinates are the lanes of `[x, y, z]`, each as
+/// [`Vec3A::new`] makes it (its fourth lane `z`): four by four, one transpose each.
+#[inline(always)]
+fn vectors([x, y, z]: [f32x8; 3]) -> [Vec3A; 8] {
+    let [x, y, z] = [x, y, z].map(f32x8::to_array);
+    let half = |v: &[f32; 8], h: usize| f32x4::from(std::array::from_fn(|l| v[4 * h + l]));
+    let [a, b] = [0, 1].map(|h| {
+        let z = half(&z, h);
+        f32x4::transpose([half(&x, h), half(&y, h), z, z])
+    });
+    std::array::from_fn(|l| {
+        let v = if l < 4 { a[l] } else { b[l - 4] };
+        Vec3A::from_vec4(Vec4::from_array(v.to_array()))
+    })
+}
+
+/// `rays[l] = ray(l)` for each of `rays` (at most eight), unrolled for eight.
+#[inline(always)]
+fn store(rays: &mut [(Vec3A, Vec3A)], ray: impl Fn(usize) -> (Vec3A, Vec3A)) {
+    match <&mut [_; 8]>::try_from(&mut *rays) {
+        Ok(eight) => *eight = std::array::from_fn(ray),
+        Err(_) => (0..).zip(rays).for_each(|(l, r)| *r = ray(l)),
     }
 }
 
@@ -713,6 +793,67 @@ mod tests {
                 );
                 let scale = eo.abs().max_element().max(1.0);
                 assert!((o.as_dvec3() - eo).abs().max_element() <= ulp * scale);
+            }
+        }
+    }
+
+    /// The rays through a rectangle's pixel centres are [`Camera::rays`] at the centres, bit
+    /// for bit (both lanes of the origin and direction, and the unused fourth): both
+    /// projections and a pinhole, rectangles narrower and wider than eight columns.
+    #[test]
+    fn centre_rays_are_the_rays_at_the_centres() {
+        let pinhole = Pinhole {
+            intrinsics: Intrinsics {
+                focal: [610.0, 575.5],
+                center: [301.7, 260.2],
+            },
+            axes: [DVec3::X, DVec3::NEG_Y, DVec3::NEG_Z],
+        };
+        for (projection, pinhole) in [
+            (Projection::Perspective, None),
+            (Projection::Orthographic, None),
+            (Projection::Perspective, Some(pinhole)),
+        ] {
+            let desc = CameraDesc {
+                projection,
+                position: [0.3, -2.0, 5.0],
+                look_at: [0.1, 0.4, -1.0],
+                up: [0.2, 1.0, 0.1],
+                fov: 70.0,
+                height: 3.0,
+                pinhole,
+            };
+            let cam = Camera::new(&desc, 1920, 1080);
+            for rect in [
+                [0, 0, 16, 16],
+                [1907, 1075, 1920, 1080],
+                [5, 9, 8, 10],
+                [40, 3, 61, 7],
+            ] {
+                let [x0, y0, x1, y1] = rect;
+                let centres: Vec<Vec2> = (y0..y1)
+                    .flat_map(|y| (x0..x1).map(move |x| Vec2::new(x as f32, y as f32) + 0.5))
+                    .collect();
+                let mut want = Vec::new();
+                cam.rays(&centres, |o, d| want.push((o, d)));
+                let mut got = vec![(Vec3A::NAN, Vec3A::NAN); 3];
+                cam.centre_rays(rect, &mut got);
+                let bits = |v: &[(Vec3A, Vec3A)]| {
+                    v.iter()
+                        .map(|(o, d)| {
+                            // All four lanes where the vector has a fourth.
+                            #[cfg(target_arch = "x86_64")]
+                            let lanes = |v: &Vec3A| {
+                                let m = std::arch::x86_64::__m128::from(*v);
+                                bytemuck::cast::<_, [f32; 4]>(m).map(f32::to_bits)
+                            };
+                            #[cfg(not(target_arch = "x86_64"))]
+                            let lanes = |v: &Vec3A| v.to_array().map(f32::to_bits);
+                            (lanes(o), lanes(d))
+                        })
+                        .collect::<Vec<_>>()
+                };
+                assert!(bits(&got) == bits(&want), "{projection:?}, {rect:?}");
             }
         }
     }

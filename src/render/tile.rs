@@ -347,8 +347,11 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                     }
                 }
             }
-            rays.clear();
-            if mosaic {
+            if spp == 1 && !mosaic {
+                let rect = [bx, by, (bx + BLOCK).min(x1), (by + BLOCK).min(y1)];
+                R::centre_rays(&r.camera, rect, rays);
+            } else if mosaic {
+                rays.clear();
                 // The rays of each run of samples seen through one camera (one for each
                 // quadrant).
                 let mut start = 0;
@@ -362,6 +365,7 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                     start += run;
                 }
             } else {
+                rays.clear();
                 R::rays(&r.camera, at, rays);
             }
             hits.resize(rays.len(), None);

@@ -16,6 +16,9 @@ pub(super) trait Trace: Real {
     fn ends(ray: &Self::Ray) -> (Self::V3, Self::V3);
     /// The rays through image positions `at` (pixels), appended to `out`.
     fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<Self::Ray>);
+    /// The rays through the centres of the pixels of `rect` (`[x0, y0, x1, y1]`), row by
+    /// row, into `out` (replacing its rays): [`Trace::rays`] at the centres.
+    fn centre_rays(view: &Camera, rect: [u32; 4], out: &mut Vec<Self::Ray>);
     fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
     /// Where `ray` meets the surface at `hit`, as exactly as this precision allows, in f64.
     fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
@@ -34,6 +37,9 @@ impl Trace for f32 {
     }
     fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(Vec3A, Vec3A)>) {
         view.rays(at, |o, d| out.push((o, d)));
+    }
+    fn centre_rays(view: &Camera, rect: [u32; 4], out: &mut Vec<(Vec3A, Vec3A)>) {
+        view.centre_rays(rect, out);
     }
     #[inline]
     fn hit(r: &Renderer, &(o, d): &(Vec3A, Vec3A)) -> Option<Hit<f32>> {
@@ -71,6 +77,13 @@ impl Trace for f64 {
     }
     fn rays(view: &Camera, at: &[Vec2], out: &mut Vec<(DVec3, DVec3)>) {
         out.extend(at.iter().map(|p| view.ray_f64(p.x as f64, p.y as f64)));
+    }
+    fn centre_rays(view: &Camera, [x0, y0, x1, y1]: [u32; 4], out: &mut Vec<(DVec3, DVec3)>) {
+        out.clear();
+        let centre = |v: u32| f64::from(v as f32 + 0.5);
+        for y in y0..y1 {
+            out.extend((x0..x1).map(|x| view.ray_f64(centre(x), centre(y))));
+        }
     }
     fn hit(r: &Renderer, &(o, d): &(DVec3, DVec3)) -> Option<Hit<f64>> {
         r.accel
