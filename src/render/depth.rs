@@ -6,7 +6,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use super::hit::f32s;
-use super::tile::{Kernel, Output, Shaded, Sink, Traced};
+use super::tile::{Kernel, Output, Shaded, Sink, Taken, Traced};
 use super::trace::Trace;
 use super::Renderer;
 use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
@@ -142,19 +142,19 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
         }
     }
 
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, DepthSample, O>,
     ) {
-        for t in block.each() {
+        block.for_each(|t| {
             let Some(hit) = t.hit else {
                 if self.ramp.is_none() {
-                    sink.defer(t.at, f32::NAN);
+                    sink.defer(&t.at, f32::NAN);
                 }
                 sink.put_miss(t.slot());
-                continue;
+                return;
             };
             let Quantity { q, depth } = r.depth_quantity(R::point(r, hit, t.ray));
             self.span = self.span.union(Span { lo: q, hi: q });
@@ -166,7 +166,7 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
             let color = match &self.ramp {
                 Some(ramp) => r.depth_color(q, ramp),
                 None => {
-                    sink.defer(t.at, q);
+                    sink.defer(&t.at, q);
                     [0.0; 4]
                 }
             };
@@ -176,7 +176,7 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
                 normal,
             };
             sink.put(t.slot(), sample);
-        }
+        });
     }
 
     fn span(&self) -> Span {

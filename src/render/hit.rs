@@ -3,7 +3,7 @@
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
 
-use super::tile::{Kernel, Output, Shaded, Sink, Traced};
+use super::tile::{Kernel, Output, Shaded, Sink, Taken, Traced};
 use super::trace::{Seen, Trace};
 use super::{Mode, Quadrant, Renderer};
 use crate::camera::Camera;
@@ -34,22 +34,22 @@ impl<'a, R: Trace> Kernel<'a, R> for PerHit {
         r.miss()
     }
 
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Sample, O>,
     ) {
-        for t in block.each() {
+        block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
-                continue;
+                return;
             };
             let (org, dir) = R::ends(t.ray);
             let sp = surface_at(r, hit, org, dir, self.shading_normal);
             let sample = r.sample(&sp, org, dir, t.pos, &t.at.seen, None);
             sink.put(t.slot(), sample);
-        }
+        });
     }
 }
 
@@ -129,24 +129,24 @@ impl<'a, R: Trace> Kernel<'a, R> for GeometryOnly {
         Geometry(None)
     }
 
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Geometry, O>,
     ) {
         let prepared = R::shading(r);
-        for t in block.each() {
+        block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
-                continue;
+                return;
             };
             let (org, dir) = R::ends(t.ray);
             let sp = surface_at(r, hit, org, dir, self.shading_normal);
             let n = prepared.facing(sp.n, sp.back_facing).0;
             let depth = prepared.depth(sp.p) as f32;
             sink.put(t.slot(), Geometry(Some((depth, f32s::<R>(n)))));
-        }
+        });
     }
 }
 

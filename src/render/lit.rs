@@ -6,7 +6,7 @@ use glam::Vec2;
 
 use super::hit::f32s;
 use super::shading::colored;
-use super::tile::{Kernel, Output, Sink, Slot, Traced};
+use super::tile::{Kernel, Output, Sink, Slot, Taken, Traced};
 use super::trace::{Seen, Trace};
 use super::Renderer;
 use crate::film::{Sample, SampleHit};
@@ -115,18 +115,18 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
         r.miss()
     }
 
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Sample, O>,
     ) {
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
         let prepared = R::shading(r);
-        for t in block.each() {
+        block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
-                continue;
+                return;
             };
             let (org, dir) = R::ends(t.ray);
             let sp = r.accel.surface(hit, org, dir, tris, spheres);
@@ -145,7 +145,7 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
             if self.len == TOTALS {
                 self.light(r, sink);
             }
-        }
+        });
     }
 
     fn flush<O: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, O>) {
@@ -222,17 +222,17 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTerms<'a, R> {
         r.miss()
     }
 
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Sample, O>,
     ) {
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
-        for t in block.each() {
+        block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
-                continue;
+                return;
             };
             let (org, dir) = R::ends(t.ray);
             self.waiting[self.len] = Some(Waiting {
@@ -246,7 +246,7 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTerms<'a, R> {
             if self.len == TERMS {
                 self.light(r, sink);
             }
-        }
+        });
     }
 
     fn flush<O: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, O>) {

@@ -63,21 +63,131 @@ impl<R: Trace, S> Default for Block<'_, R, S> {
     }
 }
 
-/// A block's traced samples, as a kernel shades them: sample `k` is taken at `samples[k]`,
-/// image position `at[k]`, along `rays[k]`, and meets `hits[k]`.
-pub(super) struct Traced<'b, 'a, R: Trace> {
-    samples: &'b [SampleAt<'a>],
-    at: &'b [Vec2],
-    rays: &'b [R::Ray],
-    hits: &'b [Option<Hit<R>>],
+/// Where a block's samples were taken: [`Centres`] or [`Listed`].
+pub(super) trait Taken<'a>: Copy {
+    /// The number of samples.
+    fn len(&self) -> usize;
+    /// Calls `f` with each sample in order, along `rays` to `hits`.
+    fn for_each<'b, R: Trace>(
+        &self,
+        rays: &'b [R::Ray],
+        hits: &'b [Option<Hit<R>>],
+        f: impl FnMut(TracedSample<'b, 'a, R>),
+    );
+    /// Each sample's place, when they are listed.
+    fn listed(&self) -> Option<&[SampleAt<'a>]>;
 }
 
-/// One traced sample of a block ([`Traced::each`]).
+/// One sample at the centre of each pixel `(x, y)` of `rect` (`[x0, y0, x1, y1]`), row by
+/// row, all seen through `seen`'s camera: the band's pixel `(y - top) * width + x - left`.
+#[derive(Clone, Copy)]
+pub(super) struct Centres<'a> {
+    rect: [u32; 4],
+    top: u32,
+    left: u32,
+    width: usize,
+    seen: Seen<'a>,
+}
+
+impl<'a> Taken<'a> for Centres<'a> {
+    #[inline]
+    fn len(&self) -> usize {
+        let [x0, y0, x1, y1] = self.rect;
+        (x1 - x0) as usize * (y1 - y0) as usize
+    }
+
+    /// A loop per row: no sample's place stored or read.
+    #[inline(always)]
+    fn for_each<'b, R: Trace>(
+        &self,
+        rays: &'b [R::Ray],
+        hits: &'b [Option<Hit<R>>],
+        mut f: impl FnMut(TracedSample<'b, 'a, R>),
+    ) {
+        let [x0, y0, x1, _] = self.rect;
+        let n = self.len();
+        let w = (x1 - x0) as usize;
+        let rows = rays[..n].chunks_exact(w).zip(hits[..n].chunks_exact(w));
+        for (y, (rays, hits)) in (y0..).zip(rows) {
+            let row = (y - self.top) as usize * self.width;
+            let k0 = (y - y0) as usize * w;
+            for (i, (ray, hit)) in rays.iter().zip(hits).enumerate() {
+                let x = x0 + i as u32;
+                f(TracedSample {
+                    k: k0 + i,
+                    at: SampleAt {
+                        pixel: (row + (x - self.left) as usize) as u32,
+                        sample: 0,
+                        seen: self.seen,
+                    },
+                    pos: Vec2::new(x as f32, y as f32) + Vec2::splat(0.5),
+                    ray,
+                    hit: hit.as_ref(),
+                });
+            }
+        }
+    }
+
+    fn listed(&self) -> Option<&[SampleAt<'a>]> {
+        None
+    }
+}
+
+/// Sample `k` taken at `samples[k]`, image position `at[k]`.
+#[derive(Clone, Copy)]
+pub(super) struct Listed<'s, 'a> {
+    samples: &'s [SampleAt<'a>],
+    at: &'s [Vec2],
+}
+
+impl<'a> Taken<'a> for Listed<'_, 'a> {
+    #[inline]
+    fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    #[inline(always)]
+    fn for_each<'b, R: Trace>(
+        &self,
+        rays: &'b [R::Ray],
+        hits: &'b [Option<Hit<R>>],
+        mut f: impl FnMut(TracedSample<'b, 'a, R>),
+    ) {
+        let n = self.len();
+        // One length for all: no bounds check per sample.
+        let (at, rays, hits) = (&self.at[..n], &rays[..n], &hits[..n]);
+        let each = self.samples.iter().zip(at).zip(rays.iter().zip(hits));
+        for (k, ((s, pos), (ray, hit))) in each.enumerate() {
+            f(TracedSample {
+                k,
+                at: *s,
+                pos: *pos,
+                ray,
+                hit: hit.as_ref(),
+            });
+        }
+    }
+
+    fn listed(&self) -> Option<&[SampleAt<'a>]> {
+        Some(self.samples)
+    }
+}
+
+/// A block's traced samples, as a kernel shades them: sample `k` is taken as `taken` says,
+/// along `rays[k]`, and meets `hits[k]`.
+pub(super) struct Traced<'b, 'a, R: Trace, T> {
+    taken: T,
+    rays: &'b [R::Ray],
+    hits: &'b [Option<Hit<R>>],
+    _at: std::marker::PhantomData<&'a ()>,
+}
+
+/// One traced sample of a block ([`Traced::for_each`]).
 pub(super) struct TracedSample<'b, 'a, R: Trace> {
     /// Its index in the block.
     k: usize,
     /// Where it was taken.
-    pub(super) at: &'b SampleAt<'a>,
+    pub(super) at: SampleAt<'a>,
     /// Its image position in the image of `at`'s camera, pixels.
     pub(super) pos: Vec2,
     pub(super) ray: &'b R::Ray,
@@ -93,25 +203,11 @@ impl<R: Trace> TracedSample<'_, '_, R> {
     }
 }
 
-impl<'b, 'a, R: Trace> Traced<'b, 'a, R> {
-    /// The block's samples in order, each with its position, ray and hit.
-    #[inline]
-    pub(super) fn each(&self) -> impl Iterator<Item = TracedSample<'b, 'a, R>> {
-        let n = self.samples.len();
-        // One length for all four: no bounds check per sample.
-        let (samples, at, rays, hits) = (
-            self.samples,
-            &self.at[..n],
-            &self.rays[..n],
-            &self.hits[..n],
-        );
-        (0..n).map(move |k| TracedSample {
-            k,
-            at: &samples[k],
-            pos: at[k],
-            ray: &rays[k],
-            hit: hits[k].as_ref(),
-        })
+impl<'b, 'a, R: Trace, T: Taken<'a>> Traced<'b, 'a, R, T> {
+    /// Calls `f` with each of the block's samples in order, with its position, ray and hit.
+    #[inline(always)]
+    pub(super) fn for_each(&self, f: impl FnMut(TracedSample<'b, 'a, R>)) {
+        self.taken.for_each(self.rays, self.hits, f);
     }
 }
 
@@ -124,10 +220,10 @@ pub(super) trait Kernel<'a, R: Trace> {
     fn miss(&self, r: &Renderer) -> Self::Shaded;
     /// Shades every sample of `block`, misses too, into `sink` (some may wait in the kernel
     /// for others to be shaded with, until [`Kernel::flush`]).
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Self::Shaded, O>,
     );
     /// Shades the samples still waiting.
@@ -304,54 +400,30 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
         hits,
         shaded,
     } = block;
+    let centres = spp == 1 && !mosaic;
     for by in (y0..y1).step_by(BLOCK as usize) {
         for bx in (x0..x1).step_by(BLOCK as usize) {
+            let rect = [bx, by, (bx + BLOCK).min(x1), (by + BLOCK).min(y1)];
             samples.clear();
             at.clear();
-            for y in by..(by + BLOCK).min(y1) {
-                let xs = bx..(bx + BLOCK).min(x1);
-                let row = (y - y0) as usize * band.width;
-                let pixel = |x: u32| (row + (x - rx0) as usize) as u32;
-                if spp == 1 && !mosaic {
-                    // The common case, a row at a time (one capacity check per row, not per
-                    // sample: 10 instructions per sample fewer, callgrind, 960x540 terrain
-                    // depth).
-                    let (seen, ..) = r.view_of(bx, y);
-                    // A pixel's one sample is at its centre (`pattern.offset` of one sample,
-                    // without the call).
-                    let centre = |x| Vec2::new(x as f32, y as f32) + Vec2::splat(0.5);
-                    at.extend(xs.clone().map(centre));
-                    samples.extend(xs.map(|x| SampleAt {
-                        pixel: pixel(x),
-                        sample: 0,
-                        seen,
-                    }));
-                    continue;
-                }
-                let first = at.len();
-                at.resize(first + xs.len() * spp, Vec2::ZERO);
-                // The pattern makes at most `ROW` pixels' samples at a time.
-                for (x, row) in (bx..).step_by(ROW).zip(at[first..].chunks_mut(ROW * spp)) {
-                    pattern.row(x, y, row);
-                }
-                for (x, offsets) in xs.zip(at[first..].chunks_mut(spp)) {
-                    let (seen, px, py) = r.view_of(x, y);
-                    let corner = Vec2::new(px as f32, py as f32);
-                    for (k, o) in (0..).zip(offsets) {
-                        *o = corner + *o;
-                        samples.push(SampleAt {
-                            pixel: pixel(x),
-                            sample: k,
-                            seen,
-                        });
-                    }
-                }
-            }
-            if spp == 1 && !mosaic {
-                let rect = [bx, by, (bx + BLOCK).min(x1), (by + BLOCK).min(y1)];
+            if centres {
+                // The common case: each pixel's one sample at its centre (`pattern.offset`
+                // of one sample), its place known from its index.
                 R::centre_rays(&r.camera, rect, rays);
-            } else if mosaic {
-                rays.clear();
+                let taken = Centres {
+                    rect,
+                    top: y0,
+                    left: rx0,
+                    width: band.width,
+                    seen: r.view_of(bx, by).0,
+                };
+                let block = (&mut *rays, &mut *hits, &mut *shaded);
+                shade_block(r, taken, block, kernel, (output, miss), band);
+                continue;
+            }
+            take_samples(r, rect, (y0, rx0), &pattern, band.width, samples, at);
+            rays.clear();
+            if mosaic {
                 // The rays of each run of samples seen through one camera (one for each
                 // quadrant).
                 let mut start = 0;
@@ -365,36 +437,11 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                     start += run;
                 }
             } else {
-                rays.clear();
                 R::rays(&r.camera, at, rays);
             }
-            hits.resize(rays.len(), None);
-            R::hits(r, rays, hits);
-            if !band.hits.is_empty() {
-                nearest_hits(r, spp, samples, rays, hits, band);
-            }
-            if O::PER_BLOCK {
-                shaded.clear();
-                shaded.resize(samples.len(), K::Shaded::default());
-            }
-            let traced = Traced {
-                samples,
-                at,
-                rays,
-                hits,
-            };
-            let mut sink = Sink {
-                output,
-                band,
-                shaded: &mut shaded[..],
-                miss,
-                spp,
-            };
-            kernel.shade(r, &traced, &mut sink);
-            if O::PER_BLOCK {
-                kernel.flush(r, &mut sink);
-                output.end_block(band, shaded, samples);
-            }
+            let taken = Listed { samples, at };
+            let block = (&mut *rays, &mut *hits, &mut *shaded);
+            shade_block(r, taken, block, kernel, (output, miss), band);
         }
     }
     let mut sink = Sink {
@@ -407,33 +454,121 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
     kernel.flush(r, &mut sink);
 }
 
+/// Traces the block's `rays` (taken as `taken` says) to `hits`, shades them with `kernel`
+/// and takes them to `band` through `output` (`shaded` keeps them for a per-block output).
+fn shade_block<'s, R: Trace, K: Kernel<'s, R>, O: Output, T: Taken<'s>>(
+    r: &Renderer,
+    taken: T,
+    (rays, hits, shaded): (
+        &mut Vec<R::Ray>,
+        &mut Vec<Option<Hit<R>>>,
+        &mut Vec<K::Shaded>,
+    ),
+    kernel: &mut K,
+    (output, miss): (O, Miss<K::Shaded>),
+    band: &mut Band,
+) {
+    let spp = r.scene.image.samples as usize;
+    hits.resize(rays.len(), None);
+    R::hits(r, rays, hits);
+    let traced = Traced {
+        taken,
+        rays,
+        hits,
+        _at: std::marker::PhantomData,
+    };
+    if !band.hits.is_empty() {
+        nearest_hits(r, spp, &traced, band);
+    }
+    if O::PER_BLOCK {
+        shaded.clear();
+        shaded.resize(taken.len(), K::Shaded::default());
+    }
+    let mut sink = Sink {
+        output,
+        band,
+        shaded: &mut shaded[..],
+        miss,
+        spp,
+    };
+    kernel.shade(r, &traced, &mut sink);
+    if O::PER_BLOCK {
+        kernel.flush(r, &mut sink);
+        let samples = taken
+            .listed()
+            .expect("several samples per pixel are listed");
+        output.end_block(band, shaded, samples);
+    }
+}
+
+/// The samples of the block `rect` (`[x0, y0, x1, y1]`) of a tile of a band whose top row
+/// is `top` and first column `left` (rows of `width` pixels), pixel by pixel, each pixel's
+/// by `pattern`: where each is taken into `samples`, its image position (in its view's
+/// image) into `at`.
+fn take_samples<'a>(
+    r: &'a Renderer,
+    [bx, by, bx1, by1]: [u32; 4],
+    (top, left): (u32, u32),
+    pattern: &SamplePattern,
+    width: usize,
+    samples: &mut Vec<SampleAt<'a>>,
+    at: &mut Vec<Vec2>,
+) {
+    let spp = r.scene.image.samples as usize;
+    for y in by..by1 {
+        let xs = bx..bx1;
+        let row = (y - top) as usize * width;
+        let pixel = |x: u32| (row + (x - left) as usize) as u32;
+        let first = at.len();
+        at.resize(first + xs.len() * spp, Vec2::ZERO);
+        // The pattern makes at most `ROW` pixels' samples at a time.
+        for (x, row) in (bx..).step_by(ROW).zip(at[first..].chunks_mut(ROW * spp)) {
+            pattern.row(x, y, row);
+        }
+        for (x, offsets) in xs.zip(at[first..].chunks_mut(spp)) {
+            let (seen, px, py) = r.view_of(x, y);
+            let corner = Vec2::new(px as f32, py as f32);
+            for (k, o) in (0..).zip(offsets) {
+                *o = corner + *o;
+                samples.push(SampleAt {
+                    pixel: pixel(x),
+                    sample: k,
+                    seen,
+                });
+            }
+        }
+    }
+}
+
 /// Stores each pixel's nearest hit in `band.hits`: its samples are `spp` consecutive
-/// ones of `samples`, traced along `rays` to `hits`; the nearest is that of the least
+/// ones of the block, traced along `rays` to `hits`; the nearest is that of the least
 /// z-depth of its point ([`Trace::point`]), the first in a tie.
-fn nearest_hits<R: Trace>(
+fn nearest_hits<'a, R: Trace, T: Taken<'a>>(
     r: &Renderer,
     spp: usize,
-    samples: &[SampleAt],
-    rays: &[R::Ray],
-    hits: &[Option<Hit<R>>],
+    traced: &Traced<'_, 'a, R, T>,
     band: &mut Band,
 ) {
     if spp == 1 {
         // Each pixel's one sample: its hit, if any, is the nearest (a finite point's z).
-        for ((at, ray), hit) in samples.iter().zip(rays).zip(hits) {
-            band.hits[at.pixel as usize] = match hit {
+        traced.for_each(|t| {
+            band.hits[t.at.pixel as usize] = match t.hit {
                 Some(hit) => PixelHit {
                     prim_id: r.accel.prim_id(hit),
-                    point: R::point(r, hit, ray),
+                    point: R::point(r, hit, t.ray),
                 },
                 None => PixelHit::MISS,
             };
-        }
+        });
         return;
     }
-    let pixels = samples
-        .chunks_exact(spp)
-        .zip(rays.chunks_exact(spp).zip(hits.chunks_exact(spp)));
+    let samples = (traced.taken.listed()).expect("several samples per pixel are listed");
+    let pixels = samples.chunks_exact(spp).zip(
+        traced
+            .rays
+            .chunks_exact(spp)
+            .zip(traced.hits.chunks_exact(spp)),
+    );
     for (at, (rays, hits)) in pixels {
         let forward = at[0].seen.view.forward;
         let mut nearest = (f64::INFINITY, PixelHit::MISS);
