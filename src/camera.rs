@@ -237,6 +237,38 @@ impl Camera {
         }
     }
 
+    /// Half-spaces `n . p >= k` of eye-relative points `p` whose intersection holds every
+    /// ray through the image rectangle `[x0, x1] x [y0, y1]` (pixels) beyond its origin:
+    /// the sides of its frustum (perspective; `k = 0`) or prism (orthographic), as `(n, k)`;
+    /// and the largest coordinate of such a ray's origin, in absolute value.
+    #[must_use]
+    pub fn sides(&self, [x0, y0, x1, y1]: [f64; 4]) -> ([(DVec3, f64); 4], f64) {
+        let sx = |x: f64| (x * self.scale[0] - 1.0) * self.half[0];
+        let sy = |y: f64| (1.0 - y * self.scale[1]) * self.half[1];
+        let (left, right, top, bottom) = (sx(x0), sx(x1), sy(y0), sy(y1));
+        let (r, u, f) = (self.right, self.up, self.forward);
+        match self.projection {
+            // `d . r >= left (d . f)` and so on: the four hold together only in front.
+            Projection::Perspective => (
+                [
+                    (r - f * left, 0.0),
+                    (f * right - r, 0.0),
+                    (u - f * bottom, 0.0),
+                    (f * top - u, 0.0),
+                ],
+                0.0,
+            ),
+            Projection::Orthographic => {
+                let corners = [(left, top), (right, top), (left, bottom), (right, bottom)];
+                let far = corners
+                    .iter()
+                    .map(|&(s, t)| (r * s + u * t).abs().max_element())
+                    .fold(0.0, f64::max);
+                ([(r, left), (-r, -right), (u, bottom), (-u, -top)], far)
+            }
+        }
+    }
+
     /// The rays through the centres of the pixels `x0 <= x < x1`, `y0 <= y < y1`, row by
     /// row, into `out` (resized to their number), as (origin, direction): [`Camera::rays`]
     /// at the centres, bit for bit. Eight columns at a time: `right * sx` once per column

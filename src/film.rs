@@ -206,6 +206,19 @@ impl Band<'_> {
         }
     }
 
+    /// [`Band::set_miss`] of each of the band's pixel indices `pixels`.
+    #[inline]
+    pub(crate) fn set_misses(&mut self, pixels: std::ops::Range<usize>, color: [f32; 4]) {
+        self.color[pixels.clone()].fill(color);
+        self.depth[pixels.clone()].fill(f32::INFINITY);
+        if self.has_layers() {
+            self.normal[pixels.clone()].fill(Vec3::ZERO);
+            for layer in &mut self.components {
+                layer[pixels.clone()].fill(Vec3::ZERO);
+            }
+        }
+    }
+
     /// Stores the depth and normal (if the film has layers) of the band's pixel index `i`
     /// from the hit of its one sample, its planar depth and shading normal (`None` for a
     /// miss), as [`Band::set_sample`] stores them; its colour and components are not

@@ -3,6 +3,8 @@
 
 use glam::{DVec3, Vec3A};
 
+use crate::camera::Camera;
+
 use crate::geometry::{Sphere, Triangles};
 
 /// A box around every vertex and sphere of a scene, relative to an origin, padded well
@@ -64,6 +66,26 @@ impl Bounds {
         let t0 = near.x.max(near.y).max(near.z).max(0.0);
         let t1 = far.x.min(far.y).min(far.z);
         t1 >= t0 || t1.is_nan()
+    }
+
+    /// Whether a ray of `camera` through the image rectangle `rect` (`[x0, y0, x1, y1]`,
+    /// pixels) may meet the box: whether the box, padded as [`Bounds::meets`] pads it for
+    /// those rays' origins, reaches inside every side of their frustum
+    /// ([`Camera::sides`]). A block of rays it rules out all miss the box.
+    #[must_use]
+    pub fn may_meet_block(&self, camera: &Camera, rect: [u32; 4]) -> bool {
+        if self.lo.cmpgt(self.hi).any() {
+            return false;
+        }
+        let (sides, far) = camera.sides(rect.map(f64::from));
+        let pad = f64::from(self.pad_per_origin) * far;
+        let (lo, hi) = (self.lo.as_dvec3() - pad, self.hi.as_dvec3() + pad);
+        let (centre, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+        // The box's farthest point along each side's normal, against its bound (rounding in
+        // f64: far below the padding).
+        sides
+            .iter()
+            .all(|&(n, k)| n.dot(centre) + n.abs().dot(half) >= k)
     }
 
     /// Whether any of `rays` (origin, direction) may meet the box ([`Bounds::meets`]).

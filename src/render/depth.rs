@@ -6,7 +6,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use super::hit::f32s;
-use super::tile::{Kernel, Output, Shaded, Sink, Taken, Traced};
+use super::tile::{Centres, Kernel, Output, Shaded, Sink, Taken, Traced};
 use super::trace::Trace;
 use super::Renderer;
 use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
@@ -177,6 +177,16 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
             };
             sink.put(t.slot(), sample);
         });
+    }
+
+    fn misses<O: Output>(&mut self, block: &Centres, sink: &mut Sink<'_, '_, DepthSample, O>) {
+        for (k, pixels) in block.rows() {
+            if self.ramp.is_none() {
+                // One sample per pixel: the pixel's quantity.
+                sink.band.quantity[pixels.clone()].fill(f32::NAN);
+            }
+            sink.put_misses(k, pixels);
+        }
     }
 
     fn span(&self) -> Span {

@@ -1,6 +1,8 @@
 //! Shading one hit in the scene's mode ([`Renderer::sample`]), and the kernel of the modes
 //! that shade each hit alone: `unlit`, `normals`, `primid` and `wireframe`.
 
+use std::ops::Range;
+
 use glam::{DVec3, Vec2, Vec3, Vec4};
 
 use super::tile::{Kernel, Output, Shaded, Sink, Taken, Traced};
@@ -119,6 +121,10 @@ impl Shaded for Geometry {
     #[inline]
     fn store_miss(band: &mut Band, i: usize, _: [f32; 4]) {
         band.set_geometry(i, None);
+    }
+    #[inline]
+    fn store_misses(band: &mut Band, pixels: Range<usize>, _: [f32; 4]) {
+        pixels.for_each(|i| band.set_geometry(i, None));
     }
 }
 

@@ -2,6 +2,8 @@
 //! block's samples made into rays, traced together, shaded by the frame's [`Kernel`] and
 //! taken to the film by its [`Output`].
 
+use std::ops::Range;
+
 use glam::Vec2;
 
 use super::depth::Span;
@@ -133,6 +135,19 @@ impl<'a> Taken<'a> for Centres<'a> {
     }
 }
 
+impl Centres<'_> {
+    /// Each row's first sample and the band's pixels of the row.
+    #[inline]
+    pub(super) fn rows(&self) -> impl Iterator<Item = (usize, Range<usize>)> + '_ {
+        let [x0, y0, x1, y1] = self.rect;
+        let w = (x1 - x0) as usize;
+        (y0..y1).map(move |y| {
+            let first = (y - self.top) as usize * self.width + (x0 - self.left) as usize;
+            ((y - y0) as usize * w, first..first + w)
+        })
+    }
+}
+
 /// Sample `k` taken at `samples[k]`, image position `at[k]`.
 #[derive(Clone, Copy)]
 pub(super) struct Listed<'s, 'a> {
@@ -226,6 +241,13 @@ pub(super) trait Kernel<'a, R: Trace> {
         block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Self::Shaded, O>,
     );
+    /// Shades every sample of `block` as a miss: a block none of whose rays can hit
+    /// anything (not traced).
+    fn misses<O: Output>(&mut self, block: &Centres, sink: &mut Sink<'_, '_, Self::Shaded, O>) {
+        for (k, pixels) in block.rows() {
+            sink.put_misses(k, pixels);
+        }
+    }
     /// Shades the samples still waiting.
     fn flush<O: Output>(&mut self, _r: &Renderer, _sink: &mut Sink<'_, '_, Self::Shaded, O>) {}
     /// The span of depth shading's quantity over the hits shaded (empty in other modes).
@@ -248,6 +270,11 @@ pub(super) trait Shaded: Copy + Default {
     #[inline]
     fn store_miss(band: &mut Band, i: usize, color: [f32; 4]) {
         band.set_miss(i, color);
+    }
+    /// [`Shaded::store_miss`] of each of the band's `pixels`.
+    #[inline]
+    fn store_misses(band: &mut Band, pixels: Range<usize>, color: [f32; 4]) {
+        band.set_misses(pixels, color);
     }
 }
 
@@ -288,6 +315,15 @@ pub(super) trait Output: Copy + Sync {
     fn put_miss<S: Shaded>(self, band: &mut Band, shaded: &mut [S], slot: Slot, miss: &Miss<S>);
     /// Writes the block's pixels, once all its `samples` are put.
     fn end_block<S: Shaded>(self, band: &mut Band, shaded: &[S], samples: &[SampleAt]);
+    /// [`Output::put_miss`] of the block's samples `k..` of the band's `pixels`, one each.
+    fn put_misses<S: Shaded>(
+        self,
+        band: &mut Band,
+        shaded: &mut [S],
+        k: usize,
+        pixels: Range<usize>,
+        miss: &Miss<S>,
+    );
 }
 
 /// One sample per pixel: each goes straight into the band as it is shaded.
@@ -305,6 +341,17 @@ impl Output for Direct {
         S::store_miss(band, slot.pixel as usize, miss.color);
     }
     fn end_block<S: Shaded>(self, _: &mut Band, _: &[S], _: &[SampleAt]) {}
+    #[inline]
+    fn put_misses<S: Shaded>(
+        self,
+        band: &mut Band,
+        _: &mut [S],
+        _: usize,
+        pixels: Range<usize>,
+        miss: &Miss<S>,
+    ) {
+        S::store_misses(band, pixels, miss.color);
+    }
 }
 
 /// Several samples per pixel: a block's samples are kept as they are shaded, then each
@@ -327,6 +374,16 @@ impl Output for Sums {
     #[inline]
     fn put_miss<S: Shaded>(self, _: &mut Band, shaded: &mut [S], slot: Slot, miss: &Miss<S>) {
         shaded[slot.sample as usize] = miss.sample;
+    }
+    fn put_misses<S: Shaded>(
+        self,
+        _: &mut Band,
+        shaded: &mut [S],
+        k: usize,
+        pixels: Range<usize>,
+        miss: &Miss<S>,
+    ) {
+        shaded[k..k + pixels.len()].fill(miss.sample);
     }
     fn end_block<S: Shaded>(self, band: &mut Band, shaded: &[S], samples: &[SampleAt]) {
         let spp = self.spp;
@@ -362,6 +419,13 @@ impl<S: Shaded, O: Output> Sink<'_, '_, S, O> {
     pub(super) fn put_miss(&mut self, slot: Slot) {
         self.output
             .put_miss(self.band, self.shaded, slot, &self.miss);
+    }
+
+    /// Takes the block's samples `k..` of the band's `pixels`, one each, all misses.
+    #[inline]
+    pub(super) fn put_misses(&mut self, k: usize, pixels: Range<usize>) {
+        self.output
+            .put_misses(self.band, self.shaded, k, pixels, &self.miss);
     }
 
     /// Keeps depth shading's quantity `q` of the sample taken at `at` in the film, to be
@@ -409,7 +473,6 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
             if centres {
                 // The common case: each pixel's one sample at its centre (`pattern.offset`
                 // of one sample), its place known from its index.
-                R::centre_rays(&r.camera, rect, rays);
                 let taken = Centres {
                     rect,
                     top: y0,
@@ -417,6 +480,19 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                     width: band.width,
                     seen: r.view_of(bx, by).0,
                 };
+                if R::culls(r) && !r.bounds.may_meet_block(&r.camera, rect) {
+                    // No ray of the block can hit anything: none is made.
+                    let mut sink = Sink {
+                        output,
+                        band,
+                        shaded: &mut [],
+                        miss,
+                        spp,
+                    };
+                    kernel.misses(&taken, &mut sink);
+                    continue;
+                }
+                R::centre_rays(&r.camera, rect, rays);
                 let block = (&mut *rays, &mut *hits, &mut *shaded);
                 shade_block(r, taken, block, kernel, (output, miss), band);
                 continue;

@@ -27,6 +27,9 @@ pub(super) trait Trace: Real {
         one_by_one(r, rays, hits);
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<Self>;
+    /// Whether [`Trace::hits`] leaves out rays that cannot meet the scene's box
+    /// ([`Renderer::bounds`](super::Bounds)), so that a block of them need not be traced.
+    fn culls(r: &Renderer) -> bool;
 }
 
 impl Trace for f32 {
@@ -67,6 +70,9 @@ impl Trace for f32 {
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f32> {
         &r.shading32
     }
+    fn culls(r: &Renderer) -> bool {
+        r.packets
+    }
 }
 
 impl Trace for f64 {
@@ -94,6 +100,9 @@ impl Trace for f64 {
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
         &r.shading64
+    }
+    fn culls(_: &Renderer) -> bool {
+        false
     }
 }
 
