@@ -2,14 +2,14 @@
 //! several hits at once (SIMD lanes in f32). Each hit's colour is that of the hit alone,
 //! bit for bit, whatever the others in its batch.
 
-use glam::Vec2;
+use glam::{Vec2, Vec4};
 
 use super::hit::f32s;
 use super::shading::colored;
-use super::tile::{Kernel, Output, Sink, Slot, Taken, Traced};
+use super::tile::{Kernel, Output, Shaded, Sink, Slot, Taken, Traced};
 use super::trace::{Seen, Trace};
 use super::Renderer;
-use crate::film::{Sample, SampleHit};
+use crate::film::{Band, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::SurfacePoint;
 use crate::real::{Lanes, Real, Vector};
 use crate::shade::{Lights, Material};
@@ -67,11 +67,54 @@ impl<R: Real> Default for LitTotals<R> {
     }
 }
 
+/// A sample of [`LitTotals`]: its colour and its hit's planar depth (NaN for a miss), the
+/// [`Sample`] of that colour and depth, no normal or components, in 20 bytes.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Total {
+    color: [f32; 4],
+    depth: f32,
+}
+
+impl Total {
+    /// The sample it stands for.
+    #[inline]
+    fn sample(&self) -> Sample {
+        Sample {
+            color: self.color,
+            hit: (!self.depth.is_nan()).then(|| SampleHit {
+                depth: self.depth,
+                ..SampleHit::default()
+            }),
+        }
+    }
+}
+
+impl Shaded for Total {
+    #[inline]
+    fn store(&self, band: &mut Band, i: usize) {
+        if self.color[3] == 1.0 && !band.has_layers() && !self.depth.is_nan() {
+            // [`Sample::resolve`]'s opaque case, without the sample.
+            band.color[i] = (Vec4::ZERO + Vec4::from(self.color)).to_array();
+            band.depth[i] = self.depth;
+        } else {
+            band.set_sample(i, &self.sample());
+        }
+    }
+    #[inline]
+    fn add_to(&self, pixel: &mut PixelSum, layers: Option<&mut LayerSum>) {
+        self.sample().add_to(pixel, layers);
+    }
+    #[inline]
+    fn miss_color(&self) -> [f32; 4] {
+        self.sample().resolve().0
+    }
+}
+
 impl<R: Trace> LitTotals<R> {
     /// Lights the waiting hits (lanes beyond them repeat the last) and puts each one's
     /// sample in its slot.
     #[inline(never)]
-    fn light<S: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, S>) {
+    fn light<S: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Total, S>) {
         let prepared = R::shading(r);
         let k = self.len;
         for l in k..TOTALS {
@@ -95,12 +138,9 @@ impl<R: Trace> LitTotals<R> {
             let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
             let depth = prepared.depth(p);
             let rgb = prepared.fog::<f32>(f32s::<R>(rgb), p, depth);
-            let s = Sample {
+            let s = Total {
                 color: [rgb.x, rgb.y, rgb.z, material.alpha.wide() as f32],
-                hit: Some(SampleHit {
-                    depth: depth as f32,
-                    ..SampleHit::default()
-                }),
+                depth: depth as f32,
             };
             sink.put(slot, s);
         }
@@ -109,17 +149,20 @@ impl<R: Trace> LitTotals<R> {
 }
 
 impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
-    type Shaded = Sample;
+    type Shaded = Total;
 
-    fn miss(&self, r: &Renderer) -> Sample {
-        r.miss()
+    fn miss(&self, r: &Renderer) -> Total {
+        Total {
+            color: r.miss().color,
+            depth: f32::NAN,
+        }
     }
 
     fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
         block: &Traced<'_, 'a, R, T>,
-        sink: &mut Sink<'_, '_, Sample, O>,
+        sink: &mut Sink<'_, '_, Total, O>,
     ) {
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
         let prepared = R::shading(r);
@@ -148,7 +191,7 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
         });
     }
 
-    fn flush<O: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Sample, O>) {
+    fn flush<O: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Total, O>) {
         if self.len > 0 {
             self.light(r, sink);
         }
