@@ -530,16 +530,19 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
     kernel.flush(r, &mut sink);
 }
 
+/// A block's rays, hits and shaded samples ([`Block`]'s).
+type Buffers<'v, R, S> = (
+    &'v mut Vec<<R as Trace>::Ray>,
+    &'v mut Vec<Option<Hit<R>>>,
+    &'v mut Vec<S>,
+);
+
 /// Traces the block's `rays` (taken as `taken` says) to `hits`, shades them with `kernel`
 /// and takes them to `band` through `output` (`shaded` keeps them for a per-block output).
 fn shade_block<'s, R: Trace, K: Kernel<'s, R>, O: Output, T: Taken<'s>>(
     r: &Renderer,
     taken: T,
-    (rays, hits, shaded): (
-        &mut Vec<R::Ray>,
-        &mut Vec<Option<Hit<R>>>,
-        &mut Vec<K::Shaded>,
-    ),
+    (rays, hits, shaded): Buffers<'_, R, K::Shaded>,
     kernel: &mut K,
     (output, miss): (O, Miss<K::Shaded>),
     band: &mut Band,
