@@ -82,10 +82,11 @@ impl Bounds {
         let (lo, hi) = (self.lo.as_dvec3() - pad, self.hi.as_dvec3() + pad);
         let (centre, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
         // The box's farthest point along each side's normal, against its bound (rounding in
-        // f64: far below the padding).
-        sides
+        // f64: far below the padding). A box of infinite extent (a vertex at infinity) gives
+        // NaN or infinity here: never ruled out.
+        !sides
             .iter()
-            .all(|&(n, k)| n.dot(centre) + n.abs().dot(half) >= k)
+            .any(|&(n, k)| n.dot(centre) + n.abs().dot(half) < k)
     }
 
     /// Whether any of `rays` (origin, direction) may meet the box ([`Bounds::meets`]).
@@ -93,5 +94,75 @@ impl Bounds {
     #[must_use]
     pub fn meets_any(&self, rays: &[(Vec3A, Vec3A)]) -> bool {
         rays.iter().any(|&(o, d)| self.meets(o, d))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::{CameraDesc, Projection};
+    use glam::Vec2;
+
+    /// A block of pixels the frustum test rules out has no ray through any point of its
+    /// pixels (a dense grid, edges included) that the slab test lets through; around a
+    /// sphere's box, in perspective and orthographically, some blocks are ruled out and
+    /// some kept.
+    #[test]
+    fn blocks_ruled_out_have_no_ray_that_meets_the_box() {
+        let spheres = [Sphere {
+            center: DVec3::new(0.3, -0.2, -4.0),
+            radius: 0.7,
+            material: 0,
+        }];
+        let tris = Triangles::default();
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            let desc = CameraDesc {
+                projection,
+                position: [0.1, 0.2, 1.0],
+                look_at: [0.0, 0.0, -4.0],
+                up: [0.0, 1.0, 0.0],
+                fov: 60.0,
+                height: 4.0,
+                pinhole: None,
+            };
+            let (w, h) = (320, 240);
+            let camera = Camera::new(&desc, w, h);
+            let bounds = Bounds::new(&tris, &spheres, camera.eye);
+            let (mut ruled_out, mut kept) = (0, 0);
+            for by in (0..h).step_by(16) {
+                for bx in (0..w).step_by(16) {
+                    let grid = (0..=32).flat_map(|j| {
+                        (0..=32).map(move |i| {
+                            Vec2::new(bx as f32, by as f32) + Vec2::new(i as f32, j as f32) * 0.5
+                        })
+                    });
+                    let at: Vec<Vec2> = grid.collect();
+                    let mut meets = false;
+                    camera.rays(&at, |o, d| meets |= bounds.meets(o, d));
+                    if bounds.may_meet_block(&camera, [bx, by, bx + 16, by + 16]) {
+                        kept += 1;
+                    } else {
+                        assert!(!meets, "{projection:?}: block at ({bx}, {by})");
+                        ruled_out += 1;
+                    }
+                }
+            }
+            assert!(
+                ruled_out >= 20 && kept >= 4,
+                "{projection:?}: {ruled_out} ruled out, {kept} kept"
+            );
+            // A vertex at infinity: the box has no finite side, no block is ruled out.
+            let far = Triangles {
+                positions: vec![DVec3::new(0.0, f64::INFINITY, 0.0), DVec3::ZERO],
+                ..Triangles::default()
+            };
+            let unbounded = Bounds::new(&far, &spheres, camera.eye);
+            for block in [[0, 0, 16, 16], [160, 112, 176, 128], [304, 224, 320, 240]] {
+                assert!(
+                    unbounded.may_meet_block(&camera, block),
+                    "{projection:?}: {block:?}"
+                );
+            }
+        }
     }
 }
