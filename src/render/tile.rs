@@ -482,6 +482,11 @@ pub(super) fn tile<'s, R: Trace, K: Kernel<'s, R>, O: Output>(
                 };
                 if R::culls(r) && !r.bounds.may_meet_block(&r.camera, rect) {
                     // No ray of the block can hit anything: none is made.
+                    if !band.hits.is_empty() {
+                        for (_, pixels) in taken.rows() {
+                            band.hits[pixels].fill(PixelHit::MISS);
+                        }
+                    }
                     let mut sink = Sink {
                         output,
                         band,
