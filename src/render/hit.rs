@@ -1,9 +1,11 @@
 //! Shading one hit in the scene's mode ([`Renderer::sample`]), and the kernel of the modes
 //! that shade each hit alone: `unlit`, `normals`, `primid` and `wireframe`.
 
+use std::ops::Range;
+
 use glam::{DVec3, Vec2, Vec3, Vec4};
 
-use super::tile::{Kernel, Output, Shaded, Sink, Traced};
+use super::tile::{Kernel, Output, Shaded, Sink, Taken, Traced};
 use super::trace::{Seen, Trace};
 use super::{Mode, Quadrant, Renderer};
 use crate::camera::Camera;
@@ -34,22 +36,22 @@ impl<'a, R: Trace> Kernel<'a, R> for PerHit {
         r.miss()
     }
 
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Sample, O>,
     ) {
-        for t in block.each() {
+        block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
-                continue;
+                return;
             };
             let (org, dir) = R::ends(t.ray);
             let sp = surface_at(r, hit, org, dir, self.shading_normal);
             let sample = r.sample(&sp, org, dir, t.pos, &t.at.seen, None);
             sink.put(t.slot(), sample);
-        }
+        });
     }
 }
 
@@ -120,6 +122,10 @@ impl Shaded for Geometry {
     fn store_miss(band: &mut Band, i: usize, _: [f32; 4]) {
         band.set_geometry(i, None);
     }
+    #[inline]
+    fn store_misses(band: &mut Band, pixels: Range<usize>, _: [f32; 4]) {
+        pixels.for_each(|i| band.set_geometry(i, None));
+    }
 }
 
 impl<'a, R: Trace> Kernel<'a, R> for GeometryOnly {
@@ -129,24 +135,24 @@ impl<'a, R: Trace> Kernel<'a, R> for GeometryOnly {
         Geometry(None)
     }
 
-    fn shade<O: Output>(
+    fn shade<O: Output, T: Taken<'a>>(
         &mut self,
         r: &Renderer,
-        block: &Traced<'_, 'a, R>,
+        block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Geometry, O>,
     ) {
         let prepared = R::shading(r);
-        for t in block.each() {
+        block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
-                continue;
+                return;
             };
             let (org, dir) = R::ends(t.ray);
             let sp = surface_at(r, hit, org, dir, self.shading_normal);
             let n = prepared.facing(sp.n, sp.back_facing).0;
             let depth = prepared.depth(sp.p) as f32;
             sink.put(t.slot(), Geometry(Some((depth, f32s::<R>(n)))));
-        }
+        });
     }
 }
 
