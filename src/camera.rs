@@ -795,21 +795,26 @@ mod tests {
         assert!((d - expect).length() < 1e-12);
     }
 
+    /// A 1920x1080 camera looking obliquely (no axis-aligned basis vector).
+    fn oblique_camera(projection: Projection, pinhole: Option<Pinhole>) -> Camera {
+        let desc = CameraDesc {
+            projection,
+            position: [0.3, -2.0, 5.0],
+            look_at: [0.1, 0.4, -1.0],
+            up: [0.2, 1.0, 0.1],
+            fov: 70.0,
+            height: 3.0,
+            pinhole,
+        };
+        Camera::new(&desc, 1920, 1080)
+    }
+
     /// Rays made four at a time are the f64 rays to within 3 ulp per component (unit
     /// directions: 3 * 2^-24 absolute), for both projections and any count of positions.
     #[test]
     fn rays_four_at_a_time_are_the_f64_rays() {
         for projection in [Projection::Perspective, Projection::Orthographic] {
-            let desc = CameraDesc {
-                projection,
-                position: [0.3, -2.0, 5.0],
-                look_at: [0.1, 0.4, -1.0],
-                up: [0.2, 1.0, 0.1],
-                fov: 70.0,
-                height: 3.0,
-                pinhole: None,
-            };
-            let cam = Camera::new(&desc, 1920, 1080);
+            let cam = oblique_camera(projection, None);
             let at: Vec<Vec2> = (0..4001u32)
                 .map(|k| Vec2::new((k * 37 % 1920) as f32 + 0.25, (k * 11 % 1080) as f32 + 0.75))
                 .collect();
@@ -846,16 +851,7 @@ mod tests {
             (Projection::Orthographic, None),
             (Projection::Perspective, Some(pinhole)),
         ] {
-            let desc = CameraDesc {
-                projection,
-                position: [0.3, -2.0, 5.0],
-                look_at: [0.1, 0.4, -1.0],
-                up: [0.2, 1.0, 0.1],
-                fov: 70.0,
-                height: 3.0,
-                pinhole,
-            };
-            let cam = Camera::new(&desc, 1920, 1080);
+            let cam = oblique_camera(projection, pinhole);
             for rect in [
                 [0, 0, 16, 16],
                 [1907, 1075, 1920, 1080],
