@@ -26,42 +26,49 @@ pub fn tonemap(x: f32, map: Tonemap) -> f32 {
 #[must_use]
 #[inline]
 pub fn encode_srgb(v: f32) -> u8 {
-    let Tables { thresholds, start } = tables();
-    if v.is_nan() || v <= 0.0 {
-        return 0;
-    }
-    if v >= 1.0 {
-        return 255;
-    }
-    // The bucket's code is at most one or two from `v`'s: step to it (either way, so that a
-    // bucket index rounded up by the product costs a step, never a wrong code).
-    let mut k = usize::from(start[(v * BUCKETS as f32) as usize]);
-    while k < thresholds.len() && thresholds[k] <= v {
-        k += 1;
-    }
-    while k > 0 && thresholds[k - 1] > v {
-        k -= 1;
-    }
-    k as u8
+    tables().code(v)
 }
 
 /// Buckets of `[0, 1)` of [`Tables::start`]: the OETF's steepest slope (12.92 x 255 codes
-/// per unit, at 0) puts at most one code threshold in each.
+/// per unit, at 0) puts code thresholds 1 / 3295 apart at least, so at most one in each.
 const BUCKETS: usize = 4096;
 
 /// The tables of [`encode_srgb`].
 struct Tables {
     /// `thresholds[k]`: the least f32 whose sRGB code is above `k`, i.e. at or above the
-    /// linear value whose OETF is `(k + 0.5) / 255` (computed once, in f64).
-    thresholds: [f32; 255],
+    /// linear value whose OETF is `(k + 0.5) / 255` (computed once, in f64); infinity for
+    /// `k = 255`.
+    thresholds: [f32; 256],
     /// `start[b]`: the code of `b / BUCKETS`.
     start: [u8; BUCKETS],
+}
+
+impl Tables {
+    /// [`encode_srgb`] with the tables at hand.
+    #[inline]
+    fn code(&self, v: f32) -> u8 {
+        if v.is_nan() || v <= 0.0 {
+            return 0;
+        }
+        if v >= 1.0 {
+            return 255;
+        }
+        // `v * BUCKETS` is exact (a power of two): `b` is `v`'s bucket, below `BUCKETS`.
+        // Thresholds are further apart than a bucket is wide, so at most one lies between
+        // the bucket's start and `v`.
+        let b = (v * BUCKETS as f32) as i32 as usize & (BUCKETS - 1);
+        let k = self.start[b];
+        k + u8::from(self.thresholds[usize::from(k)] <= v)
+    }
 }
 
 fn tables() -> &'static Tables {
     static T: OnceLock<Tables> = OnceLock::new();
     T.get_or_init(|| {
-        let thresholds: [f32; 255] = std::array::from_fn(|k| {
+        let thresholds: [f32; 256] = std::array::from_fn(|k| {
+            if k == 255 {
+                return f32::INFINITY;
+            }
             let e = (k as f64 + 0.5) / 255.0;
             let t = if e <= 12.92 * 0.003_130_8 {
                 e / 12.92
@@ -84,6 +91,14 @@ fn tables() -> &'static Tables {
     })
 }
 
+/// `x.round() as u8` (halves away from zero) for `x` in `[0, 255]` or NaN (0), without
+/// the `roundf` call: `x - trunc(x)` is exact there.
+#[inline]
+fn round_255(x: f32) -> u8 {
+    let i = x as u8;
+    i + u8::from(x - f32::from(i) >= 0.5)
+}
+
 /// Pixels converted per task.
 const CHUNK: usize = 8192;
 
@@ -93,14 +108,27 @@ pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>
     (rgba.par_chunks_mut(4 * CHUNK))
         .zip(film.color.par_chunks(CHUNK))
         .for_each(|(out, pixels)| {
-            for (o, &[r, g, b, a]) in out.chunks_exact_mut(4).zip(pixels) {
-                let code = |c: f32| encode_srgb(tonemap(c * gain, map));
-                o.copy_from_slice(&[
+            let tables = tables();
+            let code = |c: f32| tables.code(tonemap(c * gain, map));
+            let convert = |&[r, g, b, a]: &[f32; 4]| {
+                [
                     code(r),
                     code(g),
                     code(b),
-                    (a.clamp(0.0, 1.0) * 255.0).round() as u8,
-                ]);
+                    round_255(a.clamp(0.0, 1.0) * 255.0),
+                ]
+            };
+            // Runs of pixels with the same bits (the background, flat regions) are
+            // converted once.
+            let mut last = pixels[0].map(f32::to_bits);
+            let mut bytes = convert(&pixels[0]);
+            for (o, pixel) in out.chunks_exact_mut(4).zip(pixels) {
+                let bits = pixel.map(f32::to_bits);
+                if bits != last {
+                    last = bits;
+                    bytes = convert(pixel);
+                }
+                o.copy_from_slice(&bytes);
             }
         });
     let mut bytes = Vec::new();
@@ -118,7 +146,18 @@ pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>
 
 #[cfg(test)]
 mod tests {
-    use super::encode_srgb;
+    use super::{encode_srgb, round_255};
+
+    /// Every f32 in [0.25, 255], every 997th below, and NaN round as `f32::round` does.
+    #[test]
+    fn alpha_rounds_halves_away_from_zero() {
+        let low = 0.25f32.to_bits();
+        for bits in (0..low).step_by(997).chain(low..=255f32.to_bits()) {
+            let x = f32::from_bits(bits);
+            assert_eq!(round_255(x), x.round() as u8, "{x}");
+        }
+        assert_eq!(round_255(f32::NAN), 0);
+    }
 
     /// The 8-bit code of `v` from the OETF in f64.
     fn reference(v: f32) -> u8 {
@@ -141,7 +180,7 @@ mod tests {
             assert_eq!(encode_srgb(v), reference(v), "{v}");
             checked += 1;
         }
-        for &t in &super::tables().thresholds {
+        for &t in &super::tables().thresholds[..255] {
             // The 4 floats below `t` (all positive), `t` and the 4 above.
             for bits in t.to_bits() - 4..=t.to_bits() + 4 {
                 let v = f32::from_bits(bits);
