@@ -339,8 +339,14 @@ impl<R: BufRead> ObjStream<R> {
         match words.next() {
             Some("v") => {
                 numbers(&mut words, 3, "a vertex `v` needs three numbers x y z")?;
-                let rest: Vec<&str> = words.collect();
-                match rest.len() {
+                // What follows x y z: up to four words kept (four or more is an error).
+                let mut rest = [""; 4];
+                let mut more = 0;
+                for (slot, word) in rest.iter_mut().zip(&mut words) {
+                    *slot = word;
+                    more += 1;
+                }
+                match more {
                     0 => {}
                     1 => {
                         let w = number(rest[0], "a vertex's w must be a number")?;
@@ -349,7 +355,7 @@ impl<R: BufRead> ObjStream<R> {
                         }
                     }
                     3 => {
-                        for r in rest {
+                        for r in &rest[..3] {
                             number(r, "a vertex colour needs three numbers r g b")?;
                         }
                         c.colored += 1;
@@ -483,16 +489,15 @@ fn corner(
     sizes: [u64; 3],
 ) -> std::result::Result<(), String> {
     const KIND: [&str; 3] = ["vertex", "texture coordinate", "normal"];
-    let parts: Vec<&str> = word.split('/').collect();
-    if parts.len() > 3 {
+    if word.bytes().filter(|&b| b == b'/').count() > 2 {
         return Err(format!(
             "`{word}` is not a face vertex (v, v/vt, v//vn or v/vt/vn)"
         ));
     }
-    if parts[0].is_empty() {
+    if word.starts_with('/') {
         return Err(format!("`{word}`: a face vertex needs a position index"));
     }
-    for (k, part) in parts.iter().enumerate() {
+    for (k, part) in word.split('/').enumerate() {
         if part.is_empty() {
             continue;
         }
