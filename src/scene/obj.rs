@@ -837,4 +837,59 @@ mod tests {
             assert!(map_statement(bad).is_err(), "{bad}");
         }
     }
+
+    /// Streams `text` through the line check; the first error, or the counts.
+    fn check_text(text: &str) -> std::result::Result<Counts, String> {
+        let mut stream = ObjStream::new(text.as_bytes(), u64::MAX);
+        let mut all = Vec::new();
+        match std::io::Read::read_to_end(&mut stream, &mut all) {
+            Ok(_) => Ok(stream.counts),
+            Err(_) => Err(stream.error.unwrap()),
+        }
+    }
+
+    #[test]
+    fn vertex_and_face_lines_are_checked_word_by_word() {
+        let v = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        let ok = check_text(&format!("{v}f 1 2 3\nf 1/1 2/1 3/1\nf -3//1 -2//1 -1//1\n"));
+        let counts = ok.unwrap();
+        assert_eq!((counts.positions, counts.faces, counts.corners), (3, 3, 9));
+        let colored = check_text("v 0 0 0 1 0.5 0\nv 1 0 0 1 1 1\n").unwrap();
+        assert_eq!(colored.colored, 2);
+        assert!(check_text("v 0 0 0 2\n").is_ok()); // w
+        for (text, message) in [
+            ("v 0 0 0 0\n", "line 1: a vertex has w = 0"),
+            (
+                "v 0 0 0 1 2\n",
+                "line 1: a vertex `v` takes x y z, then nothing, w, or a colour r g b",
+            ),
+            (
+                "v 0 0 0 1 2 3 4\n",
+                "line 1: a vertex `v` takes x y z, then nothing, w, or a colour r g b",
+            ),
+            (
+                "v 0 0 0 1 x 3\n",
+                "line 1: a vertex colour needs three numbers r g b; `x` is not a number",
+            ),
+            (
+                &format!("{v}f 1 2 3/1/1/1\n"),
+                "line 4: `3/1/1/1` is not a face vertex (v, v/vt, v//vn or v/vt/vn)",
+            ),
+            (
+                &format!("{v}f /1 2 3\n"),
+                "line 4: `/1`: a face vertex needs a position index",
+            ),
+            (
+                &format!("{v}f 1 2/x 3\n"),
+                "line 4: `2/x`: `x` is not a texture coordinate index",
+            ),
+            (
+                &format!("{v}f 1 2 -4\n"),
+                "line 4: `-4`: the relative vertex index -4 reaches before the first one \
+                 (3 defined so far)",
+            ),
+        ] {
+            assert_eq!(check_text(text).unwrap_err(), message, "{text}");
+        }
+    }
 }
