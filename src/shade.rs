@@ -368,7 +368,7 @@ impl<R: Real> Lights<R> {
         materials: [&Material<R>; 4],
         model: &LightModel<R>,
     ) -> [Components<R>; 4] {
-        let Some(terms) = self.in_lanes(&self.each, &p, &n, &materials, model) else {
+        let Some(terms) = self.in_lanes(&self.each, lanes(&p), lanes(&n), &materials, model) else {
             return std::array::from_fn(|i| self.shade_as_four(p[i], n[i], materials[i], model));
         };
         let at = |i: usize, [r, g, b]: [R::V4; 3]| R::V3::new(r.lane(i), g.lane(i), b.lane(i));
@@ -391,8 +391,28 @@ impl<R: Real> Lights<R> {
         materials: [&Material<R>; 8],
         model: &LightModel<R>,
     ) -> [R::V8; 3] {
-        let Some([e, a, d, s]) = self.in_lanes(&self.each_eight, &p, &n, &materials, model) else {
-            let c = |i: usize| self.shade_as_four(p[i], n[i], materials[i], model).total();
+        self.shade_lanes_total(lanes(&p), lanes(&n), &materials, model)
+    }
+
+    /// [`Lights::shade_eight_total`] of eight points given in lanes, bit for bit: `p` and `n`
+    /// each `[x, y, z]`, lane `i` point `i`'s, and one to eight `materials`, lane `i`
+    /// `materials[i]` and the lanes beyond the last that last one (one material: none is
+    /// gathered per lane).
+    #[must_use]
+    pub fn shade_lanes_total(
+        &self,
+        p: [R::V8; 3],
+        n: [R::V8; 3],
+        materials: &[&Material<R>],
+        model: &LightModel<R>,
+    ) -> [R::V8; 3] {
+        let Some([e, a, d, s]) = self.in_lanes(&self.each_eight, p, n, materials, model) else {
+            let last = materials.len() - 1;
+            let c = |i: usize| {
+                let at = |v: [R::V8; 3]| R::V3::new(v[0].lane(i), v[1].lane(i), v[2].lane(i));
+                let m = materials[i.min(last)];
+                self.shade_as_four(at(p), at(n), m, model).total()
+            };
             let c = [c(0), c(1), c(2), c(3), c(4), c(5), c(6), c(7)];
             return [0, 1, 2].map(|k| R::V8::from_fn(|i| c[i][k]));
         };
@@ -401,15 +421,16 @@ impl<R: Real> Lights<R> {
     }
 
     /// The emission, ambient, diffuse and specular terms (each `[r, g, b]`) at the points
-    /// `p` with normals `n` and `materials`, lane `i` point `i` (`L::N` of each), under
+    /// `p` with normals `n` (each `[x, y, z]` in lanes) and `materials`, lane `i` point `i`
+    /// (lanes beyond the last material take the last), under
     /// `each` light alone in all lanes, where the materials agree in shininess and in
     /// having a specular colour; `None` where they do not.
     #[inline(always)]
     fn in_lanes<L: Lanes<R>>(
         &self,
         each: &[Group<R, L>],
-        p: &[R::V3],
-        n: &[R::V3],
+        p: [L; 3],
+        n: [L; 3],
         materials: &[&Material<R>],
         model: &LightModel<R>,
     ) -> Option<[[L; 3]; 4]> {
@@ -420,15 +441,9 @@ impl<R: Real> Lights<R> {
         {
             return None;
         }
-        // Written out: as `[0, 1, 2].map(..)` the transposition stayed a call.
-        let lanes = |v: &[R::V3]| {
-            let axis = |k: usize| L::from_fn(|i| v[i][k]);
-            [axis(0), axis(1), axis(2)]
-        };
-        let p = lanes(p);
         let x = Point {
             p,
-            n: lanes(n),
+            n,
             v: viewer(model, p, specular),
             specular: specular.then(|| (model.specular_model, Exponent::of(shininess))),
         };
@@ -447,6 +462,14 @@ impl<R: Real> Lights<R> {
     ) -> Components<R> {
         self.shade_four([p; 4], [n; 4], [material; 4], model)[0]
     }
+}
+
+/// Vectors side by side, `[x, y, z]`, lane `i` `v[i]` (`v` has `L::N` of them).
+#[inline(always)]
+fn lanes<R: Real, L: Lanes<R>>(v: &[R::V3]) -> [L; 3] {
+    // Written out: as `[0, 1, 2].map(..)` the transposition stayed a call.
+    let axis = |k: usize| L::from_fn(|i| v[i][k]);
+    [axis(0), axis(1), axis(2)]
 }
 
 /// Whether `material` has a specular colour: without one, no V, R or H is needed.

@@ -24,6 +24,8 @@ use super::leaves::{Leaves, Shape};
 use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
 use crate::real::{Real, Vector};
 
+mod lit;
+
 /// obvhs's build presets, fastest build to best tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -87,3 +87,33 @@ pub struct SurfacePoint<R: Real> {
     /// Stable id of the primitive: triangle index, or `faces.len() + sphere index`.
     pub prim_id: u32,
 }
+
+/// What the lighting reads of a [`SurfacePoint`]: its point, shading normal, vertex colour,
+/// material and side ([`Accel::lit_surface`] computes only these), in the same frame and
+/// precision.
+#[derive(Clone, Copy, Debug)]
+pub struct LitPoint<R: Real> {
+    /// The hit point.
+    pub p: R::V3,
+    /// Unit shading normal, as the geometry gives it (not yet reversed for back faces).
+    pub n: R::V3,
+    /// Vertex colour, if the triangle has one.
+    pub color: Option<Vec3>,
+    /// Into the scene's materials.
+    pub material: u32,
+    /// The ray met the side the geometric normal points away from.
+    pub back_facing: bool,
+}
+
+impl<R: Real> From<SurfacePoint<R>> for LitPoint<R> {
+    #[inline]
+    fn from(sp: SurfacePoint<R>) -> Self {
+        LitPoint {
+            p: sp.p,
+            n: sp.n,
+            color: sp.color,
+            material: sp.material,
+            back_facing: sp.back_facing,
+        }
+    }
+}

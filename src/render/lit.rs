@@ -30,12 +30,13 @@ enum Side {
 }
 
 /// `lit` for a film of colour alone, without textures: hits lit [`TOTALS`] at a time, the
-/// colour alone ([`Lights::shade_eight_total`]), depth cued.
+/// colour alone ([`Lights::shade_lanes_total`]), depth cued.
 pub(super) struct LitTotals<R: Real> {
-    /// Each waiting hit's point, normal of the side seen, scene material and side of it,
-    /// where its material is, and slot; the first `len` are in use.
-    p: [R::V3; TOTALS],
-    n: [R::V3; TOTALS],
+    /// Each waiting hit's point and normal of the side seen (`[x, y, z]`, hit `i` at `[i]`),
+    /// scene material and side of it, where its material is, and slot; the first `len` are
+    /// in use.
+    p: [[R; TOTALS]; 3],
+    n: [[R; TOTALS]; 3],
     material: [(u32, bool); TOTALS],
     side: [Side; TOTALS],
     /// The materials of the hits whose `side` is [`Side::Own`].
@@ -56,8 +57,8 @@ impl<R: Real> Default for LitTotals<R> {
             shininess: none,
         };
         LitTotals {
-            p: [zero; TOTALS],
-            n: [zero; TOTALS],
+            p: [[none; TOTALS]; 3],
+            n: [[none; TOTALS]; 3],
             material: [(0, false); TOTALS],
             side: [Side::Scene; TOTALS],
             own: [material; TOTALS],
@@ -117,8 +118,10 @@ impl<R: Trace> LitTotals<R> {
     fn light<S: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Total, S>) {
         let prepared = R::shading(r);
         let k = self.len;
-        for l in k..TOTALS {
-            (self.p[l], self.n[l]) = (self.p[k - 1], self.n[k - 1]);
+        for axis in 0..3 {
+            let (p, n) = (&mut self.p[axis], &mut self.n[axis]);
+            let last = (p[k - 1], n[k - 1]);
+            (p[k..].fill(last.0), n[k..].fill(last.1));
         }
         let material = |l: usize| {
             let l = l.min(k - 1);
@@ -130,22 +133,47 @@ impl<R: Trace> LitTotals<R> {
                 Side::Own => &self.own[l],
             }
         };
-        let materials: [&Material<R>; TOTALS] = std::array::from_fn(material);
+        // One scene material for all: read once, not per lane.
+        let shared = (self.side[..k].iter()).all(|s| matches!(s, Side::Scene))
+            && self.material[1..k].iter().all(|&m| m == self.material[0]);
+        let (one, each): ([&Material<R>; 1], [&Material<R>; TOTALS]);
+        let materials: &[&Material<R>] = if shared {
+            one = [material(0)];
+            &one
+        } else {
+            each = std::array::from_fn(material);
+            &each
+        };
+        // Written out: as `map`s the transpositions stayed calls.
+        let lanes = |v: &[[R; TOTALS]; 3]| {
+            let axis = |k: usize| R::V8::from_fn(|i| v[k][i]);
+            [axis(0), axis(1), axis(2)]
+        };
+        let (p, n) = (lanes(&self.p), lanes(&self.n));
         let lights: &Lights<R> = &prepared.lights;
-        let total = lights.shade_eight_total(self.p, self.n, materials, &prepared.model);
-        let lanes = materials.iter().zip(self.p).zip(self.slot).take(k);
-        for (l, ((material, p), slot)) in lanes.enumerate() {
-            let rgb = R::V3::new(total[0].lane(l), total[1].lane(l), total[2].lane(l));
-            let depth = prepared.depth(p);
-            let rgb = prepared.fog::<f32>(f32s::<R>(rgb), p, depth);
+        let total = lights.shade_lanes_total(p, n, materials, &prepared.model);
+        let along = prepared.along_view(p);
+        let (total, along) = (total.map(lanes_of::<R>), lanes_of::<R>(along));
+        for (l, slot) in self.slot.iter().enumerate().take(k) {
+            let rgb = R::V3::new(total[0][l], total[1][l], total[2][l]);
+            let depth = along[l].abs().wide();
+            let at = || R::V3::new(self.p[0][l], self.p[1][l], self.p[2][l]);
+            let rgb = prepared.fog_at::<f32>(f32s::<R>(rgb), at, depth);
+            let alpha = materials[l.min(materials.len() - 1)].alpha;
             let s = Total {
-                color: [rgb.x, rgb.y, rgb.z, material.alpha.wide() as f32],
+                color: [rgb.x, rgb.y, rgb.z, alpha.wide() as f32],
                 depth: depth as f32,
             };
-            sink.put(slot, s);
+            sink.put(*slot, s);
         }
         self.len = 0;
     }
+}
+
+/// The lanes of `v` as an array.
+#[inline(always)]
+fn lanes_of<R: Real>(v: R::V8) -> [R; TOTALS] {
+    std::array::from_fn(|i| v.lane(i))
 }
 
 impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
@@ -164,18 +192,19 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
         block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Total, O>,
     ) {
-        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
         let prepared = R::shading(r);
         block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
                 return;
             };
-            let (org, dir) = R::ends(t.ray);
-            let sp = r.accel.surface(hit, org, dir, tris, spheres);
+            let sp = R::lit_surface(r, hit, t.ray);
             let (n, back) = prepared.facing(sp.n, sp.back_facing);
             let l = self.len;
-            (self.p[l], self.n[l], self.slot[l]) = (sp.p, n, t.slot());
+            for axis in 0..3 {
+                (self.p[axis][l], self.n[axis][l]) = (sp.p[axis], n[axis]);
+            }
+            self.slot[l] = t.slot();
             self.material[l] = (sp.material, back);
             self.side[l] = match sp.color {
                 None => Side::Scene,

@@ -8,7 +8,7 @@ use glam::Vec3;
 use super::contributes;
 use crate::camera::{Camera, Projection};
 use crate::modes::DepthCue;
-use crate::real::{Real, Vector};
+use crate::real::{Lanes, Real, Vector};
 use crate::scene::{LightDesc, Scene};
 use crate::shade::{Components, Light, LightModel, Lights, Material, Viewer};
 
@@ -110,13 +110,27 @@ impl<R: Real> Shading<R> {
         p.dot(self.forward).abs().wide()
     }
 
+    /// `p . forward` of eye-relative points `p` in lanes (`[x, y, z]`): lane by lane what
+    /// [`Shading::depth`] takes the absolute value of, the same bits.
+    #[inline]
+    pub(crate) fn along_view<L: Lanes<R>>(&self, p: [L; 3]) -> L {
+        let f = self.forward;
+        p[0] * L::splat(f[0]) + p[1] * L::splat(f[1]) + p[2] * L::splat(f[2])
+    }
+
     /// `rgb` (linear RGB in precision `F`) at eye-relative point `p` of planar `depth`, depth
     /// cued ([`DepthCue::apply`]); `rgb` itself without `[depth_cue]`.
     #[inline]
     pub(crate) fn fog<F: Real>(&self, rgb: F::V3, p: R::V3, depth: f64) -> F::V3 {
+        self.fog_at::<F>(rgb, || p, depth)
+    }
+
+    /// [`Shading::fog`] with the point `p()` made only if depth cueing needs it.
+    #[inline]
+    pub(crate) fn fog_at<F: Real>(&self, rgb: F::V3, p: impl Fn() -> R::V3, depth: f64) -> F::V3 {
         match &self.depth_cue {
             None => rgb,
-            Some(cue) => cue.apply::<F>(rgb, depth, || p.length().wide(), self.background),
+            Some(cue) => cue.apply::<F>(rgb, depth, || p().length().wide(), self.background),
         }
     }
 }

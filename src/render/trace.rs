@@ -5,7 +5,7 @@ use glam::{DVec3, Vec2, Vec3, Vec3A};
 use super::shading::Shading;
 use super::{half_size, Mode, Quadrant, Renderer};
 use crate::camera::Camera;
-use crate::geometry::{Hit, SurfacePoint, PACKET};
+use crate::geometry::{Hit, LitPoint, SurfacePoint, PACKET};
 use crate::real::{Real, Vector};
 
 /// Tracing in one precision: camera rays and closest hits.
@@ -22,6 +22,9 @@ pub(super) trait Trace: Real {
     fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
     /// Where `ray` meets the surface at `hit`, as exactly as this precision allows, in f64.
     fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
+    /// What the lighting reads of the surface at `hit` of `ray`: that of
+    /// [`Accel::surface`](crate::geometry::Accel::surface), bit for bit.
+    fn lit_surface(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> LitPoint<Self>;
     /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
     fn hits(r: &Renderer, rays: &[Self::Ray], hits: &mut [Option<Hit<Self>>]) {
         one_by_one(r, rays, hits);
@@ -51,6 +54,11 @@ impl Trace for f32 {
     #[inline(always)]
     fn point(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
         r.accel.point(hit, o, d)
+    }
+    #[inline(always)]
+    fn lit_surface(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> LitPoint<f32> {
+        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
+        r.accel.lit_surface(hit, o.into(), d.into(), tris, spheres)
     }
     fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         if r.packets {
@@ -97,6 +105,10 @@ impl Trace for f64 {
     }
     fn point(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
         o + d * hit.t
+    }
+    fn lit_surface(r: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> LitPoint<f64> {
+        let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
+        r.accel.surface(hit, o, d, tris, spheres).into()
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
         &r.shading64
