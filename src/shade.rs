@@ -1069,6 +1069,15 @@ mod tests {
             order.map(|i| materials[i]),
             model,
         );
+        // One material for all lanes, given once: the same bits.
+        if materials.iter().all(|&m| std::ptr::eq(m, materials[0])) {
+            let (p, n) = (order.map(|i| ps[i]), order.map(|i| ns[i]));
+            let one = ls.shade_lanes_total(lanes(&p), lanes(&n), &[materials[0]], model);
+            for lane in 0..8 {
+                let (a, b) = (one.map(|c| c.lane(lane)), totals.map(|c| c.lane(lane)));
+                assert_eq!(a, b, "lane {lane}, one material");
+            }
+        }
         for (lane, &i) in order.iter().enumerate() {
             let total = totals.map(|c| c.lane(lane));
             let alone = ls.shade_as_four(ps[i], ns[i], materials[i], model).total();
