@@ -505,8 +505,11 @@ fn components<R: Real, L: Lanes<R>>(
 ) -> [[L; 3]; 4] {
     // Written out: array `map`s and `from_fn`s here stayed calls per hit.
     let last = materials.len() - 1;
-    let lane =
-        |c: fn(&Material<R>) -> R::V3, k: usize| L::from_fn(|i| c(materials[i.min(last)])[k]);
+    // One material: its colours splat, not gathered lane by lane.
+    let lane = |c: fn(&Material<R>) -> R::V3, k: usize| match materials {
+        [m] => L::splat(c(m)[k]),
+        _ => L::from_fn(|i| c(materials[i.min(last)])[k]),
+    };
     let lanes = |c: fn(&Material<R>) -> R::V3| [lane(c, 0), lane(c, 1), lane(c, 2)];
     let (emission, ambient) = (lanes(|m| m.emission), lanes(|m| m.ambient));
     let (diffuse, specular) = (lanes(|m| m.diffuse), lanes(|m| m.specular));
