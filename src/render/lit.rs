@@ -121,7 +121,8 @@ impl<R: Trace> LitTotals<R> {
         for axis in 0..3 {
             let (p, n) = (&mut self.p[axis], &mut self.n[axis]);
             let last = (p[k - 1], n[k - 1]);
-            (p[k..].fill(last.0), n[k..].fill(last.1));
+            p[k..].fill(last.0);
+            n[k..].fill(last.1);
         }
         let material = |l: usize| {
             let l = l.min(k - 1);
