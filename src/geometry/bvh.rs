@@ -316,9 +316,9 @@ impl Accel {
     pub fn closest_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         let octant = |r: &(Vec3A, Vec3A)| r.1.is_negative_bitmask();
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
-            let first = octant(&rays[0]);
-            if rays.iter().all(|r| octant(r) == first) {
-                self.packet_hits(rays, hits);
+            // The traversal itself refuses a packet of several octants (it compares the
+            // signs while it transposes the rays): no pass over the rays beforehand.
+            if self.packet_hits(rays, hits) {
                 continue;
             }
             let mut part = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
@@ -333,7 +333,8 @@ impl Accel {
                     }
                 }
                 if n > 0 {
-                    self.packet_hits(&part[..n], &mut part_hits[..n]);
+                    let traced = self.packet_hits(&part[..n], &mut part_hits[..n]);
+                    debug_assert!(traced, "a packet of one sign octant");
                     for (&i, hit) in index[..n].iter().zip(&part_hits[..n]) {
                         hits[i as usize] = *hit;
                     }
@@ -342,9 +343,9 @@ impl Accel {
         }
     }
 
-    /// [`Accel::closest_hits`] of at most [`PACKET`] rays whose directions share their
-    /// signs, as one packet.
-    fn packet_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
+    /// [`Accel::closest_hits`] of at most [`PACKET`] rays as one packet: `false`, and
+    /// nothing traced, unless their directions share their signs.
+    fn packet_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) -> bool {
         // Per group of eight rays, their shears as lanes if they share their axis
         // permutation (as neighbouring camera rays do), made when the group first reaches
         // a leaf (groups that reach none, as most of a background block's, need none).
@@ -376,7 +377,7 @@ impl Accel {
                         }
                     }
                 });
-        debug_assert!(traced, "a packet of one sign octant");
+        traced
     }
 
     /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight
