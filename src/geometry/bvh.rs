@@ -351,33 +351,31 @@ impl Accel {
         // a leaf (groups that reach none, as most of a background block's, need none).
         let mut groups: [Option<Option<RayShear8>>; PACKET / WIDTH] = [None; PACKET / WIDTH];
         hits.fill(None);
-        let traced =
-            self.bvh4
-                .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
-                    let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
-                    let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
-                    match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
-                        Some(wide) => wide.fixed(GroupLeaf {
-                            accel: self,
-                            first,
-                            count,
-                            rays,
-                            lanes,
-                            tmax,
-                            hits,
-                        }),
-                        // Rays of different permutations (rare for camera rays: only across a
-                        // 45 degree line), their shears made as needed.
-                        None => {
-                            let four = |l: usize, c: &Triangles4, active, tmax| {
-                                let (o, d) = rays[l];
-                                RayShear::new(o, d).triangles4(c, active, tmax)
-                            };
-                            self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
-                        }
+        self.bvh4
+            .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
+                let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
+                let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
+                match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
+                    Some(wide) => wide.fixed(GroupLeaf {
+                        accel: self,
+                        first,
+                        count,
+                        rays,
+                        lanes,
+                        tmax,
+                        hits,
+                    }),
+                    // Rays of different permutations (rare for camera rays: only across a
+                    // 45 degree line), their shears made as needed.
+                    None => {
+                        let four = |l: usize, c: &Triangles4, active, tmax| {
+                            let (o, d) = rays[l];
+                            RayShear::new(o, d).triangles4(c, active, tmax)
+                        };
+                        self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
                     }
-                });
-        traced
+                }
+            })
     }
 
     /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight
