@@ -318,9 +318,9 @@ impl Accel {
     pub fn closest_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         let octant = |r: &(Vec3A, Vec3A)| r.1.is_negative_bitmask();
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {
-            let first = octant(&rays[0]);
-            if rays.iter().all(|r| octant(r) == first) {
-                self.packet_hits(rays, hits);
+            // The traversal itself refuses a packet of several octants (it compares the
+            // signs while it transposes the rays): no pass over the rays beforehand.
+            if self.packet_hits(rays, hits) {
                 continue;
             }
             let mut part = [(Vec3A::ZERO, Vec3A::ZERO); PACKET];
@@ -335,7 +335,8 @@ impl Accel {
                     }
                 }
                 if n > 0 {
-                    self.packet_hits(&part[..n], &mut part_hits[..n]);
+                    let traced = self.packet_hits(&part[..n], &mut part_hits[..n]);
+                    debug_assert!(traced, "a packet of one sign octant");
                     for (&i, hit) in index[..n].iter().zip(&part_hits[..n]) {
                         hits[i as usize] = *hit;
                     }
@@ -344,41 +345,39 @@ impl Accel {
         }
     }
 
-    /// [`Accel::closest_hits`] of at most [`PACKET`] rays whose directions share their
-    /// signs, as one packet.
-    fn packet_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
+    /// [`Accel::closest_hits`] of at most [`PACKET`] rays as one packet: `false`, and
+    /// nothing traced, unless their directions share their signs.
+    fn packet_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) -> bool {
         // Per group of eight rays, their shears as lanes if they share their axis
         // permutation (as neighbouring camera rays do), made when the group first reaches
         // a leaf (groups that reach none, as most of a background block's, need none).
         let mut groups: [Option<Option<RayShear8>>; PACKET / WIDTH] = [None; PACKET / WIDTH];
         hits.fill(None);
-        let traced =
-            self.bvh4
-                .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
-                    let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
-                    let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
-                    match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
-                        Some(wide) => wide.fixed(GroupLeaf {
-                            accel: self,
-                            first,
-                            count,
-                            rays,
-                            lanes,
-                            tmax,
-                            hits,
-                        }),
-                        // Rays of different permutations (rare for camera rays: only across a
-                        // 45 degree line), their shears made as needed.
-                        None => {
-                            let four = |l: usize, c: &Triangles4, active, tmax| {
-                                let (o, d) = rays[l];
-                                RayShear::new(o, d).triangles4(c, active, tmax)
-                            };
-                            self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
-                        }
+        self.bvh4
+            .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
+                let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
+                let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
+                match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
+                    Some(wide) => wide.fixed(GroupLeaf {
+                        accel: self,
+                        first,
+                        count,
+                        rays,
+                        lanes,
+                        tmax,
+                        hits,
+                    }),
+                    // Rays of different permutations (rare for camera rays: only across a
+                    // 45 degree line), their shears made as needed.
+                    None => {
+                        let four = |l: usize, c: &Triangles4, active, tmax| {
+                            let (o, d) = rays[l];
+                            RayShear::new(o, d).triangles4(c, active, tmax)
+                        };
+                        self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
                     }
-                });
-        debug_assert!(traced, "a packet of one sign octant");
+                }
+            })
     }
 
     /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight
