@@ -17,6 +17,7 @@
 
 mod cull;
 mod depth;
+mod geometry;
 mod hit;
 mod lit;
 pub(crate) mod shading;
@@ -39,6 +40,7 @@ use crate::shade::Lights;
 
 pub use crate::modes::Mode;
 pub use cull::Bounds;
+pub use geometry::GeometryLayers;
 
 use depth::{DepthKernel, Span};
 use hit::{GeometryOnly, PerHit};
