@@ -28,6 +28,8 @@ __all__ = [
     "OUTPUTS",
     "Scene",
     "SceneError",
+    "pool_bytes",
+    "set_pool_limit",
     "to_srgb8",
     "write",
 ]
@@ -428,6 +430,19 @@ def _jsonable(x: Any) -> Any:
     if isinstance(x, os.PathLike):
         return os.fspath(x)
     raise TypeError(f"{type(x).__name__} is not a scene-file value")
+
+
+def set_pool_limit(limit: int) -> int:
+    """Keeps at most ``limit`` bytes (default 1 GiB) of the memory of output arrays that
+    NumPy has freed, for later ``render``, ``render_batch`` and ``cast_rays`` calls of the
+    same sizes to fill again instead of asking the system for fresh pages; 0 keeps none
+    (and frees what is kept). Returns the limit before."""
+    return _raylit.set_pool_limit(int(limit))
+
+
+def pool_bytes() -> int:
+    """Bytes of freed output arrays kept for reuse now (``set_pool_limit``)."""
+    return _raylit.pool_bytes()
 
 
 def to_srgb8(color: Any, tonemap: str = "clamp", exposure: float = 0.0) -> np.ndarray:

@@ -15,12 +15,14 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 
+mod pool;
+
 use raylit::camera::{Camera as LibCamera, CameraDesc, Intrinsics, Projection};
 use raylit::film::PixelHit;
 use raylit::geometry::{Accel, BvhPreset, Hit, PACKET};
 use raylit::ids::{Geometry, GeometryIds};
 use raylit::output::Tonemap;
-use raylit::render::Bounds;
+use raylit::render::{Bounds, GeometryLayers};
 use raylit::scene::arrays::MeshArrays;
 use raylit::views::View;
 use raylit::{Error, Mode, Precision, Renderer, Scene};
@@ -593,21 +595,11 @@ impl NativeScene {
             })
         })?;
         let d = PyDict::new(py);
-        d.set_item("t_hit", out.t.into_pyarray(py))?;
-        d.set_item("geometry_ids", out.geometry.into_pyarray(py))?;
-        d.set_item("primitive_ids", out.primitive.into_pyarray(py))?;
-        d.set_item(
-            "primitive_uvs",
-            Array2::from_shape_vec((n, 2), out.uvs)
-                .unwrap()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "primitive_normals",
-            Array2::from_shape_vec((n, 3), out.normals)
-                .unwrap()
-                .into_pyarray(py),
-        )?;
+        d.set_item("t_hit", pool::array(py, out.t, &[n])?)?;
+        d.set_item("geometry_ids", pool::array(py, out.geometry, &[n])?)?;
+        d.set_item("primitive_ids", pool::array(py, out.primitive, &[n])?)?;
+        d.set_item("primitive_uvs", pool::array(py, out.uvs, &[n, 2])?)?;
+        d.set_item("primitive_normals", pool::array(py, out.normals, &[n, 3])?)?;
         Ok(d)
     }
 
@@ -760,13 +752,21 @@ fn packet_shape(width: usize, height: usize) -> (usize, usize) {
     }
 }
 
-/// `n` copies of `v`, written in parallel by the pool's threads: no serial pass (calloc
-/// clears reused memory in the calling thread: 66 MB for a 1080p cast) and each page first
-/// touched by a worker.
-fn filled<T: Copy + Send + Sync>(n: usize, v: T) -> Vec<T> {
-    let mut a = Vec::with_capacity(n);
-    a.par_extend(rayon::iter::repeat_n(v, n));
-    a
+/// `n` copies of `v`, written in parallel by the pool's threads into a pooled buffer
+/// ([`pool::reuse`]) or else a new one: no serial pass (calloc clears reused memory in the
+/// calling thread: 66 MB for a 1080p cast) and each new page first touched by a worker.
+fn filled<T: bytemuck::Pod + Send + Sync>(n: usize, v: T) -> Vec<T> {
+    match pool::reuse(n) {
+        Some(mut a) => {
+            a.par_chunks_mut(PIXELS).for_each(|c| c.fill(v));
+            a
+        }
+        None => {
+            let mut a = Vec::with_capacity(n);
+            a.par_extend(rayon::iter::repeat_n(v, n));
+            a
+        }
+    }
 }
 
 /// The closest hit of each of the `rays` (origin, direction: 6 floats each), the rays an
@@ -892,6 +892,13 @@ const MISS: u32 = PixelHit::MISS.prim_id;
 /// Pixels per task where a film's layers are copied into a batch.
 const PIXELS: usize = 1 << 14;
 
+/// A buffer of `n` values for arrays the render writes whole: pooled ([`pool::reuse`]),
+/// else new and zeroed (fresh pages for a large one, first touched by the workers that
+/// write them).
+fn buffer<T: bytemuck::Pod>(n: usize) -> Vec<T> {
+    pool::reuse(n).unwrap_or_else(|| bytemuck::zeroed_vec(n))
+}
+
 /// `src` as the whole of `dst` (one view), without a copy.
 fn take<S: bytemuck::Pod, T: bytemuck::Pod>(dst: &mut Option<Vec<T>>, src: &mut Vec<S>) {
     if let Some(all) = dst {
@@ -918,8 +925,8 @@ impl Frames {
     /// Room for `views` renders of `width` x `height` pixels of the outputs `want` says.
     fn new(views: usize, width: usize, height: usize, want: impl Fn(&str) -> bool) -> Frames {
         let n = views * width * height;
-        let f32s = |k: &str, c: usize| want(k).then(|| vec![0.0f32; n * c]);
-        let ids = |k: &str| want(k).then(|| vec![0i32; n]);
+        let f32s = |k: &str, c: usize| want(k).then(|| buffer::<f32>(n * c));
+        let ids = |k: &str| want(k).then(|| buffer::<i32>(n));
         Frames {
             views,
             width,
@@ -1005,6 +1012,43 @@ impl Frames {
         }
     }
 
+    /// Each view's geometry layers ([`GeometryLayers`]), in view order.
+    fn geometry_views(&mut self) -> Vec<GeometryLayers<'_>> {
+        let (views, n) = (self.views, self.width * self.height);
+        fn split<T>(v: Option<&mut Vec<T>>, len: usize, views: usize) -> Vec<Option<&mut [T]>> {
+            match v {
+                Some(v) => v.chunks_mut(len.max(1)).map(Some).collect(),
+                None => (0..views).map(|_| None).collect(),
+            }
+        }
+        fn vectors(
+            v: Option<&mut Vec<f32>>,
+            n: usize,
+            views: usize,
+        ) -> Vec<Option<&mut [[f32; 3]]>> {
+            let v = split(v, 3 * n, views);
+            v.into_iter()
+                .map(|s| s.map(|s| bytemuck::cast_slice_mut(s)))
+                .collect()
+        }
+        let mut depth = split(self.depth.as_mut(), n, views).into_iter();
+        let mut distance = split(self.distance.as_mut(), n, views).into_iter();
+        let mut normal = vectors(self.normal.as_mut(), n, views).into_iter();
+        let mut position = vectors(self.position.as_mut(), n, views).into_iter();
+        let mut geometry_id = split(self.geometry_id.as_mut(), n, views).into_iter();
+        let mut primitive_id = split(self.primitive_id.as_mut(), n, views).into_iter();
+        (0..views)
+            .map(|_| GeometryLayers {
+                depth: depth.next().flatten(),
+                distance: distance.next().flatten(),
+                normal: normal.next().flatten(),
+                position: position.next().flatten(),
+                geometry_id: geometry_id.next().flatten(),
+                primitive_id: primitive_id.next().flatten(),
+            })
+            .collect()
+    }
+
     /// The arrays as NumPy arrays, without a copy: (H, W, ...) for one render, with a
     /// leading batch axis (B, H, W, ...) when `batch`.
     fn into_dict(self, py: Python<'_>, batch: bool) -> PyResult<Bound<'_, PyDict>> {
@@ -1019,7 +1063,7 @@ impl Frames {
             }
             s
         };
-        fn put<'py, T: numpy::Element>(
+        fn put<'py, T: numpy::Element + bytemuck::Pod>(
             py: Python<'py>,
             d: &Bound<'py, PyDict>,
             key: &str,
@@ -1027,10 +1071,7 @@ impl Frames {
             shape: Vec<usize>,
         ) -> PyResult<()> {
             if let Some(v) = v {
-                let a: Bound<'py, PyArrayDyn<T>> = ArrayD::from_shape_vec(IxDyn(&shape), v)
-                    .expect("sized")
-                    .into_pyarray(py);
-                d.set_item(key, a)?;
+                d.set_item(key, pool::array(py, v, &shape)?)?;
             }
             Ok(())
         }
@@ -1149,16 +1190,23 @@ impl NativeScene {
                     .with_layers(layers)
                     .with_color(colour)
                     .with_hits(hits);
+                let views: Vec<LibCamera> = (cameras.iter())
+                    .map(|c| lib_camera(&built.scene, c))
+                    .collect();
+                if !colour && renderer.renders_geometry() {
+                    geometry_views(&mut renderer, &views, &built.ids, frames.geometry_views());
+                    return frames;
+                }
                 if cameras.len() == 1 {
                     frames.put(0, &mut renderer.render(&|_| {}), first.eye, built);
                     return frames;
                 }
                 // Each view copied into the arrays beside the rendering of the next, the
                 // BVH rebased for the next beside the rendering of this one.
-                let views: Vec<View> = (cameras.iter())
-                    .map(|c| View {
+                let views: Vec<View> = (views.into_iter())
+                    .map(|camera| View {
                         name: String::new(),
-                        camera: lib_camera(&built.scene, c),
+                        camera,
                     })
                     .collect();
                 let frames = Mutex::new(frames);
@@ -1181,6 +1229,44 @@ impl NativeScene {
             (scene.image, scene.camera, scene.shading.mode) = kept;
             result
         })
+    }
+}
+
+/// Renders the geometry of each of `views` into its `layers` ([`Renderer::render_geometry`])
+/// with `renderer`, which sees through `views[0]`: with two threads or more, a second
+/// renderer rebases the BVH to the next view beside each render.
+fn geometry_views(
+    renderer: &mut Renderer,
+    views: &[LibCamera],
+    ids: &GeometryIds,
+    layers: Vec<GeometryLayers<'_>>,
+) {
+    let mut second =
+        (rayon::current_num_threads() > 1 && views.len() > 1).then(|| renderer.clone());
+    for (i, out) in layers.into_iter().enumerate() {
+        let wrote = match second.as_mut() {
+            None => {
+                if i > 0 {
+                    renderer.set_camera(views[i]);
+                }
+                renderer.render_geometry(ids, out)
+            }
+            Some(r) => {
+                // View `i`'s renderer, and the other, for view `i + 1`.
+                let (current, other) = match i % 2 {
+                    0 => (&mut *renderer, r),
+                    _ => (r, &mut *renderer),
+                };
+                let current = &*current;
+                let next = views.get(i + 1);
+                let (wrote, ()) = rayon::join(
+                    || current.render_geometry(ids, out),
+                    || next.into_iter().for_each(|v| other.set_camera(*v)),
+                );
+                wrote
+            }
+        };
+        assert!(wrote, "a geometry render");
     }
 }
 
@@ -1694,6 +1780,19 @@ impl Manifest {
 }
 
 /// The native module; `raylit` re-exports what users call.
+/// Keeps at most `limit` bytes of the memory of freed output arrays for later calls to
+/// reuse (0: none, and frees what is kept); returns the limit before.
+#[pyfunction]
+fn set_pool_limit(limit: usize) -> usize {
+    pool::set_limit(limit)
+}
+
+/// Bytes of freed output arrays kept for reuse now.
+#[pyfunction]
+fn pool_bytes() -> usize {
+    pool::held()
+}
+
 #[pymodule]
 fn _raylit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SceneError", m.py().get_type::<SceneError>())?;
@@ -1702,6 +1801,8 @@ fn _raylit(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Camera>()?;
     m.add_class::<Manifest>()?;
     m.add_function(wrap_pyfunction!(check_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(set_pool_limit, m)?)?;
+    m.add_function(wrap_pyfunction!(pool_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(to_srgb8, m)?)?;
     m.add_function(wrap_pyfunction!(write, m)?)?;
     m.add_function(wrap_pyfunction!(read_document, m)?)?;
