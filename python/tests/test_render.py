@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import raylit
-from conftest import ROOT
+from conftest import ROOT, read_obj
 from test_geometry import BUNNY_POSE, K, look_at_pose
 
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))
@@ -316,3 +316,57 @@ def test_each_object_of_a_mesh_file_is_a_geometry(tmp_path):
     rays = np.array([[-1.2, 0, 4, 0, 0, -1], [1.2, 0, 4, 0, 0, -1], [0, 0, 4, 0, 0, -1]],
                     dtype=np.float32)
     assert doc.cast_rays(rays)["geometry_ids"].tolist() == [0, 1, 2]
+
+
+def test_geometry_batch_is_the_single_full_renders():
+    # Geometry alone at one sample (no film) against full renders with colour (the film's
+    # layers and hits), view by view; a sphere for a second geometry id; a size of partial
+    # 16 x 16 blocks.
+    v, f = read_obj(ROOT / "scenes" / "models" / "stanford-bunny.obj")
+    scene = raylit.Scene()
+    scene.add_mesh(v, f)
+    scene.add_sphere([0.08, 0.12, 0.0], 0.025)
+    k = np.array([[260.0, 0.0, 100.3], [0.0, 250.0, 72.1], [0.0, 0.0, 1.0]])
+    cams = [
+        raylit.Camera.from_intrinsics(
+            k, 203, 141, look_at_pose([0.3 * np.sin(a), 0.15, 0.3 * np.cos(a)], [-0.017, 0.11, 0])
+        )
+        for a in np.linspace(0, 2 * np.pi, 5, endpoint=False)
+    ]
+    geometry = ("depth", "distance", "normal", "position", "geometry_id", "primitive_id")
+    for threads in (1, 2):
+        batch = scene.render_batch(cams, outputs=geometry, threads=threads)
+        assert sorted(batch) == sorted(geometry)
+        for b, cam in enumerate(cams):
+            full = scene.render(cam, outputs=raylit.OUTPUTS, threads=threads)
+            for k in geometry:
+                np.testing.assert_array_equal(batch[k][b], full[k], err_msg=f"{k} of view {b}")
+        assert set(np.unique(batch["geometry_id"])) == {-1, 0, 1}
+
+
+@pytest.mark.parametrize("samples", [1, 4])
+def test_freed_arrays_are_reused_and_written_whole(samples):
+    scene = raylit.Scene.load(ROOT / "scenes" / "bunny.toml")
+    cam = raylit.Camera.look_at([0, 0.3, 0.3], [-0.017, 0.11, 0], width=96, height=80)
+    outputs = ("depth", "normal", "position", "geometry_id", "primitive_id")
+    before = raylit.set_pool_limit(0)
+    try:
+        assert raylit.pool_bytes() == 0
+        first = {k: a.copy() for k, a in scene.render(cam, outputs=outputs, samples=samples).items()}
+        assert raylit.pool_bytes() == 0
+        raylit.set_pool_limit(1 << 24)
+        out = scene.render(cam, outputs=outputs, samples=samples)
+        size = sum(a.nbytes for a in out.values())
+        for a in out.values():
+            a[...] = 7  # writable; scribbled before it goes back to the pool
+        del out, a
+        assert raylit.pool_bytes() == size
+        again = scene.render(cam, outputs=outputs, samples=samples)
+        assert raylit.pool_bytes() == 0  # every buffer taken again
+        for k in outputs:
+            np.testing.assert_array_equal(again[k], first[k], err_msg=k)
+        del again
+        raylit.set_pool_limit(size - 1)  # the oldest buffers beyond the limit are freed
+        assert 0 < raylit.pool_bytes() < size
+    finally:
+        raylit.set_pool_limit(before)
