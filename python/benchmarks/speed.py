@@ -11,7 +11,8 @@ ratios hold under load only because each round runs both contenders back to back
 2. render of scenes/bunny.toml from Python (BVH build + render + arrays) vs the CLI's
    own "bvh + render" times for the same render.
 3. render_batch of 100 views of the bunny at 640x480 (depth, normal, ids) vs Open3D's
-   create_rays_pinhole + cast_rays loop over the same poses.
+   create_rays_pinhole + cast_rays loop over the same poses, after a first call of each
+   (printed apart: raylit's first call fills fresh memory, the next ones its pool's).
 """
 
 import argparse
@@ -120,6 +121,12 @@ def main():
             out["t_hit"].numpy(), out["primitive_normals"].numpy(), out["primitive_ids"].numpy()
 
     outputs = ("depth", "normal", "geometry_id", "primitive_id")
+    # A first call of each, untimed in the ratio: raylit's arrays then come from its pool
+    # of freed output memory as Open3D's come from malloc's (its loop frees each view's).
+    first = timed(lambda: scene.render_batch(cams, outputs=outputs, threads=threads))
+    first_o3d = timed(open3d_loop)
+    print(f"100 views, first calls: raylit render_batch {first:.3f} s (fresh memory), "
+          f"Open3D loop {first_o3d:.3f} s")
     ours, theirs = [], []
     for _ in range(max(1, args.rounds // 2)):
         ours.append(timed(lambda: scene.render_batch(cams, outputs=outputs, threads=threads)))
