@@ -62,6 +62,28 @@ impl<'a> GeometryLayers<'a> {
             .collect()
     }
 
+    /// The pixels `pixels` as misses.
+    fn misses(&mut self, pixels: std::ops::Range<usize>) {
+        if let Some(d) = &mut self.depth {
+            d[pixels.clone()].fill(f32::INFINITY);
+        }
+        if let Some(d) = &mut self.distance {
+            d[pixels.clone()].fill(f32::INFINITY);
+        }
+        if let Some(n) = &mut self.normal {
+            n[pixels.clone()].fill([0.0; 3]);
+        }
+        if let Some(p) = &mut self.position {
+            p[pixels.clone()].fill([f32::NAN; 3]);
+        }
+        if let Some(g) = &mut self.geometry_id {
+            g[pixels.clone()].fill(-1);
+        }
+        if let Some(p) = &mut self.primitive_id {
+            p[pixels].fill(-1);
+        }
+    }
+
     /// Pixel `i` as a miss.
     #[inline]
     fn miss(&mut self, i: usize) {
@@ -160,7 +182,7 @@ impl Renderer<'_> {
                 let rows = first..first + (block[3] - by) as usize * width;
                 if f32::culls(self) && !self.bounds.may_meet_block(&self.camera, block) {
                     for row in rows.step_by(width) {
-                        (row..row + bw).for_each(|i| band.miss(i));
+                        band.misses(row..row + bw);
                     }
                     continue;
                 }
