@@ -1028,7 +1028,7 @@ impl Frames {
         ) -> Vec<Option<&mut [[f32; 3]]>> {
             let v = split(v, 3 * n, views);
             v.into_iter()
-                .map(|s| s.map(|s| bytemuck::cast_slice_mut(s)))
+                .map(|s| s.map(bytemuck::cast_slice_mut))
                 .collect()
         }
         let mut depth = split(self.depth.as_mut(), n, views).into_iter();
