@@ -54,7 +54,11 @@ fn geometry_layers_are_the_films_and_its_hits() {
         };
         assert!(r.renders_geometry());
         assert!(r.render_geometry(&ids, layers), "{name}");
-        assert_eq!(bits(depth), bits(film.depth.iter().copied()), "{name} depth");
+        assert_eq!(
+            bits(depth),
+            bits(film.depth.iter().copied()),
+            "{name} depth"
+        );
         let flat = |v: &[[f32; 3]]| bits(v.iter().flatten().copied());
         let normals: Vec<[f32; 3]> = film.normal.iter().map(|v| v.to_array()).collect();
         assert_eq!(flat(&normal), flat(&normals), "{name} normal");
