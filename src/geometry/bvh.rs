@@ -6,7 +6,7 @@
 //! The leaf tests are raylit's own: watertight triangles and analytic spheres. Rays are
 //! traced one at a time or in packets of up to 256 (camera rays of a block of pixels).
 
-use glam::{DVec3, Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::{leaf_collapser::collapse, reinsertion::ReinsertionOptimizer};
@@ -16,7 +16,7 @@ use obvhs::splits::split_aabbs_preset;
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
 use rayon::prelude::*;
-use wide::{f32x8, i32x8, CmpEq};
+use wide::{f32x8, f64x4, i32x8, CmpEq};
 
 use super::bvh4::{Bvh4, PACKET, WIDTH};
 use super::intersect::{one_triangle, sphere, Fixed, RayShear, RayShear8, Triangles4};
@@ -565,6 +565,34 @@ impl Accel {
         along(if t.is_finite() { t } else { f64::from(hit.t) })
     }
 
+    /// [`Accel::point`] of four hits, hit `l` along ray `l` (origin, direction), bit for
+    /// bit: the same f64 operations four lanes at a time. The points' x, y and z.
+    #[inline(always)]
+    #[must_use]
+    pub fn points4(&self, hits: [&Hit<f32>; 4], rays: [&(Vec3A, Vec3A); 4]) -> [f64x4; 3] {
+        let wide = |v: [f32; 4]| f64x4::from(Vec4::from_array(v).to_array().map(f64::from));
+        let o: [f64x4; 3] = std::array::from_fn(|k| wide(rays.map(|r| r.0[k])));
+        let d: [f64x4; 3] = std::array::from_fn(|k| wide(rays.map(|r| r.1[k])));
+        let ([a, b, c], spheres) = self.leaves.corners_wide4(hits.map(|h| h.leaf as usize));
+        let sub = |u: [f64x4; 3], v: [f64x4; 3]| [u[0] - v[0], u[1] - v[1], u[2] - v[2]];
+        let dot = |u: [f64x4; 3], v: [f64x4; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+        // `DVec3::cross`, lane by lane.
+        let (e, f) = (sub(b, a), sub(c, a));
+        let n = [
+            e[1] * f[2] - f[1] * e[2],
+            e[2] * f[0] - f[2] * e[0],
+            e[0] * f[1] - f[0] * e[1],
+        ];
+        let t = dot(sub(a, o), n) / dot(d, n);
+        let mut plane = t.is_finite();
+        if spheres != 0 {
+            let sphere = f64x4::from(std::array::from_fn(|l| f64::from(spheres >> l & 1)));
+            plane = plane & sphere.cmp_eq(f64x4::ZERO);
+        }
+        let t = plane.blend(t, wide(hits.map(|h| h.t)));
+        std::array::from_fn(|k| o[k] + d[k] * t)
+    }
+
     /// [`Accel::closest_hit`] with obvhs's own BVH2 traversal (`ray_traverse`): the
     /// baseline the benchmarks compare against. Same hits.
     #[must_use]
@@ -902,6 +930,47 @@ mod tests {
             })
             .collect();
         (tris, spheres)
+    }
+
+    /// `points4` against `point`, bit for bit, on thousands of hits four at a time: rays
+    /// from the eye and from scattered origins, triangles and spheres, a scene without
+    /// spheres.
+    #[test]
+    fn four_points_at_once_are_the_points_one_by_one() {
+        let (tris, spheres) = soup();
+        let (mut checked, mut sphere_hits) = ([0; 2], 0);
+        for (s, spheres) in [&spheres[..], &[]].into_iter().enumerate() {
+            let accel = Accel::build(&tris, spheres, DVec3::new(0.0, 0.0, 9.0), BvhPreset::Medium);
+            let mut found = Vec::new();
+            for i in 0..6000 {
+                let a = i as f32 * 0.618;
+                let dir = Vec3A::new(0.4 * a.sin(), 0.4 * (1.3 * a).cos(), -1.0).normalize();
+                let origin = match i % 3 {
+                    0 => Vec3A::ZERO,
+                    _ => Vec3A::new((0.7 * a).sin(), (1.1 * a).cos(), 0.5 * (0.3 * a).sin()),
+                };
+                if let Some(hit) = accel.closest_hit(origin, dir) {
+                    found.push((hit, (origin, dir)));
+                }
+            }
+            for four in found.chunks_exact(4) {
+                let got = accel.points4(
+                    std::array::from_fn(|l| &four[l].0),
+                    std::array::from_fn(|l| &four[l].1),
+                );
+                for (l, (hit, (o, d))) in four.iter().enumerate() {
+                    let want = accel.point(hit, *o, *d).to_array().map(f64::to_bits);
+                    let got = got.map(|v| v.to_array()[l].to_bits());
+                    assert_eq!(got, want, "scene {s}, hit {l} of {four:?}");
+                }
+            }
+            checked[s] = found.len();
+            sphere_hits += (found.iter())
+                .filter(|(h, _)| accel.leaves.corners_wide(h.leaf as usize).is_none())
+                .count();
+        }
+        assert!(checked.iter().all(|&n| n > 2000), "{checked:?} hits");
+        assert!(sphere_hits > 20, "{sphere_hits} sphere hits");
     }
 
     #[test]

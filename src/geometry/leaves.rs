@@ -3,6 +3,7 @@
 
 use glam::{DVec3, Vec3A, Vec4};
 use rayon::prelude::*;
+use wide::f64x4;
 
 use super::intersect::Triangles4;
 
@@ -27,6 +28,8 @@ pub struct Leaves {
     refs: Vec<u32>,
     /// Per block, the lanes that hold spheres.
     spheres: Vec<u8>,
+    /// Whether any slot holds a sphere.
+    any_sphere: bool,
 }
 
 impl Leaves {
@@ -50,6 +53,7 @@ impl Leaves {
             blocks: vec![[Vec4::ZERO; 9]; total / 4],
             refs: vec![0; total],
             spheres: vec![0; total / 4],
+            any_sphere: false,
         };
         let mut values = vec![T::default(); total];
         // Disjoint parts of the arrays, one per group of leaves.
@@ -91,6 +95,7 @@ impl Leaves {
                     first += slots(leaf);
                 }
             });
+        all.any_sphere = all.spheres.iter().any(|&s| s != 0);
         (all, values, firsts)
     }
 
@@ -198,6 +203,30 @@ impl Leaves {
         // The block's sphere bits, not the slot's reference: the traversal has just read
         // them (a cache miss fewer per hit in depth shading).
         (self.spheres[slot / 4] >> lane & 1 == 0).then(|| [at(0), at(1), at(2)])
+    }
+
+    /// [`Leaves::corners_wide`] of four slots at once: coordinate `axis` of corner `j` of
+    /// slot `slots[l]` in lane `l` of `[j][axis]`, and the lanes whose slot holds a sphere
+    /// (bit per lane; such a lane's corners are the sphere's slot values).
+    #[inline(always)]
+    #[must_use]
+    pub fn corners_wide4(&self, slots: [usize; 4]) -> ([[f64x4; 3]; 3], u32) {
+        let blocks = slots.map(|s| (&self.blocks[s / 4], s % 4));
+        // Four f32 lanes widened at once (one conversion of a vector).
+        let corners = std::array::from_fn(|j| {
+            std::array::from_fn(|axis| {
+                let v = Vec4::from_array(blocks.map(|(c, lane)| c[3 * j + axis].as_ref()[lane]));
+                f64x4::from(v.to_array().map(f64::from))
+            })
+        });
+        let spheres = match self.any_sphere {
+            true => (0..4).fold(0, |m, l| {
+                let s = slots[l];
+                m | u32::from(self.spheres[s / 4] >> (s % 4) & 1) << l
+            }),
+            false => 0,
+        };
+        (corners, spheres)
     }
 
     /// The blocks covering slots `first..first + count` (`first` a block boundary): each

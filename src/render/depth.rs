@@ -4,9 +4,10 @@
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
+use wide::f64x4;
 
 use super::hit::f32s;
-use super::tile::{Centres, Kernel, Output, Shaded, Sink, Taken, Traced};
+use super::tile::{Centres, Kernel, Output, Shaded, Sink, Slot, Taken, Traced};
 use super::trace::Trace;
 use super::Renderer;
 use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
@@ -48,15 +49,6 @@ impl Span {
     fn range(self) -> [f64; 2] {
         [f64::from(self.lo), f64::from(self.hi)]
     }
-}
-
-/// Depth shading's values at a hit.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Quantity {
-    /// What is coloured: planar depth or elevation.
-    pub(super) q: f32,
-    /// Planar depth.
-    pub(super) depth: f32,
 }
 
 /// A depth-shaded sample: its colour (the ramp's, unresolved: a pixel of one sample is
@@ -127,6 +119,53 @@ impl DepthKernel {
     }
 }
 
+/// Up to four hits of a block waiting to be shaded together: lane `l` holds a hit and its
+/// ray, its slot and which of its pixel's samples it is.
+struct Group<'b, R: Trace> {
+    hits: [Option<(&'b Hit<R>, &'b R::Ray)>; 4],
+    slots: [Slot; 4],
+    samples: [u32; 4],
+}
+
+impl DepthKernel {
+    /// Shades the hits of lanes `..n` of `group` (`n` in `1..=4`), their points and
+    /// quantities four lanes at a time (the last repeated into unused lanes).
+    #[inline(always)]
+    fn shade4<R: Trace, O: Output>(
+        &mut self,
+        r: &Renderer,
+        group: &Group<'_, R>,
+        n: usize,
+        sink: &mut Sink<'_, '_, DepthSample, O>,
+    ) {
+        let lane = |l: usize| group.hits[l.min(n - 1)].expect("a hit in each lane");
+        let (hits, rays) = (std::array::from_fn(|l| lane(l).0), std::array::from_fn(|l| lane(l).1));
+        let (qs, depths) = r.depth_quantities4(R::points4(r, hits, rays));
+        for l in 0..n {
+            let (q, depth, slot) = (qs[l], depths[l], group.slots[l]);
+            self.span = self.span.union(Span { lo: q, hi: q });
+            let normal = if self.layers {
+                r.seen_normal(hits[l], rays[l])
+            } else {
+                Vec3::ZERO
+            };
+            let color = match &self.ramp {
+                Some(ramp) => r.depth_color(q, ramp),
+                None => {
+                    sink.defer(slot.pixel, group.samples[l], q);
+                    [0.0; 4]
+                }
+            };
+            let sample = DepthSample {
+                color,
+                depth,
+                normal,
+            };
+            sink.put(slot, sample);
+        }
+    }
+}
+
 impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
     type Shaded = DepthSample;
 
@@ -148,35 +187,35 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
         block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, DepthSample, O>,
     ) {
+        // Hits four at a time: their points and quantities computed in four lanes.
+        let mut group = Group {
+            hits: [None; 4],
+            slots: [Slot::default(); 4],
+            samples: [0; 4],
+        };
+        let mut n = 0;
         block.for_each(|t| {
             let Some(hit) = t.hit else {
                 if self.ramp.is_none() {
-                    sink.defer(&t.at, f32::NAN);
+                    sink.defer(t.at.pixel, t.at.sample, f32::NAN);
                 }
                 sink.put_miss(t.slot());
                 return;
             };
-            let Quantity { q, depth } = r.depth_quantity(R::point(r, hit, t.ray));
-            self.span = self.span.union(Span { lo: q, hi: q });
-            let normal = if self.layers {
-                r.seen_normal(hit, t.ray)
-            } else {
-                Vec3::ZERO
-            };
-            let color = match &self.ramp {
-                Some(ramp) => r.depth_color(q, ramp),
-                None => {
-                    sink.defer(&t.at, q);
-                    [0.0; 4]
-                }
-            };
-            let sample = DepthSample {
-                color,
-                depth,
-                normal,
-            };
-            sink.put(t.slot(), sample);
+            // `n < 4` always: the mask lets the compiler see it.
+            let l = n & 3;
+            group.hits[l] = Some((hit, t.ray));
+            group.slots[l] = t.slot();
+            group.samples[l] = t.at.sample;
+            n += 1;
+            if n == 4 {
+                self.shade4(r, &group, 4, sink);
+                n = 0;
+            }
         });
+        if n > 0 {
+            self.shade4(r, &group, n, sink);
+        }
     }
 
     fn misses<O: Output>(&mut self, block: &Centres, sink: &mut Sink<'_, '_, DepthSample, O>) {
@@ -195,20 +234,39 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
 }
 
 impl Renderer<'_> {
-    /// Depth shading's quantity and depth at an eye-relative hit point `p`
-    /// ([`Trace::point`]): planar depth, or elevation `P . axis` in world space. Both in
-    /// f64, rounded once (the other modes' depth comes from the point in their precision:
-    /// in f32 it may differ in the last bit).
-    pub(super) fn depth_quantity(&self, p: DVec3) -> Quantity {
-        let depth = p.dot(self.camera.forward).abs() as f32;
-        let q = match self.scene.depth_shading.quantity {
-            DepthQuantity::Depth => depth,
+    /// Depth shading's quantity at an eye-relative hit point `p` ([`Trace::point`]):
+    /// planar depth, or elevation `P . axis` in world space. In f64, rounded once (the
+    /// other modes' depth comes from the point in their precision: in f32 it may differ in
+    /// the last bit).
+    pub(super) fn depth_quantity(&self, p: DVec3) -> f32 {
+        match self.scene.depth_shading.quantity {
+            DepthQuantity::Depth => p.dot(self.camera.forward).abs() as f32,
             DepthQuantity::Elevation => {
                 let world = self.accel.origin() + p;
                 world.dot(DVec3::from(self.scene.depth_shading.axis)) as f32
             }
+        }
+    }
+
+    /// [`Renderer::depth_quantity`] of four points (x, y and z, lane by lane), and their
+    /// planar depths: the same values, four lanes at a time.
+    #[inline(always)]
+    fn depth_quantities4(&self, [x, y, z]: [f64x4; 3]) -> ([f32; 4], [f32; 4]) {
+        let dot = |v: DVec3, [x, y, z]: [f64x4; 3]| {
+            x * f64x4::splat(v.x) + y * f64x4::splat(v.y) + z * f64x4::splat(v.z)
         };
-        Quantity { q, depth }
+        let narrow = |v: f64x4| v.to_array().map(|v| v as f32);
+        let depth = narrow(dot(self.camera.forward, [x, y, z]).abs());
+        let q = match self.scene.depth_shading.quantity {
+            DepthQuantity::Depth => depth,
+            DepthQuantity::Elevation => {
+                let o = self.accel.origin();
+                let world = [f64x4::splat(o.x) + x, f64x4::splat(o.y) + y, f64x4::splat(o.z) + z];
+                let axis = DVec3::from(self.scene.depth_shading.axis);
+                narrow(dot(axis, world))
+            }
+        };
+        (q, depth)
     }
 
     /// The unit shading normal of the side seen at `hit` of `ray`, for the normal layer.

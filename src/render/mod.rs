@@ -490,7 +490,7 @@ impl<'a> Renderer<'a> {
         let mut sample = self.sample(&t.sp, org, dir, t.at, &t.seen, None);
         if self.scene.shading.mode == Mode::Depth {
             let ds = &self.scene.depth_shading;
-            let q = self.depth_quantity(R::point(self, &t.hit, &t.ray)).q as f64;
+            let q = self.depth_quantity(R::point(self, &t.hit, &t.ray)) as f64;
             let c = ds
                 .colormap
                 .color(ds.u(q, self.depth_range_of_image()) as f32);

@@ -428,11 +428,11 @@ impl<S: Shaded, O: Output> Sink<'_, '_, S, O> {
             .put_misses(self.band, self.shaded, k, pixels, &self.miss);
     }
 
-    /// Keeps depth shading's quantity `q` of the sample taken at `at` in the film, to be
-    /// coloured once the range is known.
+    /// Keeps depth shading's quantity `q` of sample `sample` of the band's pixel `pixel` in
+    /// the film, to be coloured once the range is known.
     #[inline]
-    pub(super) fn defer(&mut self, at: &SampleAt, q: f32) {
-        self.band.quantity[at.pixel as usize * self.spp + at.sample as usize] = q;
+    pub(super) fn defer(&mut self, pixel: u32, sample: u32, q: f32) {
+        self.band.quantity[pixel as usize * self.spp + sample as usize] = q;
     }
 }
 

@@ -1,6 +1,7 @@
 //! Tracing in either precision: camera rays, closest hits, and where a pixel is seen from.
 
 use glam::{DVec3, Vec2, Vec3, Vec3A};
+use wide::f64x4;
 
 use super::shading::Shading;
 use super::{half_size, Mode, Quadrant, Renderer};
@@ -22,6 +23,8 @@ pub(super) trait Trace: Real {
     fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
     /// Where `ray` meets the surface at `hit`, as exactly as this precision allows, in f64.
     fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
+    /// [`Trace::point`] of four hits, hit `l` along ray `l`: the points' x, y and z.
+    fn points4(r: &Renderer, hits: [&Hit<Self>; 4], rays: [&Self::Ray; 4]) -> [f64x4; 3];
     /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
     fn hits(r: &Renderer, rays: &[Self::Ray], hits: &mut [Option<Hit<Self>>]) {
         one_by_one(r, rays, hits);
@@ -51,6 +54,10 @@ impl Trace for f32 {
     #[inline(always)]
     fn point(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> DVec3 {
         r.accel.point(hit, o, d)
+    }
+    #[inline(always)]
+    fn points4(r: &Renderer, hits: [&Hit<f32>; 4], rays: [&(Vec3A, Vec3A); 4]) -> [f64x4; 3] {
+        r.accel.points4(hits, rays)
     }
     fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         if r.packets {
@@ -97,6 +104,10 @@ impl Trace for f64 {
     }
     fn point(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
         o + d * hit.t
+    }
+    fn points4(r: &Renderer, hits: [&Hit<f64>; 4], rays: [&(DVec3, DVec3); 4]) -> [f64x4; 3] {
+        let p: [DVec3; 4] = std::array::from_fn(|l| Self::point(r, hits[l], rays[l]));
+        std::array::from_fn(|k| f64x4::from(p.map(|p| p[k])))
     }
     fn shading<'r>(r: &'r Renderer) -> &'r Shading<f64> {
         &r.shading64
