@@ -587,7 +587,7 @@ impl Accel {
         let mut plane = t.is_finite();
         if spheres != 0 {
             let sphere = f64x4::from(std::array::from_fn(|l| f64::from(spheres >> l & 1)));
-            plane = plane & sphere.cmp_eq(f64x4::ZERO);
+            plane &= sphere.cmp_eq(f64x4::ZERO);
         }
         let t = plane.blend(t, wide(hits.map(|h| h.t)));
         std::array::from_fn(|k| o[k] + d[k] * t)

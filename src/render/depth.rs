@@ -139,7 +139,10 @@ impl DepthKernel {
         sink: &mut Sink<'_, '_, DepthSample, O>,
     ) {
         let lane = |l: usize| group.hits[l.min(n - 1)].expect("a hit in each lane");
-        let (hits, rays) = (std::array::from_fn(|l| lane(l).0), std::array::from_fn(|l| lane(l).1));
+        let (hits, rays) = (
+            std::array::from_fn(|l| lane(l).0),
+            std::array::from_fn(|l| lane(l).1),
+        );
         let (qs, depths) = r.depth_quantities4(R::points4(r, hits, rays));
         for l in 0..n {
             let (q, depth, slot) = (qs[l], depths[l], group.slots[l]);
@@ -261,7 +264,11 @@ impl Renderer<'_> {
             DepthQuantity::Depth => depth,
             DepthQuantity::Elevation => {
                 let o = self.accel.origin();
-                let world = [f64x4::splat(o.x) + x, f64x4::splat(o.y) + y, f64x4::splat(o.z) + z];
+                let world = [
+                    f64x4::splat(o.x) + x,
+                    f64x4::splat(o.y) + y,
+                    f64x4::splat(o.z) + z,
+                ];
                 let axis = DVec3::from(self.scene.depth_shading.axis);
                 narrow(dot(axis, world))
             }
