@@ -239,7 +239,8 @@ impl Renderer<'_> {
         }
         if let Some(p) = p {
             if let (Some(z), true) = (&mut band.depth, depth_mode) {
-                z[i] = self.depth_quantity(p).depth;
+                // Planar depth in f64, rounded once, as the depth kernel stores it.
+                z[i] = p.dot(self.camera.forward).abs() as f32;
             }
             if let Some(dist) = &mut band.distance {
                 dist[i] = p.length() as f32;
