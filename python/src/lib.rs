@@ -1014,39 +1014,16 @@ impl Frames {
 
     /// Each view's geometry layers ([`GeometryLayers`]), in view order.
     fn geometry_views(&mut self) -> Vec<GeometryLayers<'_>> {
-        let (views, n) = (self.views, self.width * self.height);
-        fn split<T>(v: Option<&mut Vec<T>>, len: usize, views: usize) -> Vec<Option<&mut [T]>> {
-            match v {
-                Some(v) => v.chunks_mut(len.max(1)).map(Some).collect(),
-                None => (0..views).map(|_| None).collect(),
-            }
+        let vectors = |v: Option<&mut Vec<f32>>| v.map(|v| bytemuck::cast_slice_mut(v));
+        GeometryLayers {
+            depth: self.depth.as_deref_mut(),
+            distance: self.distance.as_deref_mut(),
+            normal: vectors(self.normal.as_mut()),
+            position: vectors(self.position.as_mut()),
+            geometry_id: self.geometry_id.as_deref_mut(),
+            primitive_id: self.primitive_id.as_deref_mut(),
         }
-        fn vectors(
-            v: Option<&mut Vec<f32>>,
-            n: usize,
-            views: usize,
-        ) -> Vec<Option<&mut [[f32; 3]]>> {
-            let v = split(v, 3 * n, views);
-            v.into_iter()
-                .map(|s| s.map(bytemuck::cast_slice_mut))
-                .collect()
-        }
-        let mut depth = split(self.depth.as_mut(), n, views).into_iter();
-        let mut distance = split(self.distance.as_mut(), n, views).into_iter();
-        let mut normal = vectors(self.normal.as_mut(), n, views).into_iter();
-        let mut position = vectors(self.position.as_mut(), n, views).into_iter();
-        let mut geometry_id = split(self.geometry_id.as_mut(), n, views).into_iter();
-        let mut primitive_id = split(self.primitive_id.as_mut(), n, views).into_iter();
-        (0..views)
-            .map(|_| GeometryLayers {
-                depth: depth.next().flatten(),
-                distance: distance.next().flatten(),
-                normal: normal.next().flatten(),
-                position: position.next().flatten(),
-                geometry_id: geometry_id.next().flatten(),
-                primitive_id: primitive_id.next().flatten(),
-            })
-            .collect()
+        .split(self.width * self.height, self.views)
     }
 
     /// The arrays as NumPy arrays, without a copy: (H, W, ...) for one render, with a

@@ -30,26 +30,25 @@ pub struct GeometryLayers<'a> {
     pub primitive_id: Option<&'a mut [i32]>,
 }
 
-/// Splits `s` into chunks of `rows` of `per_row` entries (`count` of them; all `None`
-/// without `s`).
-fn chunks<T>(s: Option<&mut [T]>, per_row: usize, count: usize) -> Vec<Option<&mut [T]>> {
+/// Splits `s` into chunks of `len` entries (`count` of them; all `None` without `s`).
+fn chunks<T>(s: Option<&mut [T]>, len: usize, count: usize) -> Vec<Option<&mut [T]>> {
     match s {
-        Some(s) => s.chunks_mut(per_row.max(1)).map(Some).collect(),
+        Some(s) => s.chunks_mut(len.max(1)).map(Some).collect(),
         None => (0..count).map(|_| None).collect(),
     }
 }
 
 impl<'a> GeometryLayers<'a> {
-    /// The layers cut into bands of `rows` image rows of `width` pixels, top to bottom.
-    fn bands(self, width: usize, height: usize, rows: usize) -> Vec<GeometryLayers<'a>> {
-        let band = rows * width;
-        let count = height.div_ceil(rows);
-        let mut depth = chunks(self.depth, band, count).into_iter();
-        let mut distance = chunks(self.distance, band, count).into_iter();
-        let mut normal = chunks(self.normal, band, count).into_iter();
-        let mut position = chunks(self.position, band, count).into_iter();
-        let mut geometry_id = chunks(self.geometry_id, band, count).into_iter();
-        let mut primitive_id = chunks(self.primitive_id, band, count).into_iter();
+    /// The layers cut into `count` parts of `pixels` pixels each, in order (a batch's views,
+    /// an image's bands of rows).
+    #[must_use]
+    pub fn split(self, pixels: usize, count: usize) -> Vec<GeometryLayers<'a>> {
+        let mut depth = chunks(self.depth, pixels, count).into_iter();
+        let mut distance = chunks(self.distance, pixels, count).into_iter();
+        let mut normal = chunks(self.normal, pixels, count).into_iter();
+        let mut position = chunks(self.position, pixels, count).into_iter();
+        let mut geometry_id = chunks(self.geometry_id, pixels, count).into_iter();
+        let mut primitive_id = chunks(self.primitive_id, pixels, count).into_iter();
         (0..count)
             .map(|_| GeometryLayers {
                 depth: depth.next().flatten(),
@@ -147,7 +146,7 @@ impl Renderer<'_> {
             "render_geometry: layers of {sizes:?} entries for {w} x {h} pixels"
         );
         let rows = TILE as usize;
-        let bands = out.bands(w as usize, h as usize, rows);
+        let bands = out.split(rows * w as usize, (h as usize).div_ceil(rows));
         bands.into_par_iter().enumerate().for_each_init(
             || (Vec::new(), Vec::new()),
             |(rays, hits), (b, mut band)| {
