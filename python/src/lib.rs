@@ -1014,7 +1014,9 @@ impl Frames {
 
     /// Each view's geometry layers ([`GeometryLayers`]), in view order.
     fn geometry_views(&mut self) -> Vec<GeometryLayers<'_>> {
-        let vectors = |v: Option<&mut Vec<f32>>| v.map(|v| bytemuck::cast_slice_mut(v));
+        fn vectors(v: Option<&mut Vec<f32>>) -> Option<&mut [[f32; 3]]> {
+            v.map(|v| bytemuck::cast_slice_mut(v))
+        }
         GeometryLayers {
             depth: self.depth.as_deref_mut(),
             distance: self.distance.as_deref_mut(),
