@@ -18,7 +18,7 @@ use obvhs::{Boundable, BvhBuildParams};
 use rayon::prelude::*;
 use wide::{f32x8, f64x4, i32x8, CmpEq};
 
-use super::bvh4::{Bvh4, PACKET, WIDTH};
+use super::bvh4::{group_range, lanes, Bvh4, Mask, Projection, GROUPS, PACKET, WIDTH};
 use super::intersect::{one_triangle, sphere, Fixed, RayShear, RayShear8, Triangles4};
 use super::leaves::{Leaves, Shape};
 use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
@@ -351,33 +351,97 @@ impl Accel {
         // Per group of eight rays, their shears as lanes if they share their axis
         // permutation (as neighbouring camera rays do), made when the group first reaches
         // a leaf (groups that reach none, as most of a background block's, need none).
-        let mut groups: [Option<Option<RayShear8>>; PACKET / WIDTH] = [None; PACKET / WIDTH];
+        let mut groups: [Option<Option<RayShear8>>; GROUPS] = [None; GROUPS];
         hits.fill(None);
+        let origin = rays.first().map_or(Vec3A::ZERO, |r| r.0);
         self.bvh4
-            .traverse_packet(rays, Bvh4::SLACK, |g, lanes, first, count, tmax| {
-                let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
-                let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
-                match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
-                    Some(wide) => wide.fixed(GroupLeaf {
-                        accel: self,
-                        first,
-                        count,
-                        rays,
-                        lanes,
-                        tmax,
-                        hits,
-                    }),
-                    // Rays of different permutations (rare for camera rays: only across a
-                    // 45 degree line), their shears made as needed.
-                    None => {
-                        let four = |l: usize, c: &Triangles4, active, tmax| {
-                            let (o, d) = rays[l];
-                            RayShear::new(o, d).triangles4(c, active, tmax)
-                        };
-                        self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+            .traverse_packet(rays, Bvh4::SLACK, |mask, first, count, tmax, view| {
+                let slots = view
+                    .filter(|_| count <= 4)
+                    .map(|view| self.triangle_rays(view, origin, first, count, mask));
+                let (g0, g1) = group_range(mask);
+                for g in g0..g1 {
+                    let lanes = lanes(mask, g);
+                    if lanes == 0 {
+                        continue;
+                    }
+                    // Per slot, the lanes its primitive is tested for, and their number.
+                    let (slot_lanes, tested) = match &slots {
+                        Some((masks, spheres)) => {
+                            let each = masks.map(|m| super::bvh4::lanes(&m, g));
+                            let tested = each.iter().filter(|&&l| l != 0).count() as u32;
+                            if tested == 0 && *spheres == 0 {
+                                continue;
+                            }
+                            (each, tested + spheres.count_ones())
+                        }
+                        None => ([lanes; 4], count),
+                    };
+                    let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
+                    let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
+                    let tmax = &mut tmax[g];
+                    match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
+                        Some(wide) => wide.fixed(GroupLeaf {
+                            accel: self,
+                            first,
+                            count,
+                            rays,
+                            lanes,
+                            slot_lanes,
+                            tested,
+                            tmax,
+                            hits,
+                        }),
+                        // Rays of different permutations (rare for camera rays: only across
+                        // a 45 degree line), their shears made as needed.
+                        None => {
+                            let four = |l: usize, c: &Triangles4, active, tmax| {
+                                let (o, d) = rays[l];
+                                RayShear::new(o, d).triangles4(c, active, tmax)
+                            };
+                            self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+                        }
                     }
                 }
             })
+    }
+
+    /// The rays of `mask` (from `origin`, projected as `view`) that can hit each triangle of
+    /// the leaf of slots `first..first + count` (at most four: one block), by the
+    /// rectangle of its box ([`Projection::rects`]; `mask` for a triangle not wholly in
+    /// front and in the other slots), and the block's sphere lanes.
+    #[inline(always)]
+    fn triangle_rays(
+        &self,
+        view: &Projection,
+        origin: Vec3A,
+        first: u32,
+        count: u32,
+        mask: &Mask,
+    ) -> ([Mask; 4], u32) {
+        let Some((_, c, triangles, spheres)) = self.leaves.blocks(first, count).next() else {
+            return ([*mask; 4], 0);
+        };
+        let rel: [Vec4; 6] = std::array::from_fn(|k| {
+            let axis = k % 3;
+            let (a, b, e) = (c[axis], c[3 + axis], c[6 + axis]);
+            let bound = if k < 3 {
+                a.min(b).min(e)
+            } else {
+                a.max(b).max(e)
+            };
+            bound - Vec4::splat(origin[axis])
+        });
+        let rects = view.rects(&rel);
+        let projected = triangles & rects.front;
+        let masks = std::array::from_fn(|lane| {
+            if projected & (1 << lane) != 0 {
+                view.rays(&rects, lane, mask)
+            } else {
+                *mask
+            }
+        });
+        (masks, spheres)
     }
 
     /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight
@@ -405,8 +469,9 @@ impl Accel {
     /// [`Accel::leaf_hit`] for the `lanes` (bit per lane) of a group of up to eight
     /// `rays`, each triangle against all of them at once: lowers their best distances,
     /// the lanes of `tmax`, and updates their `best`. Tests each ray's primitives in the
-    /// same order as [`Accel::leaf_hit`], so it finds the same hits. `KX, KY, KZ, AT_ZERO`
-    /// are `group`'s ([`Fixed`]).
+    /// same order as [`Accel::leaf_hit`], so it finds the same hits; the triangle in lane
+    /// `k` of a block only for the lanes `slot_lanes[k]` (those of `lanes` that can hit it).
+    /// `KX, KY, KZ, AT_ZERO` are `group`'s ([`Fixed`]).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn leaf_hits8<const KX: usize, const KY: usize, const KZ: usize, const AT_ZERO: bool>(
@@ -416,14 +481,22 @@ impl Accel {
         group: &RayShear8,
         rays: &[(Vec3A, Vec3A)],
         lanes: u32,
+        slot_lanes: [u32; 4],
         tmax: &mut f32x8,
         best: &mut [Option<Hit<f32>>],
     ) {
         let lane_bits = i32x8::from([1, 2, 4, 8, 16, 32, 64, 128]);
-        let active: f32x8 =
-            bytemuck::cast((i32x8::splat(lanes as i32) & lane_bits).cmp_eq(lane_bits));
+        let as_mask = |lanes: u32| -> f32x8 {
+            bytemuck::cast((i32x8::splat(lanes as i32) & lane_bits).cmp_eq(lane_bits))
+        };
+        let all = as_mask(lanes);
         for (slot, block, triangles, spheres) in self.leaves.blocks(first, count) {
             for lane in bits(triangles) {
+                let these = slot_lanes[lane];
+                if these == 0 {
+                    continue;
+                }
+                let active = if these == lanes { all } else { as_mask(these) };
                 let leaf = (slot + lane) as u32;
                 let found = group.triangle::<KX, KY, KZ, AT_ZERO>(block, lane, *tmax, active);
                 if found.lanes != 0 {
@@ -812,6 +885,10 @@ struct GroupLeaf<'a> {
     count: u32,
     rays: &'a [(Vec3A, Vec3A)],
     lanes: u32,
+    /// Per lane of a block, the lanes of `lanes` its primitive is tested for.
+    slot_lanes: [u32; 4],
+    /// The primitives to test against some lane.
+    tested: u32,
     tmax: &'a mut f32x8,
     hits: &'a mut [Option<Hit<f32>>],
 }
@@ -830,6 +907,8 @@ impl Fixed for GroupLeaf<'_> {
             count,
             rays,
             lanes,
+            slot_lanes,
+            tested,
             tmax,
             hits,
         } = self;
@@ -837,8 +916,10 @@ impl Fixed for GroupLeaf<'_> {
         // many tests as each ray against the blocks of four (`4 rays blocks >= 3
         // triangles`: least instructions of 2 to 6 in place of 3, callgrind, bunny,
         // sphere80k, terrain).
-        if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * count {
-            accel.leaf_hits8::<KX, KY, KZ, AT_ZERO>(first, count, wide, rays, lanes, tmax, hits);
+        if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * tested {
+            accel.leaf_hits8::<KX, KY, KZ, AT_ZERO>(
+                first, count, wide, rays, lanes, slot_lanes, tmax, hits,
+            );
         } else {
             let four = |l: usize, c: &Triangles4, active, tmax| {
                 wide.triangles4::<KX, KY, KZ, AT_ZERO>(l, rays[l], c, active, tmax)

@@ -7,10 +7,25 @@
 
 use std::cell::RefCell;
 
+mod project;
+
 use glam::{Vec3A, Vec4};
 use obvhs::bvh2::Bvh2;
 use rayon::prelude::*;
-use wide::{f32x8, CmpLe, CmpNe};
+use wide::{f32x8, CmpLe, CmpLt, CmpNe};
+
+pub use project::Projection;
+
+/// Which parts of the projection run (0 none, 1 nodes, 2 nodes and leaves): `RAYLIT_PROJ`.
+pub fn proj_mode() -> u8 {
+    static MODE: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
+    *MODE.get_or_init(|| {
+        std::env::var("RAYLIT_PROJ")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(2)
+    })
+}
 
 /// Leaf flag of a child reference; the low bits are `first << 4 | count`.
 const LEAF: u32 = 1 << 31;
@@ -253,25 +268,25 @@ pub const PACKET: usize = 256;
 /// Rays tested together per SIMD operation (`wide`'s `f32x8`: one AVX register).
 pub const WIDTH: usize = 8;
 /// Groups of [`WIDTH`] rays in a packet: one SIMD lane per ray.
-const GROUPS: usize = PACKET / WIDTH;
+pub const GROUPS: usize = PACKET / WIDTH;
 /// Words of a [`Mask`].
 const WORDS: usize = PACKET / 64;
 /// A set of a packet's rays: ray `i` is bit `i % 64` of word `i / 64`, so group `g`'s
 /// rays are byte `g % 8` of word `g / 8`.
-type Mask = [u64; WORDS];
+pub type Mask = [u64; WORDS];
 /// A node reached by at most this many of a packet's rays has its subtree traced ray by
 /// ray ([`Bvh4::traverse_from`]: four boxes per SIMD operation, not one box per group).
 const SINGLE: u32 = 2;
 
 /// The rays of group `g` in `mask`, bit per lane.
 #[inline(always)]
-fn lanes(mask: &Mask, g: usize) -> u32 {
+pub fn lanes(mask: &Mask, g: usize) -> u32 {
     ((mask[g / 8] >> (8 * (g % 8))) & 0xff) as u32
 }
 
 /// The groups `first..last` holding the rays of `mask` (not empty).
 #[inline(always)]
-fn group_range(mask: &Mask) -> (usize, usize) {
+pub fn group_range(mask: &Mask) -> (usize, usize) {
     let w0 = mask.iter().position(|&w| w != 0).unwrap_or(0);
     let w1 = mask.iter().rposition(|&w| w != 0).unwrap_or(0);
     (
@@ -282,8 +297,9 @@ fn group_range(mask: &Mask) -> (usize, usize) {
 
 /// A packet's rays by coordinate, eight to a group.
 struct Packet {
-    /// Origin x, y, z and inverse direction x, y, z.
+    /// Origin x, y, z, direction x, y, z and inverse direction x, y, z.
     o: [[f32x8; GROUPS]; 3],
+    d: [[f32x8; GROUPS]; 3],
     inv: [[f32x8; GROUPS]; 3],
     /// Best distance so far; `-inf` in lanes without a ray, so they never enter a box.
     tmax: [f32x8; GROUPS],
@@ -303,9 +319,11 @@ struct Bounds {
 }
 
 /// The working memory of the packet traversal, kept per thread (writing it anew for every
-/// packet costs more than tracing some of them): the packet and the traversal stack.
+/// packet costs more than tracing some of them): the packet, its projection and the
+/// traversal stack.
 struct Scratch {
     packet: Packet,
+    view: Option<Projection>,
     stack: Vec<(u32, Mask, f32)>,
 }
 
@@ -314,11 +332,13 @@ impl Scratch {
         Scratch {
             packet: Packet {
                 o: [[f32x8::ZERO; GROUPS]; 3],
+                d: [[f32x8::ZERO; GROUPS]; 3],
                 inv: [[f32x8::ZERO; GROUPS]; 3],
                 tmax: [f32x8::ZERO; GROUPS],
                 groups: 0,
                 bounds: Bounds::default(),
             },
+            view: None,
             stack: Vec::new(),
         }
     }
@@ -332,15 +352,18 @@ impl Bvh4 {
     /// aside), then only for the groups of eight rays that reach it, eight rays per SIMD
     /// operation; a node that at most [`SINGLE`] rays reach is traced ray by ray. Children
     /// are visited in the order of the nearest ray's entry (for a child that the interval
-    /// test proves every ray enters, a lower bound of it). `leaf(group, lanes, first,
-    /// count, tmax)` tests the primitives for the rays `8 group + lane` of each lane in
-    /// `lanes` (bit per lane) and lowers their best distances, the lanes of `tmax`.
+    /// test proves every ray enters, a lower bound of it). Rays from one origin are
+    /// projected ([`Projection`]): a node's children take the rays of their rectangles'
+    /// columns and rows that can reach them before their best distances, in the order of
+    /// the interval test's least entry. `leaf(rays, first, count, tmax, view)` tests the
+    /// primitives for the rays of `rays` and lowers their best distances, `tmax` by group;
+    /// `view` is the packet's projection, if the leaves are to use it.
     #[inline]
     pub fn traverse_packet(
         &self,
         rays: &[(Vec3A, Vec3A)],
         slack: f32,
-        leaf: impl FnMut(usize, u32, u32, u32, &mut f32x8),
+        leaf: impl FnMut(&Mask, u32, u32, &mut [f32x8; GROUPS], Option<&Projection>),
     ) -> bool {
         thread_local! {
             static SCRATCH: RefCell<Option<Box<Scratch>>> = const { RefCell::new(None) };
@@ -358,14 +381,18 @@ impl Bvh4 {
         scratch: &mut Scratch,
         rays: &[(Vec3A, Vec3A)],
         slack: f32,
-        mut leaf: impl FnMut(usize, u32, u32, u32, &mut f32x8),
+        mut leaf: impl FnMut(&Mask, u32, u32, &mut [f32x8; GROUPS], Option<&Projection>),
     ) -> bool {
         let n = rays.len();
         if n > PACKET || n == 0 {
             return false;
         }
         let groups = n.div_ceil(WIDTH);
-        let Scratch { packet: p, stack } = scratch;
+        let Scratch {
+            packet: p,
+            view,
+            stack,
+        } = scratch;
         p.groups = groups;
         // The rays by coordinate, eight at a time (one 8 x 8 transpose of their origins and
         // directions), with the extremes of their inverse directions; lanes without a ray
@@ -396,7 +423,7 @@ impl Bvh4 {
                 let inv = safe_inverse8(d);
                 flipped |= d ^ first_d[axis];
                 moved |= o.cmp_ne(first_o[axis]);
-                (p.o[axis][g], p.inv[axis][g]) = (o, inv);
+                (p.o[axis][g], p.d[axis][g], p.inv[axis][g]) = (o, d, inv);
                 lo[axis] = lo[axis].fast_min(inv);
                 hi[axis] = hi[axis].fast_max(inv);
             }
@@ -416,6 +443,14 @@ impl Bvh4 {
             return false;
         }
         let shared = moved.move_mask() == 0;
+        // Rays from one origin: projected, unless some ray leans too far from the others.
+        *view = if shared && proj_mode() >= 1 {
+            Projection::new(rays, &p.d)
+        } else {
+            None
+        };
+        let view = view.as_ref();
+        let leaf_view = view.filter(|_| proj_mode() >= 2);
         let (olo, ohi) = if shared {
             (first_o, first_o)
         } else {
@@ -475,7 +510,13 @@ impl Bvh4 {
             )
         };
         if self.root & LEAF != 0 {
-            leaf_rays(&mut leaf, p, self.root, &all);
+            leaf(
+                &all,
+                (self.root & !LEAF) >> 4,
+                self.root & 15,
+                &mut p.tmax,
+                leaf_view,
+            );
             return true;
         }
         if self.nodes.is_empty() {
@@ -496,7 +537,7 @@ impl Bvh4 {
                 continue;
             }
             if r & LEAF != 0 {
-                leaf_rays(&mut leaf, p, r, &mask);
+                leaf(&mask, (r & !LEAF) >> 4, r & 15, &mut p.tmax, leaf_view);
                 (most, least) = reach(p);
                 continue;
             }
@@ -510,10 +551,12 @@ impl Bvh4 {
                         let at = |v: &[[f32x8; GROUPS]; 3]| v.map(|a| a[g].as_array_ref()[l]);
                         let (origin, inv) = (at(&p.o), at(&p.inv));
                         let tmax = p.tmax[g].as_array_ref()[l];
-                        let tmax_g = &mut p.tmax[g];
+                        let mut one = [0; WORDS];
+                        one[w] = 1 << (i % 64);
+                        let all_tmax = &mut p.tmax;
                         self.traverse_from(r, origin, inv, tmax, grow.x, |first, count, _| {
-                            leaf(g, 1 << l, first, count, tmax_g);
-                            tmax_g.as_array_ref()[l]
+                            leaf(&one, first, count, all_tmax, None);
+                            all_tmax[g].as_array_ref()[l]
                         });
                     }
                 }
@@ -521,7 +564,9 @@ impl Bvh4 {
                 continue;
             }
             let node = &self.nodes[r as usize];
-            let (kids, entries) = if shared {
+            let (kids, entries) = if let Some(view) = view {
+                node_view(node, p, view, &mask, near, far, grow, most, least)
+            } else if shared {
                 node_test::<true>(node, p, &mask, near, far, grow, most, least)
             } else {
                 node_test::<false>(node, p, &mask, near, far, grow, most, least)
@@ -535,23 +580,6 @@ impl Bvh4 {
             top = push_nearest_last(stack, top, children, reached);
         }
         true
-    }
-}
-
-/// Calls `leaf` for the primitives of leaf reference `r` and each group of `mask`'s rays.
-#[inline(always)]
-fn leaf_rays(
-    leaf: &mut impl FnMut(usize, u32, u32, u32, &mut f32x8),
-    p: &mut Packet,
-    r: u32,
-    mask: &Mask,
-) {
-    let (g0, g1) = group_range(mask);
-    for g in g0..g1 {
-        let lanes = lanes(mask, g);
-        if lanes != 0 {
-            leaf(g, lanes, (r & !LEAF) >> 4, r & 15, &mut p.tmax[g]);
-        }
     }
 }
 
@@ -682,6 +710,78 @@ fn node_test<const SHARED: bool>(
         }
     }
     (kids, nearest)
+}
+
+/// [`node_test`] for rays from one origin with projection `view`: the children that
+/// [`reachable`] does not settle take the rays of `mask` in their rectangles' columns and
+/// rows ([`Projection::rays`]; a child not wholly in front takes `mask`), less those whose
+/// best distance is below the child's least entry (a ray enters a box no nearer than that,
+/// and the slab test drops a ray whose best distance is below its entry). Every child's
+/// entry is the interval's least.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[inline(always)]
+fn node_view(
+    node: &Node4,
+    p: &Packet,
+    view: &Projection,
+    mask: &Mask,
+    near: [usize; 3],
+    far: [usize; 3],
+    grow: Vec4,
+    reach: f32,
+    least: f32,
+) -> ([Mask; 4], [f32; 4]) {
+    let origin = [0, 1, 2].map(|axis| p.o[axis][0].as_array_ref()[0]);
+    let rel: [Vec4; 6] = std::array::from_fn(|k| node.bounds[k] - Vec4::splat(origin[k % 3]));
+    let (can, every, entry_lo) = reachable::<true>(
+        node,
+        &rel,
+        &p.bounds,
+        near,
+        far,
+        grow,
+        Vec4::splat(reach),
+        Vec4::splat(least),
+    );
+    let entry = entry_lo.to_array();
+    let mut kids = [[0u64; WORDS]; 4];
+    let live = (0..4).fold(0u32, |m, c| {
+        m | u32::from(node.child[c] != EMPTY && can & (1 << c) != 0) << c
+    });
+    if live == 0 {
+        return (kids, [f32::INFINITY; 4]);
+    }
+    let every = every & live;
+    let test = live & !every;
+    for c in 0..4 {
+        if every & (1 << c) != 0 {
+            kids[c] = *mask;
+        }
+    }
+    if test == 0 {
+        return (kids, entry);
+    }
+    let rects = view.rects(&rel);
+    for c in 0..4 {
+        if test & (1 << c) == 0 {
+            continue;
+        }
+        let mut m = if rects.front & (1 << c) != 0 {
+            view.rays(&rects, c, mask)
+        } else {
+            *mask
+        };
+        if entry[c] > least && m != [0; WORDS] {
+            let e = f32x8::splat(entry[c]);
+            let (g0, g1) = group_range(&m);
+            for g in g0..g1 {
+                let short = p.tmax[g].cmp_lt(e).move_mask() as u64;
+                m[g / 8] &= !(short << (8 * (g % 8)));
+            }
+        }
+        kids[c] = m;
+    }
+    (kids, entry)
 }
 
 /// Interval arithmetic over the rays within `bounds` against the children of `node`: per

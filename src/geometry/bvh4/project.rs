@@ -1,0 +1,237 @@
+//! A packet of rays from one origin (camera rays from the eye) seen as points of a plane in
+//! front of it: ray `d` is `(x, y) = (d . R / d . F, d . U / d . F)` in a frame `R, U, F`,
+//! and the packet's rays, [`COLUMNS`] to a row (a block of pixels, row by row), are kept as
+//! the range of `x` over each column and of `y` over each row. A box in front of the origin
+//! projects to a rectangle of that plane, and the rays that can meet the box are among those
+//! of the columns and of the rows whose ranges meet it ([`Projection::rects`],
+//! [`Projection::rays`]): a superset of them for any rays, as tight as the rays' grid is.
+
+use glam::{DVec3, Vec3A, Vec4};
+use wide::{f32x8, CmpGe, CmpGt, CmpLt};
+
+use super::{Mask, GROUPS, WIDTH, WORDS};
+
+/// Rays to a row of a packet (ray `i` is in column `i % COLUMNS` and row `i / COLUMNS`):
+/// two groups of [`WIDTH`].
+pub const COLUMNS: usize = 16;
+/// Rows of a full packet.
+const ROWS: usize = super::PACKET / COLUMNS;
+
+/// The margin, relative to `(M / f) (1 + |x|)`, by which a box's rectangle is widened (`M`
+/// the box's largest coordinate from the origin, `f` its least `v . F`, `x` the rectangle's
+/// coordinates), and by which the rays' ranges are (`M / f` taken as 1 for a ray, `|x|` the
+/// largest of the packet). It covers the rounding of both sides with a wide margin: see
+/// [`Projection::rects`].
+const ETA: f32 = 1.0 / 65536.0;
+/// A box is in front when its least `v . F` exceeds `TAU M`; the others are not projected.
+const TAU: f32 = 1.0 / 1024.0;
+/// A ray is projected when its `d . F` is at least `LEAN` times its largest coordinate.
+const LEAN: f32 = 0.25;
+
+/// Bit `16 j` for each bit `j` of the index: a nibble of row bits spread to the rows of a
+/// mask word (four rows of [`COLUMNS`] rays).
+const SPREAD: [u64; 16] = {
+    let mut t = [0u64; 16];
+    let mut n = 0;
+    while n < 16 {
+        let mut j = 0;
+        while j < 4 {
+            if n >> j & 1 != 0 {
+                t[n] |= 1 << (16 * j);
+            }
+            j += 1;
+        }
+        n += 1;
+    }
+    t
+};
+
+/// The frame of a packet and its rays' ranges per column and row.
+#[derive(Clone, Copy)]
+pub struct Projection {
+    /// `R, U, F` by coordinate, splatted: `axes[a][k]` is coordinate `k` of vector `a`.
+    axes: [[Vec4; 3]; 3],
+    /// Per vector and coordinate, the plane of a box (`k` its least, `k + 3` its greatest
+    /// coordinate `k`) where the vector's product with the box is least.
+    low: [[usize; 3]; 3],
+    /// The least and the greatest `x` of the rays of column `c`, lane `c % 8` of `[c / 8]`.
+    cols: [[f32x8; 2]; 2],
+    /// The least and the greatest `y` of the rays of row `r`, lane `r % 8` of `[r / 8]`.
+    rows: [[f32x8; 2]; 2],
+}
+
+/// Four boxes' rectangles `[x0, x1] x [y0, y1]`, widened, lane by lane, and the lanes of
+/// the boxes in front (bit per lane; the others have no rectangle).
+pub struct Rects {
+    x0: [f32; 4],
+    x1: [f32; 4],
+    y0: [f32; 4],
+    y1: [f32; 4],
+    /// The boxes in front, bit per lane.
+    pub front: u32,
+}
+
+impl Projection {
+    /// The projection of `rays` (all from one origin; at most [`super::PACKET`]), whose
+    /// directions are also `dirs` by coordinate, eight to a group (lanes past the last ray
+    /// repeat it); `None` when some ray leans too far from the frame's `F` (or is not
+    /// finite). The frame: for rays through a pinhole camera's pixels, its forward, right
+    /// and up directions (the column planes through the origin meet in the up line, the row
+    /// planes in the right line), found from the four corner rays in f64; any frame serves
+    /// (a worse one makes the ranges wider, never wrong).
+    #[must_use]
+    pub fn new(rays: &[(Vec3A, Vec3A)], dirs: &[[f32x8; GROUPS]; 3]) -> Option<Projection> {
+        let [r, u, f] = frame(rays)?;
+        let groups = rays.len().div_ceil(WIDTH);
+        let splat = |v: Vec3A| [v.x, v.y, v.z].map(f32x8::splat);
+        let ([rx, ry, rz], [ux, uy, uz], [fx, fy, fz]) = (splat(r), splat(u), splat(f));
+        let inf = f32x8::splat(f32::INFINITY);
+        let mut cols = [[inf; 2], [-inf; 2]];
+        let mut row_lo = [f32::INFINITY; ROWS];
+        let mut row_hi = [f32::NEG_INFINITY; ROWS];
+        let (mut bad, mut most) = (f32x8::ZERO, f32x8::ZERO);
+        for g in 0..groups {
+            let [dx, dy, dz] = [dirs[0][g], dirs[1][g], dirs[2][g]];
+            let df = dx * fx + dy * fy + dz * fz;
+            let big = dx.abs().fast_max(dy.abs()).fast_max(dz.abs());
+            // Not `df < LEAN big`: a NaN is bad too.
+            bad |= !df.cmp_ge(big * f32x8::splat(LEAN));
+            let inv = f32x8::ONE / df;
+            let x = (dx * rx + dy * ry + dz * rz) * inv;
+            let y = (dx * ux + dy * uy + dz * uz) * inv;
+            most = most.fast_max(x.abs()).fast_max(y.abs());
+            let h = g % 2;
+            cols[0][h] = cols[0][h].fast_min(x);
+            cols[1][h] = cols[1][h].fast_max(x);
+            let y = y.to_array();
+            let row = g / 2;
+            row_lo[row] = y.iter().fold(row_lo[row], |m, &v| m.min(v));
+            row_hi[row] = y.iter().fold(row_hi[row], |m, &v| m.max(v));
+        }
+        if bad.move_mask() != 0 {
+            return None;
+        }
+        // The rays' own rounding (see `rects`).
+        let most = most.to_array().into_iter().fold(0.0, f32::max);
+        let w = f32x8::splat(ETA * (1.0 + most));
+        let half = |v: &[f32; ROWS], h: usize| {
+            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| v[8 * h + l]))
+        };
+        let widen = |[lo, hi]: [[f32x8; 2]; 2]| [lo.map(|v| v - w), hi.map(|v| v + w)];
+        let low = |v: Vec3A| [0, 1, 2].map(|k| if v[k] >= 0.0 { k } else { k + 3 });
+        Some(Projection {
+            axes: [r, u, f].map(|v| [v.x, v.y, v.z].map(Vec4::splat)),
+            low: [low(r), low(u), low(f)],
+            cols: widen(cols),
+            rows: widen([
+                [half(&row_lo, 0), half(&row_lo, 1)],
+                [half(&row_hi, 0), half(&row_hi, 1)],
+            ]),
+        })
+    }
+
+    /// The rectangles of four boxes, lane by lane, given as their planes minus the rays'
+    /// origin (`[min x, min y, min z, max x, max y, max z]`, as [`super::Node4`]'s bounds).
+    ///
+    /// For `v` in a box, `v . A` lies between the sums of `A_k` times the box's planes
+    /// chosen by the sign of `A_k` (`lo_A`, `hi_A`); with `lo_F > 0`, `x = v . R / v . F`
+    /// is at least `lo_R / hi_F` or `lo_R / lo_F` (as `lo_R` is positive or not) and at most
+    /// `hi_R / lo_F` or `hi_R / hi_F`. In f32 these are off by rounding: the planes minus the
+    /// origin by `eps M`, the sums by `gamma_3 sqrt 3 M`, and the rays that the watertight
+    /// test hits pass within the slab test's slack `2 gamma_3` of their distance `<= sqrt 3
+    /// M` of the box (the premise of [`super::Bvh4::traverse`]): together less than
+    /// `1.5e-6 M` on each of `v . R` and `v . F`, so less than `2e-6 (M / lo_F) (1 + |x|)` on
+    /// `x` with the quotients' rounding (`lo_F > TAU M`); the margin `ETA = 1.5e-5` of that
+    /// is seven times this. A ray's `x` is off by at most `22 eps (1 + |x|)` (`d . F >=
+    /// LEAN` times its largest coordinate), inside the ranges' margin `ETA (1 + |x|)`. The
+    /// column and row tests of [`Projection::rays`] are written to keep a NaN (a ray kept).
+    #[inline(always)]
+    #[must_use]
+    pub fn rects(&self, rel: &[Vec4; 6]) -> Rects {
+        let sum = |a: usize, high: bool| {
+            let plane = |k: usize| {
+                let p = self.low[a][k];
+                rel[if high { (p + 3) % 6 } else { p }]
+            };
+            let c = &self.axes[a];
+            c[0] * plane(0) + c[1] * plane(1) + c[2] * plane(2)
+        };
+        let (r0, r1, u0, u1, f0, f1) = (
+            sum(0, false),
+            sum(0, true),
+            sum(1, false),
+            sum(1, true),
+            sum(2, false),
+            sum(2, true),
+        );
+        let m = rel[0]
+            .abs()
+            .max(rel[1].abs())
+            .max(rel[2].abs())
+            .max(rel[3].abs().max(rel[4].abs()).max(rel[5].abs()));
+        let front = f0.cmpgt(m * Vec4::splat(TAU)).bitmask();
+        let (i0, i1) = (Vec4::ONE / f0, Vec4::ONE / f1);
+        let zero = Vec4::ZERO;
+        let low = |v: Vec4| v * Vec4::select(v.cmpge(zero), i1, i0);
+        let high = |v: Vec4| v * Vec4::select(v.cmpge(zero), i0, i1);
+        let (x0, x1, y0, y1) = (low(r0), high(r1), low(u0), high(u1));
+        let most = x0.abs().max(x1.abs()).max(y0.abs().max(y1.abs()));
+        let w = Vec4::splat(ETA) * m * i0 * (Vec4::ONE + most);
+        Rects {
+            x0: (x0 - w).to_array(),
+            x1: (x1 + w).to_array(),
+            y0: (y0 - w).to_array(),
+            y1: (y1 + w).to_array(),
+            front,
+        }
+    }
+
+    /// The rays of `parent` whose column and row ranges meet rectangle `lane` of `rects`.
+    #[inline(always)]
+    #[must_use]
+    pub fn rays(&self, rects: &Rects, lane: usize, parent: &Mask) -> Mask {
+        // Out when wholly on one side; a NaN compares false and keeps the ray.
+        let out = |[lo, hi]: &[[f32x8; 2]; 2], a: f32, b: f32| {
+            let (a, b) = (f32x8::splat(a), f32x8::splat(b));
+            let side = |h: usize| (lo[h].cmp_gt(b) | hi[h].cmp_lt(a)).move_mask() as u32;
+            side(0) | side(1) << 8
+        };
+        let cols = !out(&self.cols, rects.x0[lane], rects.x1[lane]) & 0xffff;
+        let rows = !out(&self.rows, rects.y0[lane], rects.y1[lane]);
+        std::array::from_fn(|w| {
+            parent[w] & u64::from(cols) * SPREAD[(rows >> (4 * w)) as usize & 15]
+        })
+    }
+}
+
+/// An orthonormal frame `R, U, F` (f32) for rays, `F` towards them; `None` for no rays or
+/// rays whose directions cancel.
+fn frame(rays: &[(Vec3A, Vec3A)]) -> Option<[Vec3A; 3]> {
+    let rows = rays.len() / COLUMNS;
+    let d = |i: usize| rays[i].1.as_dvec3();
+    let ahead = d(0) + d(rays.len() - 1);
+    let grid = (rows >= 2).then(|| {
+        let (a, b) = (d(0), d(COLUMNS - 1));
+        let (c, e) = (d((rows - 1) * COLUMNS), d(rows * COLUMNS - 1));
+        let up = a.cross(c).cross(b.cross(e));
+        let right = a.cross(b).cross(c.cross(e));
+        let f = right.cross(up).normalize_or_zero();
+        let f = if f.dot(ahead) < 0.0 { -f } else { f };
+        let r = up.cross(f).normalize_or_zero();
+        (f, r)
+    });
+    let (f, r) = match grid {
+        Some((f, r)) if f != DVec3::ZERO && r != DVec3::ZERO => (f, r),
+        _ => {
+            let f = ahead.normalize_or_zero();
+            (f, f.any_orthonormal_vector())
+        }
+    };
+    if f == DVec3::ZERO {
+        return None;
+    }
+    let u = f.cross(r);
+    Some([r, u, f].map(DVec3::as_vec3a))
+}
+
+const _: () = assert!(ROWS == 16 && WORDS * 4 == ROWS && GROUPS == 2 * ROWS);
