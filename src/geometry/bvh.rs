@@ -18,7 +18,7 @@ use obvhs::{Boundable, BvhBuildParams};
 use rayon::prelude::*;
 use wide::{f32x8, f64x4, i32x8, CmpEq};
 
-use super::bvh4::{group_range, lanes, Bvh4, Mask, Projection, GROUPS, PACKET, WIDTH};
+use super::bvh4::{group_range, lanes, Bvh4, Projection, Rects, GROUPS, PACKET, WIDTH};
 use super::intersect::{one_triangle, sphere, Fixed, RayShear, RayShear8, Triangles4};
 use super::leaves::{Leaves, Shape};
 use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
@@ -356,26 +356,25 @@ impl Accel {
         let origin = rays.first().map_or(Vec3A::ZERO, |r| r.0);
         self.bvh4
             .traverse_packet(rays, Bvh4::SLACK, |mask, first, count, tmax, view| {
-                let slots = view
+                let rects = view
                     .filter(|_| count <= 4)
-                    .map(|view| self.triangle_rays(view, origin, first, count, mask));
+                    .and_then(|view| self.triangle_rects(view, origin, first, count));
                 let (g0, g1) = group_range(mask);
                 for g in g0..g1 {
                     let lanes = lanes(mask, g);
                     if lanes == 0 {
                         continue;
                     }
-                    // Per slot, the lanes its primitive is tested for, and their number.
-                    let (slot_lanes, tested) = match &slots {
-                        Some((masks, spheres)) => {
-                            let each = masks.map(|m| super::bvh4::lanes(&m, g));
-                            let tested = each.iter().filter(|&&l| l != 0).count() as u32;
-                            if tested == 0 && *spheres == 0 {
+                    // The block lanes to test for this group, and the primitives tested.
+                    let (slots, tested) = match (&rects, view) {
+                        (Some((rects, triangles, others)), Some(view)) => {
+                            let slots = view.meets(rects, g) & triangles | others;
+                            if slots == 0 {
                                 continue;
                             }
-                            (each, tested + spheres.count_ones())
+                            (slots, slots.count_ones())
                         }
-                        None => ([lanes; 4], count),
+                        _ => (0xf, count),
                     };
                     let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
                     let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
@@ -387,7 +386,7 @@ impl Accel {
                             count,
                             rays,
                             lanes,
-                            slot_lanes,
+                            slots,
                             tested,
                             tmax,
                             hits,
@@ -395,9 +394,9 @@ impl Accel {
                         // Rays of different permutations (rare for camera rays: only across
                         // a 45 degree line), their shears made as needed.
                         None => {
-                            let four = |l: usize, c: &Triangles4, active, tmax| {
+                            let four = |l: usize, c: &Triangles4, active: u32, tmax| {
                                 let (o, d) = rays[l];
-                                RayShear::new(o, d).triangles4(c, active, tmax)
+                                RayShear::new(o, d).triangles4(c, active & slots, tmax)
                             };
                             self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
                         }
@@ -406,22 +405,19 @@ impl Accel {
             })
     }
 
-    /// The rays of `mask` (from `origin`, projected as `view`) that can hit each triangle of
-    /// the leaf of slots `first..first + count` (at most four: one block), by the
-    /// rectangle of its box ([`Projection::rects`]; `mask` for a triangle not wholly in
-    /// front and in the other slots), and the block's sphere lanes.
+    /// The rectangles of the triangles' boxes of the leaf of slots `first..first + count`
+    /// (at most four: one block) from `origin`, projected as `view` ([`Projection::rects`]),
+    /// the lanes of the triangles in front, and the other lanes to test always (spheres,
+    /// triangles not wholly in front); `None` for no block.
     #[inline(always)]
-    fn triangle_rays(
+    fn triangle_rects(
         &self,
         view: &Projection,
         origin: Vec3A,
         first: u32,
         count: u32,
-        mask: &Mask,
-    ) -> ([Mask; 4], u32) {
-        let Some((_, c, triangles, spheres)) = self.leaves.blocks(first, count).next() else {
-            return ([*mask; 4], 0);
-        };
+    ) -> Option<(Rects, u32, u32)> {
+        let (_, c, triangles, spheres) = self.leaves.blocks(first, count).next()?;
         let rel: [Vec4; 6] = std::array::from_fn(|k| {
             let axis = k % 3;
             let (a, b, e) = (c[axis], c[3 + axis], c[6 + axis]);
@@ -433,15 +429,8 @@ impl Accel {
             bound - Vec4::splat(origin[axis])
         });
         let rects = view.rects(&rel);
-        let projected = triangles & rects.front;
-        let masks = std::array::from_fn(|lane| {
-            if projected & (1 << lane) != 0 {
-                view.rays(&rects, lane, mask)
-            } else {
-                *mask
-            }
-        });
-        (masks, spheres)
+        let front = triangles & rects.front;
+        Some((rects, front, spheres | (triangles & !front)))
     }
 
     /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight
@@ -469,8 +458,8 @@ impl Accel {
     /// [`Accel::leaf_hit`] for the `lanes` (bit per lane) of a group of up to eight
     /// `rays`, each triangle against all of them at once: lowers their best distances,
     /// the lanes of `tmax`, and updates their `best`. Tests each ray's primitives in the
-    /// same order as [`Accel::leaf_hit`], so it finds the same hits; the triangle in lane
-    /// `k` of a block only for the lanes `slot_lanes[k]` (those of `lanes` that can hit it).
+    /// same order as [`Accel::leaf_hit`], so it finds the same hits; of each block only the
+    /// triangles of the lanes `slots` (bit per lane: those the rays can hit).
     /// `KX, KY, KZ, AT_ZERO` are `group`'s ([`Fixed`]).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -481,22 +470,15 @@ impl Accel {
         group: &RayShear8,
         rays: &[(Vec3A, Vec3A)],
         lanes: u32,
-        slot_lanes: [u32; 4],
+        slots: u32,
         tmax: &mut f32x8,
         best: &mut [Option<Hit<f32>>],
     ) {
         let lane_bits = i32x8::from([1, 2, 4, 8, 16, 32, 64, 128]);
-        let as_mask = |lanes: u32| -> f32x8 {
-            bytemuck::cast((i32x8::splat(lanes as i32) & lane_bits).cmp_eq(lane_bits))
-        };
-        let all = as_mask(lanes);
+        let active: f32x8 =
+            bytemuck::cast((i32x8::splat(lanes as i32) & lane_bits).cmp_eq(lane_bits));
         for (slot, block, triangles, spheres) in self.leaves.blocks(first, count) {
-            for lane in bits(triangles) {
-                let these = slot_lanes[lane];
-                if these == 0 {
-                    continue;
-                }
-                let active = if these == lanes { all } else { as_mask(these) };
+            for lane in bits(triangles & slots) {
                 let leaf = (slot + lane) as u32;
                 let found = group.triangle::<KX, KY, KZ, AT_ZERO>(block, lane, *tmax, active);
                 if found.lanes != 0 {
@@ -885,8 +867,8 @@ struct GroupLeaf<'a> {
     count: u32,
     rays: &'a [(Vec3A, Vec3A)],
     lanes: u32,
-    /// Per lane of a block, the lanes of `lanes` its primitive is tested for.
-    slot_lanes: [u32; 4],
+    /// The lanes of each block whose triangles are tested (bit per lane).
+    slots: u32,
     /// The primitives to test against some lane.
     tested: u32,
     tmax: &'a mut f32x8,
@@ -907,7 +889,7 @@ impl Fixed for GroupLeaf<'_> {
             count,
             rays,
             lanes,
-            slot_lanes,
+            slots,
             tested,
             tmax,
             hits,
@@ -918,11 +900,11 @@ impl Fixed for GroupLeaf<'_> {
         // sphere80k, terrain).
         if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * tested {
             accel.leaf_hits8::<KX, KY, KZ, AT_ZERO>(
-                first, count, wide, rays, lanes, slot_lanes, tmax, hits,
+                first, count, wide, rays, lanes, slots, tmax, hits,
             );
         } else {
-            let four = |l: usize, c: &Triangles4, active, tmax| {
-                wide.triangles4::<KX, KY, KZ, AT_ZERO>(l, rays[l], c, active, tmax)
+            let four = |l: usize, c: &Triangles4, active: u32, tmax| {
+                wide.triangles4::<KX, KY, KZ, AT_ZERO>(l, rays[l], c, active & slots, tmax)
             };
             accel.leaf_hits(first, count, four, rays, lanes, tmax, hits);
         }

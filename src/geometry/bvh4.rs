@@ -14,7 +14,7 @@ use obvhs::bvh2::Bvh2;
 use rayon::prelude::*;
 use wide::{f32x8, CmpLe, CmpLt, CmpNe};
 
-pub use project::Projection;
+pub use project::{Projection, Rects};
 
 /// Which parts of the projection run (0 none, 1 nodes, 2 nodes and leaves): `RAYLIT_PROJ`.
 pub fn proj_mode() -> u8 {

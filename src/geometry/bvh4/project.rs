@@ -51,22 +51,25 @@ const SPREAD: [u64; 16] = {
 pub struct Projection {
     /// `R, U, F` by coordinate, splatted: `axes[a][k]` is coordinate `k` of vector `a`.
     axes: [[Vec4; 3]; 3],
-    /// Per vector and coordinate, the plane of a box (`k` its least, `k + 3` its greatest
-    /// coordinate `k`) where the vector's product with the box is least.
+    /// Per vector and coordinate, the planes of a box (`k` its least, `k + 3` its greatest
+    /// coordinate `k`) where the vector's product with the box is least and greatest.
     low: [[usize; 3]; 3],
+    high: [[usize; 3]; 3],
     /// The least and the greatest `x` of the rays of column `c`, lane `c % 8` of `[c / 8]`.
     cols: [[f32x8; 2]; 2],
     /// The least and the greatest `y` of the rays of row `r`, lane `r % 8` of `[r / 8]`.
     rows: [[f32x8; 2]; 2],
+    /// Per group of eight rays, the least and greatest `x`, and `y`, of its rays.
+    groups: [Vec4; GROUPS],
 }
 
 /// Four boxes' rectangles `[x0, x1] x [y0, y1]`, widened, lane by lane, and the lanes of
 /// the boxes in front (bit per lane; the others have no rectangle).
 pub struct Rects {
-    x0: [f32; 4],
-    x1: [f32; 4],
-    y0: [f32; 4],
-    y1: [f32; 4],
+    x0: Vec4,
+    x1: Vec4,
+    y0: Vec4,
+    y1: Vec4,
     /// The boxes in front, bit per lane.
     pub front: u32,
 }
@@ -87,8 +90,7 @@ impl Projection {
         let ([rx, ry, rz], [ux, uy, uz], [fx, fy, fz]) = (splat(r), splat(u), splat(f));
         let inf = f32x8::splat(f32::INFINITY);
         let mut cols = [[inf; 2], [-inf; 2]];
-        let mut row_lo = [f32::INFINITY; ROWS];
-        let mut row_hi = [f32::NEG_INFINITY; ROWS];
+        let (mut xs, mut ys) = ([f32x8::ZERO; GROUPS], [f32x8::ZERO; GROUPS]);
         let (mut bad, mut most) = (f32x8::ZERO, f32x8::ZERO);
         for g in 0..groups {
             let [dx, dy, dz] = [dirs[0][g], dirs[1][g], dirs[2][g]];
@@ -103,30 +105,55 @@ impl Projection {
             let h = g % 2;
             cols[0][h] = cols[0][h].fast_min(x);
             cols[1][h] = cols[1][h].fast_max(x);
-            let y = y.to_array();
-            let row = g / 2;
-            row_lo[row] = y.iter().fold(row_lo[row], |m, &v| m.min(v));
-            row_hi[row] = y.iter().fold(row_hi[row], |m, &v| m.max(v));
+            (xs[g], ys[g]) = (x, y);
         }
         if bad.move_mask() != 0 {
             return None;
         }
         // The rays' own rounding (see `rects`).
         let most = most.to_array().into_iter().fold(0.0, f32::max);
-        let w = f32x8::splat(ETA * (1.0 + most));
-        let half = |v: &[f32; ROWS], h: usize| {
-            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| v[8 * h + l]))
+        let w = ETA * (1.0 + most);
+        // Each group's least and greatest x and y, eight groups at a time (a transpose puts
+        // a group's lanes in one lane of eight vectors); groups past the last are empty.
+        let mut ranges = [[
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ]; GROUPS];
+        for eight in 0..groups.div_ceil(8) {
+            let at = |v: &[f32x8; GROUPS]| {
+                f32x8::transpose(std::array::from_fn(|j| v[(8 * eight + j).min(groups - 1)]))
+            };
+            let (tx, ty) = (at(&xs), at(&ys));
+            let fold = |t: [f32x8; 8], f: fn(f32x8, f32x8) -> f32x8| {
+                t[1..].iter().fold(t[0], |m, &v| f(m, v)).to_array()
+            };
+            let (x0, x1) = (fold(tx, f32x8::fast_min), fold(tx, f32x8::fast_max));
+            let (y0, y1) = (fold(ty, f32x8::fast_min), fold(ty, f32x8::fast_max));
+            for j in 0..8.min(groups - 8 * eight) {
+                ranges[8 * eight + j] = [x0[j] - w, x1[j] + w, y0[j] - w, y1[j] + w];
+            }
+        }
+        let row = |k: usize, h: usize, f: fn(f32, f32) -> f32| {
+            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
+                let r = 8 * h + l;
+                f(ranges[2 * r][k], ranges[2 * r + 1][k])
+            }))
         };
-        let widen = |[lo, hi]: [[f32x8; 2]; 2]| [lo.map(|v| v - w), hi.map(|v| v + w)];
+        let w = f32x8::splat(w);
         let low = |v: Vec3A| [0, 1, 2].map(|k| if v[k] >= 0.0 { k } else { k + 3 });
+        let high = |v: Vec3A| low(v).map(|k| (k + 3) % 6);
         Some(Projection {
             axes: [r, u, f].map(|v| [v.x, v.y, v.z].map(Vec4::splat)),
             low: [low(r), low(u), low(f)],
-            cols: widen(cols),
-            rows: widen([
-                [half(&row_lo, 0), half(&row_lo, 1)],
-                [half(&row_hi, 0), half(&row_hi, 1)],
-            ]),
+            high: [high(r), high(u), high(f)],
+            cols: [cols[0].map(|v| v - w), cols[1].map(|v| v + w)],
+            rows: [
+                [row(2, 0, f32::min), row(2, 1, f32::min)],
+                [row(3, 0, f32::max), row(3, 1, f32::max)],
+            ],
+            groups: ranges.map(Vec4::from_array),
         })
     }
 
@@ -148,22 +175,9 @@ impl Projection {
     #[inline(always)]
     #[must_use]
     pub fn rects(&self, rel: &[Vec4; 6]) -> Rects {
-        let sum = |a: usize, high: bool| {
-            let plane = |k: usize| {
-                let p = self.low[a][k];
-                rel[if high { (p + 3) % 6 } else { p }]
-            };
-            let c = &self.axes[a];
-            c[0] * plane(0) + c[1] * plane(1) + c[2] * plane(2)
-        };
-        let (r0, r1, u0, u1, f0, f1) = (
-            sum(0, false),
-            sum(0, true),
-            sum(1, false),
-            sum(1, true),
-            sum(2, false),
-            sum(2, true),
-        );
+        let (r0, r1) = span(&self.axes[0], self.low[0], self.high[0], rel);
+        let (u0, u1) = span(&self.axes[1], self.low[1], self.high[1], rel);
+        let (f0, f1) = span(&self.axes[2], self.low[2], self.high[2], rel);
         let m = rel[0]
             .abs()
             .max(rel[1].abs())
@@ -178,12 +192,22 @@ impl Projection {
         let most = x0.abs().max(x1.abs()).max(y0.abs().max(y1.abs()));
         let w = Vec4::splat(ETA) * m * i0 * (Vec4::ONE + most);
         Rects {
-            x0: (x0 - w).to_array(),
-            x1: (x1 + w).to_array(),
-            y0: (y0 - w).to_array(),
-            y1: (y1 + w).to_array(),
+            x0: x0 - w,
+            x1: x1 + w,
+            y0: y0 - w,
+            y1: y1 + w,
             front,
         }
+    }
+
+    /// The lanes of `rects` (bit per lane) whose rectangle meets the range of group `g`'s
+    /// rays (a NaN keeps its lane).
+    #[inline(always)]
+    #[must_use]
+    pub fn meets(&self, rects: &Rects, g: usize) -> u32 {
+        let [x0, x1, y0, y1] = self.groups[g].to_array().map(Vec4::splat);
+        let out = x0.cmpgt(rects.x1) | x1.cmplt(rects.x0) | y0.cmpgt(rects.y1) | y1.cmplt(rects.y0);
+        !out.bitmask() & 15
     }
 
     /// The rays of `parent` whose column and row ranges meet rectangle `lane` of `rects`.
@@ -194,14 +218,24 @@ impl Projection {
         let out = |[lo, hi]: &[[f32x8; 2]; 2], a: f32, b: f32| {
             let (a, b) = (f32x8::splat(a), f32x8::splat(b));
             let side = |h: usize| (lo[h].cmp_gt(b) | hi[h].cmp_lt(a)).move_mask() as u32;
-            side(0) | side(1) << 8
+            side(0) | (side(1) << 8)
         };
-        let cols = !out(&self.cols, rects.x0[lane], rects.x1[lane]) & 0xffff;
-        let rows = !out(&self.rows, rects.y0[lane], rects.y1[lane]);
+        let at = |v: &Vec4| v.as_ref()[lane];
+        let cols = !out(&self.cols, at(&rects.x0), at(&rects.x1)) & 0xffff;
+        let rows = !out(&self.rows, at(&rects.y0), at(&rects.y1));
         std::array::from_fn(|w| {
-            parent[w] & u64::from(cols) * SPREAD[(rows >> (4 * w)) as usize & 15]
+            parent[w] & (u64::from(cols) * SPREAD[(rows >> (4 * w)) as usize & 15])
         })
     }
+}
+
+/// The least and greatest of `v . A` over four boxes (`rel`, as [`Projection::rects`]), `A`
+/// by coordinate in `axes`, `low` and `high` the planes where each product is least and
+/// greatest.
+#[inline(always)]
+fn span(axes: &[Vec4; 3], low: [usize; 3], high: [usize; 3], rel: &[Vec4; 6]) -> (Vec4, Vec4) {
+    let dot = |k: [usize; 3]| axes[0] * rel[k[0]] + axes[1] * rel[k[1]] + axes[2] * rel[k[2]];
+    (dot(low), dot(high))
 }
 
 /// An orthonormal frame `R, U, F` (f32) for rays, `F` towards them; `None` for no rays or
