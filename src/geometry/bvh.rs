@@ -1254,6 +1254,118 @@ mod tests {
         assert!(found > 2000, "only {found} hits");
     }
 
+    /// Packets of 16 x 16 pinhole rays from one eye (the projected traversal), in every
+    /// direction and at pitches from a 4K frame's to a few degrees, some jittered off the
+    /// grid, from eyes outside and inside a soup of triangles and spheres (boxes that
+    /// straddle the eye's plane), and over a ground grid down to grazing angles: the same
+    /// hits as single rays, but on the grid's shared edges and vertices: there either of two
+    /// triangles, at distances within rounding of each other (which one a ray keeps depends
+    /// on the order it meets them, and the packet orders boxes by a lower bound of their
+    /// entries, not by the ray's own).
+    #[test]
+    fn projected_packets_find_the_same_hits_as_single_rays() {
+        let mut seed = 31u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (tris, spheres) = soup();
+        let accel = Accel::build(&tris, &spheres, DVec3::ZERO, BvhPreset::Medium);
+        let mut found = 0;
+        for case in 0..240 {
+            let eye = match case % 3 {
+                0 => Vec3A::ZERO,
+                1 => Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 8.0,
+                _ => Vec3A::new(0.0, 0.0, 14.0),
+            };
+            let target = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 6.0;
+            let forward = (target - eye).normalize();
+            let right = forward
+                .cross(Vec3A::new(rnd() - 0.5, 1.0, rnd() - 0.5))
+                .normalize();
+            let up = right.cross(forward);
+            let pitch = [2e-4, 1e-3, 4e-3, 0.03][case % 4];
+            let jitter = if case % 5 == 0 { 1.5 } else { 0.0 };
+            let rows = if case % 7 == 0 { 5 } else { 16 };
+            let rays: Vec<(Vec3A, Vec3A)> = (0..16 * rows)
+                .map(|i| {
+                    let x = pitch * ((i % 16) as f32 - 8.0 + jitter * (rnd() - 0.5));
+                    let y = pitch * ((i / 16) as f32 - 8.0 + jitter * (rnd() - 0.5));
+                    (eye, (forward + right * x - up * y).normalize())
+                })
+                .collect();
+            found += packets_match_single_rays(&accel, &rays);
+        }
+        assert!(found > 15_000, "only {found} hits");
+        // A ground grid of squares split in two, 0.02 below the eye, seen at 40 degrees
+        // down to half a degree (and past its far edge), rays towards its vertices and edge
+        // midpoints.
+        let mut tris = Triangles::default();
+        let at = |i: u32, j: u32| DVec3::new(i as f64 * 0.05 - 1.0, -0.02, -(j as f64) * 0.05);
+        for j in 0..=40 {
+            for i in 0..=40 {
+                tris.positions.push(at(i, j));
+            }
+        }
+        let id = |i: u32, j: u32| j * 41 + i;
+        let face = |p| Face {
+            p,
+            n: [NONE; 3],
+            uv: [NONE; 3],
+            colored: false,
+            material: 0,
+        };
+        for j in 0..40 {
+            for i in 0..40 {
+                tris.faces
+                    .push(face([id(i, j), id(i + 1, j), id(i + 1, j + 1)]));
+                tris.faces
+                    .push(face([id(i, j), id(i + 1, j + 1), id(i, j + 1)]));
+            }
+        }
+        let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
+        let (mut found, mut ties) = (0, 0);
+        for block in 0..40u32 {
+            let rays: Vec<(Vec3A, Vec3A)> = (0..256u32)
+                .map(|k| {
+                    let (i, j) = (block % 5 * 16 + k % 16, block / 5 * 10 + k / 16 + 1);
+                    let p = at(0, 0) + DVec3::new(f64::from(i) * 0.025, 0.0, -f64::from(j) * 0.025);
+                    (Vec3A::ZERO, p.as_vec3a().normalize())
+                })
+                .collect();
+            let mut hits = vec![None; rays.len()];
+            accel.closest_hits(&rays, &mut hits);
+            for (i, (&(o, d), hit)) in rays.iter().zip(&hits).enumerate() {
+                let single = accel.closest_hit(o, d);
+                assert_eq!(hit.is_some(), single.is_some(), "block {block} ray {i}");
+                let (Some(hit), Some(single)) = (hit, single) else {
+                    continue;
+                };
+                found += 1;
+                if (hit.t, hit.leaf) != (single.t, single.leaf) {
+                    // Two triangles meeting the ray at one edge or vertex, at distances
+                    // that differ by their rounding: the packet's is hit there by that
+                    // triangle's own test.
+                    let Shape::Triangle(v) = accel.leaves.get(hit.leaf as usize).0 else {
+                        panic!("block {block} ray {i}: not a triangle");
+                    };
+                    let own = RayShear::new(o, d).triangle(&v, f32::INFINITY);
+                    assert_eq!(own.map(|h| h.0), Some(hit.t), "block {block} ray {i}");
+                    let apart = (single.t - hit.t).abs();
+                    assert!(
+                        apart <= 4.0 * f32::EPSILON * single.t,
+                        "block {block} ray {i}"
+                    );
+                    ties += 1;
+                }
+            }
+        }
+        assert!(found > 8000, "only {found} hits on the ground");
+        assert!(ties > 0, "no ray met two triangles at once");
+    }
+
     fn packets_match_single_rays(accel: &Accel, rays: &[(Vec3A, Vec3A)]) -> usize {
         let mut hits = vec![None; rays.len()];
         accel.closest_hits(rays, &mut hits);

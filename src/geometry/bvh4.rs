@@ -16,17 +16,6 @@ use wide::{f32x8, CmpLe, CmpLt, CmpNe};
 
 pub use project::{Projection, Rects};
 
-/// Which parts of the projection run (0 none, 1 nodes, 2 nodes and leaves): `RAYLIT_PROJ`.
-pub fn proj_mode() -> u8 {
-    static MODE: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
-    *MODE.get_or_init(|| {
-        std::env::var("RAYLIT_PROJ")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(2)
-    })
-}
-
 /// Leaf flag of a child reference; the low bits are `first << 4 | count`.
 const LEAF: u32 = 1 << 31;
 /// Empty child slot: its box is inverted and can never be hit.
@@ -357,7 +346,7 @@ impl Bvh4 {
     /// columns and rows that can reach them before their best distances, in the order of
     /// the interval test's least entry. `leaf(rays, first, count, tmax, view)` tests the
     /// primitives for the rays of `rays` and lowers their best distances, `tmax` by group;
-    /// `view` is the packet's projection, if the leaves are to use it.
+    /// `view` is the packet's projection, if any (`None` for a subtree traced ray by ray).
     #[inline]
     pub fn traverse_packet(
         &self,
@@ -444,13 +433,12 @@ impl Bvh4 {
         }
         let shared = moved.move_mask() == 0;
         // Rays from one origin: projected, unless some ray leans too far from the others.
-        *view = if shared && proj_mode() >= 1 {
+        *view = if shared {
             Projection::new(rays, &p.d)
         } else {
             None
         };
         let view = view.as_ref();
-        let leaf_view = view.filter(|_| proj_mode() >= 2);
         let (olo, ohi) = if shared {
             (first_o, first_o)
         } else {
@@ -515,7 +503,7 @@ impl Bvh4 {
                 (self.root & !LEAF) >> 4,
                 self.root & 15,
                 &mut p.tmax,
-                leaf_view,
+                view,
             );
             return true;
         }
@@ -537,7 +525,7 @@ impl Bvh4 {
                 continue;
             }
             if r & LEAF != 0 {
-                leaf(&mask, (r & !LEAF) >> 4, r & 15, &mut p.tmax, leaf_view);
+                leaf(&mask, (r & !LEAF) >> 4, r & 15, &mut p.tmax, view);
                 (most, least) = reach(p);
                 continue;
             }

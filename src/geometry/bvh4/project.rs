@@ -135,12 +135,19 @@ impl Projection {
                 ranges[8 * eight + j] = [x0[j] - w, x1[j] + w, y0[j] - w, y1[j] + w];
             }
         }
-        let row = |k: usize, h: usize, f: fn(f32, f32) -> f32| {
-            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
-                let r = 8 * h + l;
-                f(ranges[2 * r][k], ranges[2 * r + 1][k])
-            }))
+        // A row's range from its two groups'.
+        let row = |k: usize, h: usize| {
+            let of = |g: usize| {
+                f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
+                    ranges[2 * (8 * h + l) + g][k]
+                }))
+            };
+            (of(0), of(1))
         };
+        let (lo, hi) = (
+            |(a, b): (f32x8, f32x8)| a.fast_min(b),
+            |(a, b): (f32x8, f32x8)| a.fast_max(b),
+        );
         let w = f32x8::splat(w);
         let low = |v: Vec3A| [0, 1, 2].map(|k| if v[k] >= 0.0 { k } else { k + 3 });
         let high = |v: Vec3A| low(v).map(|k| (k + 3) % 6);
@@ -150,8 +157,8 @@ impl Projection {
             high: [high(r), high(u), high(f)],
             cols: [cols[0].map(|v| v - w), cols[1].map(|v| v + w)],
             rows: [
-                [row(2, 0, f32::min), row(2, 1, f32::min)],
-                [row(3, 0, f32::max), row(3, 1, f32::max)],
+                [lo(row(2, 0)), lo(row(2, 1))],
+                [hi(row(3, 0)), hi(row(3, 1))],
             ],
             groups: ranges.map(Vec4::from_array),
         })
@@ -234,8 +241,10 @@ impl Projection {
 /// greatest.
 #[inline(always)]
 fn span(axes: &[Vec4; 3], low: [usize; 3], high: [usize; 3], rel: &[Vec4; 6]) -> (Vec4, Vec4) {
-    let dot = |k: [usize; 3]| axes[0] * rel[k[0]] + axes[1] * rel[k[1]] + axes[2] * rel[k[2]];
-    (dot(low), dot(high))
+    (
+        axes[0] * rel[low[0]] + axes[1] * rel[low[1]] + axes[2] * rel[low[2]],
+        axes[0] * rel[high[0]] + axes[1] * rel[high[1]] + axes[2] * rel[high[2]],
+    )
 }
 
 /// An orthonormal frame `R, U, F` (f32) for rays, `F` towards them; `None` for no rays or
@@ -269,3 +278,175 @@ fn frame(rays: &[(Vec3A, Vec3A)]) -> Option<[Vec3A; 3]> {
 }
 
 const _: () = assert!(ROWS == 16 && WORDS * 4 == ROWS && GROUPS == 2 * ROWS);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::bvh4::PACKET;
+
+    /// Floats in `[0, 1)` from `seed`.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// A pinhole camera's rays through a `16 x rows` block of pixels, row by row, looking
+    /// along `forward` with `up` and a pixel pitch of `pitch` (tangent units) from the
+    /// block's top left at `(sx, sy)`; `jitter` moves each ray by up to that many pitches.
+    fn block(
+        forward: DVec3,
+        up: DVec3,
+        (sx, sy, pitch): (f64, f64, f64),
+        rows: usize,
+        jitter: &mut dyn FnMut() -> f64,
+    ) -> Vec<(Vec3A, Vec3A)> {
+        let right = forward.cross(up).normalize();
+        let up = right.cross(forward);
+        (0..COLUMNS * rows)
+            .map(|i| {
+                let (c, r) = ((i % COLUMNS) as f64, (i / COLUMNS) as f64);
+                let x = sx + pitch * (c + 0.5 + jitter());
+                let y = sy - pitch * (r + 0.5 + jitter());
+                let d = (forward + right * x + up * y).as_vec3a().normalize();
+                (Vec3A::ZERO, d)
+            })
+            .collect()
+    }
+
+    fn dirs(rays: &[(Vec3A, Vec3A)]) -> [[f32x8; GROUPS]; 3] {
+        std::array::from_fn(|k| {
+            std::array::from_fn(|g| {
+                f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
+                    rays[(WIDTH * g + l).min(rays.len() - 1)].1[k]
+                }))
+            })
+        })
+    }
+
+    /// Whether the ray from the origin along `d` meets the box `[lo, hi]` at some `t >= 0`,
+    /// in f64 (exact for these inputs up to f64 rounding, far below f32's).
+    fn meets(d: Vec3A, lo: [f32; 3], hi: [f32; 3]) -> bool {
+        let (mut enter, mut exit) = (0.0f64, f64::INFINITY);
+        for k in 0..3 {
+            let (dk, a, b) = (f64::from(d[k]), f64::from(lo[k]), f64::from(hi[k]));
+            if dk == 0.0 {
+                if a > 0.0 || b < 0.0 {
+                    return false;
+                }
+                continue;
+            }
+            let (t0, t1) = (a / dk, b / dk);
+            enter = enter.max(t0.min(t1));
+            exit = exit.min(t0.max(t1));
+        }
+        enter <= exit
+    }
+
+    /// Every ray that meets a box in front is in the box's mask, for pinhole blocks of
+    /// every direction and pitch (up to 2 pixels of jitter, so not a grid) and boxes that
+    /// graze them, are thin, far, near or straddle the eye's plane; and the masks drop
+    /// most of the rays that miss.
+    #[test]
+    fn masks_hold_every_ray_that_meets_a_box() {
+        let mut rnd = uniform(5);
+        let (mut kept, mut met, mut dropped, mut behind) = (0u64, 0u64, 0u64, 0u64);
+        for case in 0..600 {
+            let unit = |rnd: &mut dyn FnMut() -> f64| {
+                DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize()
+            };
+            let forward = unit(&mut rnd);
+            let up = unit(&mut rnd);
+            let pitch = [1e-4, 7.7e-4, 1e-2, 0.05][case % 4];
+            let corner = (rnd() * 2.0 - 1.0, rnd() * 2.0 - 1.0, pitch);
+            let amount = if case % 3 == 0 { 2.0 } else { 0.0 };
+            let mut jitter = uniform(case as u64);
+            let mut jitter = move || amount * (jitter() - 0.5);
+            let rows = [16, 16, 8, 3][case % 4];
+            let rays = block(forward, up, corner, rows, &mut jitter);
+            let Some(view) = Projection::new(&rays, &dirs(&rays)) else {
+                continue;
+            };
+            let all: Mask = std::array::from_fn(|w| {
+                let n = (rays.len().saturating_sub(64 * w)).min(64);
+                if n == 64 {
+                    u64::MAX
+                } else {
+                    (1 << n) - 1
+                }
+            });
+            for _ in 0..20 {
+                // Four boxes around points along the block's rays, of sizes from a
+                // thousandth of a pixel's footprint to many blocks.
+                let mut rel = [Vec4::ZERO; 6];
+                for lane in 0..4 {
+                    let aim = rays[(rnd() * rays.len() as f64) as usize].1.as_dvec3();
+                    let t = [1e-3, 0.1, 1.0, 100.0][lane] * (0.5 + rnd());
+                    let at = aim * t + DVec3::new(rnd(), rnd(), rnd()) * t * pitch * 8.0;
+                    let size = t * pitch * [1e-3, 0.3, 3.0, 40.0][(case + lane) % 4];
+                    let half = DVec3::new(rnd(), rnd(), rnd()) * size;
+                    let (lo, hi) = ((at - half).as_vec3(), (at + half).as_vec3());
+                    for k in 0..3 {
+                        rel[k][lane] = lo[k];
+                        rel[k + 3][lane] = hi[k];
+                    }
+                }
+                let rects = view.rects(&rel);
+                for lane in 0..4 {
+                    let lo = [0, 1, 2].map(|k| rel[k][lane]);
+                    let hi = [3, 4, 5].map(|k| rel[k][lane]);
+                    if rects.front & (1 << lane) == 0 {
+                        behind += 1;
+                        continue;
+                    }
+                    let mask = view.rays(&rects, lane, &all);
+                    for (i, r) in rays.iter().enumerate() {
+                        let inside = mask[i / 64] >> (i % 64) & 1 != 0;
+                        if meets(r.1, lo, hi) {
+                            assert!(inside, "case {case} lane {lane} ray {i}");
+                            met += 1;
+                        } else if inside {
+                            kept += 1;
+                        } else {
+                            dropped += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(met > 100_000, "{met} rays met a box");
+        assert!(
+            dropped > 4 * kept,
+            "{dropped} missing rays dropped, {kept} kept"
+        );
+        assert!(behind > 1000, "{behind} boxes not wholly in front");
+    }
+
+    /// For a pinhole block the frame is the camera's: each column's rays share their `x`
+    /// and each row's their `y`, to the ranges' margin (a frame along the block's central
+    /// ray instead spreads a column over pitches).
+    #[test]
+    fn pinhole_blocks_have_one_x_per_column_and_one_y_per_row() {
+        let mut rnd = uniform(9);
+        for case in 0..200 {
+            let forward = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let up = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let pitch = 7.7e-4;
+            let corner = (rnd() - 0.5, rnd() - 0.5, pitch);
+            let rays = block(forward, up, corner, 16, &mut || 0.0);
+            let view = Projection::new(&rays, &dirs(&rays)).expect("a block in front");
+            for k in 0..2 {
+                let [lo, hi] = [view.cols, view.rows][k].map(|h| h.map(f32x8::to_array));
+                for c in 0..COLUMNS {
+                    let width = hi[c / 8][c % 8] - lo[c / 8][c % 8];
+                    // The ranges' margin is `2 ETA (1 + |x|)`, below a tenth of a pitch.
+                    assert!(width < 0.25 * pitch as f32, "case {case} {k} {c}: {width}");
+                }
+            }
+        }
+        assert_eq!(PACKET, COLUMNS * ROWS);
+    }
+}
