@@ -350,6 +350,8 @@ mod tests {
     /// every direction and pitch (up to 2 pixels of jitter, so not a grid) and boxes that
     /// graze them, are thin, far, near or straddle the eye's plane; and the masks drop
     /// most of the rays that miss.
+    // Lanes of the boxes by index: the four boxes are the lanes of `rel`'s vectors.
+    #[allow(clippy::needless_range_loop)]
     #[test]
     fn masks_hold_every_ray_that_meets_a_box() {
         let mut rnd = uniform(5);
