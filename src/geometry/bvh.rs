@@ -25,6 +25,7 @@ use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
 use crate::real::{Real, Vector};
 
 mod lit;
+mod planes;
 
 /// obvhs's build presets, fastest build to best tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -136,6 +137,8 @@ pub struct Accel {
     /// The mesh's vertex normals rounded to f32, as [`Accel::surface`] reads them in f32
     /// (half the bytes of the f64 ones, no conversion per hit).
     vertex_normals: Vec<Vec3>,
+    /// Per leaf slot, its triangle's f64 plane (empty unless [`Accel::add_planes`]).
+    planes: planes::Planes,
     origin: DVec3,
     face_count: u32,
     triangles: usize,
@@ -228,6 +231,7 @@ impl Accel {
             leaf_nodes: leaf_nodes.iter().map(|&n| n as u32).collect(),
             normals,
             vertex_normals: tris.normals.iter().map(|n| n.as_vec3()).collect(),
+            planes: planes::Planes::default(),
             origin,
             face_count: tris.faces.len() as u32,
             triangles: triangles.len(),
@@ -264,6 +268,7 @@ impl Accel {
         }
         self.bvh.refit_all();
         self.bvh4.refit(&self.bvh);
+        self.planes.update(&self.leaves);
         self.origin = origin;
     }
 
@@ -286,7 +291,8 @@ impl Accel {
             + self.bvh4.bytes()
             + self.leaves.bytes()
             + self.leaf_nodes.len() * std::mem::size_of::<u32>()
-            + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>();
+            + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>()
+            + self.planes.bytes();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
 

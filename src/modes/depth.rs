@@ -5,6 +5,7 @@ use std::sync::OnceLock;
 
 use glam::{Vec3, Vec4};
 use serde::Deserialize;
+use wide::{f64x4, CmpGt, CmpLt};
 
 use crate::texture::srgb_to_linear;
 
@@ -209,6 +210,35 @@ impl Ramp {
         } else {
             1.0
         }
+    }
+
+    /// `[r, g, b, 1]` of [`Ramp::color`] of each of four quantities, or `nan` for a NaN
+    /// one: the same values, [`Ramp::u`] four lanes at a time.
+    #[inline]
+    #[must_use]
+    pub fn colors4(&self, q: [f32; 4], nan: [f32; 4]) -> [[f32; 4]; 4] {
+        let q64 = f64x4::from(q.map(f64::from));
+        let u = match self.quantity {
+            DepthQuantity::Depth => (f64x4::splat(self.hi) - q64) * f64x4::splat(self.scale),
+            DepthQuantity::Elevation => (q64 - f64x4::splat(self.lo)) * f64x4::splat(self.scale),
+        };
+        // `f64::clamp(0, 1)` of a finite `u`, else 1.
+        let (zero, one) = (f64x4::ZERO, f64x4::ONE);
+        let clamped = u.cmp_lt(zero).blend(zero, u);
+        let clamped = clamped.cmp_gt(one).blend(one, clamped);
+        let u = u
+            .is_finite()
+            .blend(clamped, one)
+            .to_array()
+            .map(|u| u as f32);
+        std::array::from_fn(|l| match q[l].is_nan() {
+            true => nan,
+            false => self
+                .colormap
+                .color_in(self.stops, u[l])
+                .extend(1.0)
+                .to_array(),
+        })
     }
 
     /// The colour (linear RGB) of quantity `q`: [`Colormap::color`] of [`Ramp::u`].

@@ -106,14 +106,18 @@ impl Shaded for DepthSample {
 pub(super) struct DepthKernel {
     ramp: Option<Ramp>,
     layers: bool,
+    /// Whether every ray starts at the eye and the tree keeps its planes
+    /// ([`Trace::eye_points4`]).
+    eye: bool,
     span: Span,
 }
 
 impl DepthKernel {
-    pub(super) fn new(ramp: Option<Ramp>, layers: bool) -> Self {
+    pub(super) fn new(ramp: Option<Ramp>, layers: bool, eye: bool) -> Self {
         DepthKernel {
             ramp,
             layers,
+            eye,
             span: Span::EMPTY,
         }
     }
@@ -128,8 +132,8 @@ struct Group<'b, R: Trace> {
 }
 
 impl DepthKernel {
-    /// Shades the hits of lanes `..n` of `group` (`n` in `1..=4`), their points and
-    /// quantities four lanes at a time (the last repeated into unused lanes).
+    /// Shades the hits of lanes `..n` of `group` (`n` in `1..=4`), their points, quantities
+    /// and colours four lanes at a time (the last repeated into unused lanes).
     #[inline(always)]
     fn shade4<R: Trace, O: Output>(
         &mut self,
@@ -143,28 +147,33 @@ impl DepthKernel {
             std::array::from_fn(|l| lane(l).0),
             std::array::from_fn(|l| lane(l).1),
         );
-        let (qs, depths) = r.depth_quantities4(R::points4(r, hits, rays));
-        for l in 0..n {
-            let (q, depth, slot) = (qs[l], depths[l], group.slots[l]);
-            self.span = self.span.union(Span { lo: q, hi: q });
-            let normal = if self.layers {
-                r.seen_normal(hits[l], rays[l])
-            } else {
-                Vec3::ZERO
-            };
-            let color = match &self.ramp {
-                Some(ramp) => r.depth_color(q, ramp),
-                None => {
-                    sink.defer(slot.pixel, group.samples[l], q);
-                    [0.0; 4]
+        let points = match self.eye {
+            true => R::eye_points4(r, hits, rays),
+            false => R::points4(r, hits, rays),
+        };
+        let (qs, depths) = r.depth_quantities4(points);
+        let colors = match &self.ramp {
+            Some(ramp) => ramp.colors4(qs, r.scene.image.background),
+            None => {
+                for l in 0..n {
+                    let q = qs[l];
+                    self.span = self.span.union(Span { lo: q, hi: q });
+                    sink.defer(group.slots[l].pixel, group.samples[l], q);
                 }
+                [[0.0; 4]; 4]
+            }
+        };
+        for l in 0..n {
+            let normal = match self.layers {
+                true => r.seen_normal(hits[l], rays[l]),
+                false => Vec3::ZERO,
             };
             let sample = DepthSample {
-                color,
-                depth,
+                color: colors[l],
+                depth: depths[l],
                 normal,
             };
-            sink.put(slot, sample);
+            sink.put(group.slots[l], sample);
         }
     }
 }

@@ -31,7 +31,7 @@ use glam::Vec2;
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use crate::camera::Camera;
+use crate::camera::{Camera, Projection};
 use crate::film::{Film, PixelHit, Sample};
 use crate::geometry::{Accel, BvhPreset, SurfacePoint};
 use crate::modes::Ramp;
@@ -194,7 +194,10 @@ impl<'a> Renderer<'a> {
             preset: preset.unwrap_or_else(|| BvhPreset::auto(primitives, rays)),
             automatic: preset.is_none(),
         };
-        let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset.preset);
+        let mut accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset.preset);
+        if eye_planes(scene, &camera, precision) {
+            accel.add_planes();
+        }
         let bvh_time = started.elapsed();
         Renderer {
             scene,
@@ -235,6 +238,9 @@ impl<'a> Renderer<'a> {
     pub fn set_camera(&mut self, camera: Camera) {
         self.accel
             .rebase(&self.scene.triangles, &self.scene.spheres, camera.eye);
+        if eye_planes(self.scene, &camera, self.precision) {
+            self.accel.add_planes();
+        }
         self.bounds = Bounds::new(&self.scene.triangles, &self.scene.spheres, camera.eye);
         self.shading32 = Shading::new(self.scene, &camera, &self.eye_lights);
         self.shading64 = Shading::new(self.scene, &camera, &self.eye_lights);
@@ -397,7 +403,9 @@ impl<'a> Renderer<'a> {
         let direct = self.scene.image.samples == 1;
         // Only the colour is kept: no components, no texture to modulate them.
         let totals = !layers && self.scene.materials.iter().all(|m| m.texture.is_none());
-        let depth = || DepthKernel::new(ramp.copied(), layers);
+        // Every ray from the eye: its hits' points from the tree's planes.
+        let eye = self.camera.projection() == Projection::Perspective && self.accel.has_planes();
+        let depth = || DepthKernel::new(ramp.copied(), layers, eye);
         // Without layers only `normals` shows the shading normal.
         let per_hit = || PerHit::new(layers || mode == Mode::Normals);
         let sums = Sums {
@@ -508,6 +516,14 @@ impl<'a> Renderer<'a> {
             hit: None,
         }
     }
+}
+
+/// Whether a frame of `scene` seen through `camera` in `precision` reads the tree's planes
+/// ([`Accel::add_planes`]): f32 `depth` shading from a perspective eye.
+fn eye_planes(scene: &Scene, camera: &Camera, precision: Precision) -> bool {
+    scene.shading.mode == Mode::Depth
+        && precision == Precision::F32
+        && camera.projection() == Projection::Perspective
 }
 
 /// Width of the left and height of the top quadrants of the components mosaic.

@@ -28,6 +28,13 @@ pub(super) trait Trace: Real {
     fn lit_surface(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> LitPoint<Self>;
     /// [`Trace::point`] of four hits, hit `l` along ray `l`: the points' x, y and z.
     fn points4(r: &Renderer, hits: [&Hit<Self>; 4], rays: [&Self::Ray; 4]) -> [f64x4; 3];
+    /// [`Trace::points4`] of rays that start at the eye, in a frame whose tree keeps its
+    /// planes ([`Accel::eye_points4`](crate::geometry::Accel::eye_points4)): the same
+    /// values.
+    #[inline(always)]
+    fn eye_points4(r: &Renderer, hits: [&Hit<Self>; 4], rays: [&Self::Ray; 4]) -> [f64x4; 3] {
+        Self::points4(r, hits, rays)
+    }
     /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
     fn hits(r: &Renderer, rays: &[Self::Ray], hits: &mut [Option<Hit<Self>>]) {
         one_by_one(r, rays, hits);
@@ -66,6 +73,10 @@ impl Trace for f32 {
     #[inline(always)]
     fn points4(r: &Renderer, hits: [&Hit<f32>; 4], rays: [&(Vec3A, Vec3A); 4]) -> [f64x4; 3] {
         r.accel.points4(hits, rays)
+    }
+    #[inline(always)]
+    fn eye_points4(r: &Renderer, hits: [&Hit<f32>; 4], rays: [&(Vec3A, Vec3A); 4]) -> [f64x4; 3] {
+        r.accel.eye_points4(hits, rays.map(|r| r.1))
     }
     fn hits(r: &Renderer, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         if r.packets {

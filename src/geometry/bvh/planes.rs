@@ -1,0 +1,88 @@
+//! The planes of the leaves' triangles in f64, per slot: where a ray from the origin (a
+//! perspective camera's eye) meets a hit triangle's plane without reading its corners.
+
+use glam::Vec3A;
+use rayon::prelude::*;
+use wide::f64x4;
+
+use super::{Accel, Hit, Leaves};
+
+/// Per leaf slot, the plane `n . p = k` of its triangle as [`Accel::point`] computes it in
+/// f64 from the f32 corners `a, b, c`: `n = (b - a) x (c - a)`, `k = a . n`, stored as
+/// `[n.x, n.y, n.z, k]` (NaN for spheres). 32 bytes a slot; empty until
+/// [`Accel::add_planes`].
+#[derive(Clone, Debug, Default)]
+pub(super) struct Planes {
+    planes: Vec<[f64; 4]>,
+}
+
+impl Planes {
+    /// The planes of every slot of `leaves`.
+    fn new(leaves: &Leaves) -> Planes {
+        /// Slots per task.
+        const CHUNK: usize = 4096;
+        let mut planes = vec![[0.0; 4]; leaves.len()];
+        planes
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, part)| {
+                for (slot, plane) in (c * CHUNK..).zip(part) {
+                    *plane = match leaves.corners_wide(slot) {
+                        Some([a, b, c]) => {
+                            let n = (b - a).cross(c - a);
+                            [n.x, n.y, n.z, a.dot(n)]
+                        }
+                        None => [f64::NAN; 4],
+                    };
+                }
+            });
+        Planes { planes }
+    }
+
+    /// The planes again from `leaves` (after their corners changed), if there are any.
+    pub(super) fn update(&mut self, leaves: &Leaves) {
+        if !self.planes.is_empty() {
+            *self = Planes::new(leaves);
+        }
+    }
+
+    /// Bytes held.
+    pub(super) fn bytes(&self) -> usize {
+        self.planes.len() * std::mem::size_of::<[f64; 4]>()
+    }
+}
+
+impl Accel {
+    /// Keeps the plane of every triangle (32 bytes a leaf slot, updated by
+    /// [`Accel::rebase`]) for [`Accel::eye_points4`].
+    pub fn add_planes(&mut self) {
+        if self.planes.planes.is_empty() {
+            self.planes = Planes::new(&self.leaves);
+        }
+    }
+
+    /// Whether [`Accel::add_planes`] was called.
+    #[must_use]
+    pub fn has_planes(&self) -> bool {
+        !self.planes.planes.is_empty() || self.leaves.is_empty()
+    }
+
+    /// [`Accel::points4`] of four hits of rays from the origin (`Vec3A::ZERO`), hit `l`
+    /// along direction `dirs[l]`, bit for bit: `(a - 0) . n` is the stored `a . n`, the
+    /// rest the same f64 operations; a sphere's NaN plane falls back to the hit's `t` as
+    /// a non-finite `t` does. Needs [`Accel::add_planes`].
+    #[inline(always)]
+    #[must_use]
+    pub fn eye_points4(&self, hits: [&Hit<f32>; 4], dirs: [Vec3A; 4]) -> [f64x4; 3] {
+        let p = hits.map(|h| self.planes.planes[h.leaf as usize]);
+        let plane = |k: usize| f64x4::from([p[0][k], p[1][k], p[2][k], p[3][k]]);
+        let d: [f64x4; 3] = std::array::from_fn(|k| f64x4::from(dirs.map(|d| f64::from(d[k]))));
+        let dn = d[0] * plane(0) + d[1] * plane(1) + d[2] * plane(2);
+        let t = plane(3) / dn;
+        let t = t
+            .is_finite()
+            .blend(t, f64x4::from(hits.map(|h| f64::from(h.t))));
+        // `o + d t` with `o = +0`: the same bits as `points4`'s sum.
+        d.map(|d| f64x4::ZERO + d * t)
+    }
+}
