@@ -279,12 +279,8 @@ impl Camera {
         out.resize(n, (Vec3A::ZERO, Vec3A::ZERO));
         let (scale, half) = (self.scale, self.half);
         let (right, up, forward) = (self.right, self.up, self.forward);
-        let narrow = |v: [f64x4; 2]| {
-            let (a, b) = (v[0].to_array(), v[1].to_array());
-            f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
-                (if l < 4 { a[l] } else { b[l - 4] }) as f32
-            }))
-        };
+        // Each half narrowed at once (one conversion of a vector).
+        let narrow = |v: [f64x4; 2]| bytemuck::cast::<_, f32x8>(v.map(crate::simd::narrow));
         for c0 in (x0..x1).step_by(8) {
             let lanes = (x1 - c0).min(8) as usize;
             // `rays`' `sx` of each column (lanes beyond the block repeat its last), and its

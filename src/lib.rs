@@ -71,6 +71,7 @@ pub mod real;
 pub mod render;
 pub mod scene;
 pub mod shade;
+mod simd;
 pub mod texture;
 pub mod views;
 

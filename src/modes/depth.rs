@@ -5,8 +5,9 @@ use std::sync::OnceLock;
 
 use glam::{Vec3, Vec4};
 use serde::Deserialize;
-use wide::{f64x4, CmpGt, CmpLt};
+use wide::{f32x4, f64x4, CmpGt, CmpLt};
 
+use crate::simd::{narrow, widen};
 use crate::texture::srgb_to_linear;
 
 /// What depth shading maps to intensity.
@@ -214,10 +215,10 @@ impl Ramp {
 
     /// `[r, g, b, 1]` of [`Ramp::color`] of each of four quantities, or `nan` for a NaN
     /// one: the same values, [`Ramp::u`] four lanes at a time.
-    #[inline]
+    #[inline(always)]
     #[must_use]
     pub fn colors4(&self, q: [f32; 4], nan: [f32; 4]) -> [[f32; 4]; 4] {
-        let q64 = f64x4::from(q.map(f64::from));
+        let q64 = widen(f32x4::from(q));
         let u = match self.quantity {
             DepthQuantity::Depth => (f64x4::splat(self.hi) - q64) * f64x4::splat(self.scale),
             DepthQuantity::Elevation => (q64 - f64x4::splat(self.lo)) * f64x4::splat(self.scale),
@@ -226,19 +227,15 @@ impl Ramp {
         let (zero, one) = (f64x4::ZERO, f64x4::ONE);
         let clamped = u.cmp_lt(zero).blend(zero, u);
         let clamped = clamped.cmp_gt(one).blend(one, clamped);
-        let u = u
-            .is_finite()
-            .blend(clamped, one)
-            .to_array()
-            .map(|u| u as f32);
-        std::array::from_fn(|l| match q[l].is_nan() {
+        let u = narrow(u.is_finite().blend(clamped, one)).to_array();
+        let color = |l: usize, rgb: Vec3| match q[l].is_nan() {
             true => nan,
-            false => self
-                .colormap
-                .color_in(self.stops, u[l])
-                .extend(1.0)
-                .to_array(),
-        })
+            false => rgb.extend(1.0).to_array(),
+        };
+        match self.colormap {
+            Colormap::Gray => [0, 1, 2, 3].map(|l| color(l, Vec3::splat(u[l]))),
+            _ => [0, 1, 2, 3].map(|l| color(l, self.stops.piecewise(u[l]))),
+        }
     }
 
     /// The colour (linear RGB) of quantity `q`: [`Colormap::color`] of [`Ramp::u`].

@@ -2,6 +2,8 @@
 //! known. A fitted range spans the image's hits, so the whole image is traced before any
 //! pixel is coloured: the film keeps each sample's quantity meanwhile.
 
+use std::ops::Range;
+
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 use wide::f64x4;
@@ -131,22 +133,26 @@ struct Group<'b, R: Trace> {
     samples: [u32; 4],
 }
 
+/// A group's hits and rays, lane by lane (lanes past the group's count repeat its last).
+type Lanes<'b, R> = ([&'b Hit<R>; 4], [&'b <R as Trace>::Ray; 4]);
+
 impl DepthKernel {
-    /// Shades the hits of lanes `..n` of `group` (`n` in `1..=4`), their points, quantities
-    /// and colours four lanes at a time (the last repeated into unused lanes).
+    /// The hits and rays of lanes `..n` of `group` (`n` in `1..=4`), the last repeated.
     #[inline(always)]
-    fn shade4<R: Trace, O: Output>(
+    fn lanes<'b, R: Trace>(hits: &[Option<(&'b Hit<R>, &'b R::Ray)>; 4], n: usize) -> Lanes<'b, R> {
+        let lanes = [0, 1, 2, 3].map(|l| hits[l.min(n - 1)].expect("a hit in each lane"));
+        (lanes.map(|l| l.0), lanes.map(|l| l.1))
+    }
+
+    /// The colours, planar depths and quantities of four hits (lanes `..n` counted in the
+    /// span when there is no ramp), four lanes at a time; colours are zero without a ramp.
+    #[inline(always)]
+    fn colors4<R: Trace>(
         &mut self,
         r: &Renderer,
-        group: &Group<'_, R>,
+        (hits, rays): Lanes<'_, R>,
         n: usize,
-        sink: &mut Sink<'_, '_, DepthSample, O>,
-    ) {
-        let lane = |l: usize| group.hits[l.min(n - 1)].expect("a hit in each lane");
-        let (hits, rays) = (
-            std::array::from_fn(|l| lane(l).0),
-            std::array::from_fn(|l| lane(l).1),
-        );
+    ) -> ([[f32; 4]; 4], [f32; 4], [f32; 4]) {
         let points = match self.eye {
             true => R::eye_points4(r, hits, rays),
             false => R::points4(r, hits, rays),
@@ -155,15 +161,30 @@ impl DepthKernel {
         let colors = match &self.ramp {
             Some(ramp) => ramp.colors4(qs, r.scene.image.background),
             None => {
-                for l in 0..n {
-                    let q = qs[l];
+                for &q in &qs[..n] {
                     self.span = self.span.union(Span { lo: q, hi: q });
-                    sink.defer(group.slots[l].pixel, group.samples[l], q);
                 }
                 [[0.0; 4]; 4]
             }
         };
+        (colors, depths, qs)
+    }
+
+    /// Shades the hits of lanes `..n` of `group` (`n` in `1..=4`) into `sink`.
+    #[inline(always)]
+    fn shade4<R: Trace, O: Output>(
+        &mut self,
+        r: &Renderer,
+        group: &Group<'_, R>,
+        n: usize,
+        sink: &mut Sink<'_, '_, DepthSample, O>,
+    ) {
+        let (hits, rays) = Self::lanes(&group.hits, n);
+        let (colors, depths, qs) = self.colors4(r, (hits, rays), n);
         for l in 0..n {
+            if self.ramp.is_none() {
+                sink.defer(group.slots[l].pixel, group.samples[l], qs[l]);
+            }
             let normal = match self.layers {
                 true => r.seen_normal(hits[l], rays[l]),
                 false => Vec3::ZERO,
@@ -174,6 +195,81 @@ impl DepthKernel {
                 normal,
             };
             sink.put(group.slots[l], sample);
+        }
+    }
+
+    /// [`Kernel::shade`] of a block of pixel centres whose samples go straight into the
+    /// band (one per pixel) without layers, row by row: each pixel's colour and depth (and
+    /// without a ramp its quantity) written in place, what [`DepthSample::store`] writes.
+    fn shade_rows<'b, R: Trace>(
+        &mut self,
+        r: &Renderer,
+        rows: impl Iterator<Item = (Range<usize>, &'b [R::Ray], &'b [Option<Hit<R>>])>,
+        band: &mut Band,
+    ) {
+        let Band {
+            color,
+            depth,
+            quantity,
+            ..
+        } = band;
+        let defer = self.ramp.is_none();
+        let miss = match self.ramp {
+            Some(_) => r.scene.image.background,
+            None => [0.0; 4],
+        };
+        let mut group: [Option<(&Hit<R>, &R::Ray)>; 4] = [None; 4];
+        let mut pixels = [0; 4];
+        let mut n = 0;
+        for (row, rays, hits) in rows {
+            for ((i, ray), hit) in row.zip(rays).zip(hits) {
+                let Some(hit) = hit else {
+                    color[i] = miss;
+                    depth[i] = f32::INFINITY;
+                    if defer {
+                        quantity[i] = f32::NAN;
+                    }
+                    continue;
+                };
+                // `n < 4` always: the mask lets the compiler see it.
+                let l = n & 3;
+                group[l] = Some((hit, ray));
+                pixels[l] = i;
+                n += 1;
+                if n == 4 {
+                    let out = (&mut **color, &mut **depth, &mut **quantity);
+                    self.put4(r, (&group, &pixels, 4), out);
+                    n = 0;
+                }
+            }
+        }
+        if n > 0 {
+            self.put4(r, (&group, &pixels, n), (color, depth, quantity));
+        }
+    }
+
+    /// Writes the colours, depths and (without a ramp) quantities of the hits of lanes
+    /// `..n` of `group` (`n` in `1..=4`) to their `pixels` of a band's colour, depth and
+    /// quantity, as [`DepthKernel::shade_rows`] does.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn put4<R: Trace>(
+        &mut self,
+        r: &Renderer,
+        (group, pixels, n): (&[Option<(&Hit<R>, &R::Ray)>; 4], &[usize; 4], usize),
+        (color, depth, quantity): (&mut [[f32; 4]], &mut [f32], &mut [f32]),
+    ) {
+        let (colors, depths, qs) = self.colors4(r, Self::lanes(group, n), n);
+        for l in 0..n {
+            let i = pixels[l];
+            color[i] = colors[l];
+            depth[i] = match depths[l].is_nan() {
+                true => f32::INFINITY,
+                false => depths[l],
+            };
+            if self.ramp.is_none() {
+                quantity[i] = qs[l];
+            }
         }
     }
 }
@@ -199,6 +295,13 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
         block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, DepthSample, O>,
     ) {
+        if !O::PER_BLOCK && !self.layers {
+            // One sample per pixel, straight into the band.
+            if let Some(rows) = block.centre_rows() {
+                self.shade_rows(r, rows, sink.band);
+                return;
+            }
+        }
         // Hits four at a time: their points and quantities computed in four lanes.
         let mut group = Group {
             hits: [None; 4],

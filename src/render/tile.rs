@@ -78,6 +78,8 @@ pub(super) trait Taken<'a>: Copy {
     );
     /// Each sample's place, when they are listed.
     fn listed(&self) -> Option<&[SampleAt<'a>]>;
+    /// The pixel centres, when the samples are those of [`Centres`].
+    fn centres(&self) -> Option<&Centres<'a>>;
 }
 
 /// One sample at the centre of each pixel `(x, y)` of `rect` (`[x0, y0, x1, y1]`), row by
@@ -133,6 +135,10 @@ impl<'a> Taken<'a> for Centres<'a> {
     fn listed(&self) -> Option<&[SampleAt<'a>]> {
         None
     }
+
+    fn centres(&self) -> Option<&Centres<'a>> {
+        Some(self)
+    }
 }
 
 impl Centres<'_> {
@@ -186,6 +192,10 @@ impl<'a> Taken<'a> for Listed<'_, 'a> {
     fn listed(&self) -> Option<&[SampleAt<'a>]> {
         Some(self.samples)
     }
+
+    fn centres(&self) -> Option<&Centres<'a>> {
+        None
+    }
 }
 
 /// A block's traced samples, as a kernel shades them: sample `k` is taken as `taken` says,
@@ -223,6 +233,20 @@ impl<'b, 'a, R: Trace, T: Taken<'a>> Traced<'b, 'a, R, T> {
     #[inline(always)]
     pub(super) fn for_each(&self, f: impl FnMut(TracedSample<'b, 'a, R>)) {
         self.taken.for_each(self.rays, self.hits, f);
+    }
+
+    /// The block's rows when its samples are pixel centres ([`Centres`], one per pixel):
+    /// each row's pixels in the band, rays and hits. `None` for listed samples.
+    #[inline]
+    pub(super) fn centre_rows(
+        &self,
+    ) -> Option<impl Iterator<Item = (Range<usize>, &'b [R::Ray], &'b [Option<Hit<R>>])> + '_> {
+        let (rays, hits) = (self.rays, self.hits);
+        let rows = self.taken.centres()?.rows();
+        Some(rows.map(move |(k, pixels)| {
+            let w = pixels.len();
+            (pixels, &rays[k..k + w], &hits[k..k + w])
+        }))
     }
 }
 

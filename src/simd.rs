@@ -1,0 +1,73 @@
+//! Conversions between four f32 and four f64 lanes: one instruction each with AVX (what
+//! `f64::from` and `as f32` lane by lane compile to is one per lane), the same values.
+
+use wide::{f32x4, f64x4};
+
+/// The lanes of `v` widened to f64 (exact).
+#[inline(always)]
+#[must_use]
+pub(crate) fn widen(v: f32x4) -> f64x4 {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        bytemuck::cast(safe_arch::convert_to_m256d_from_m128(bytemuck::cast(v)))
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        f64x4::from(v.to_array().map(f64::from))
+    }
+}
+
+/// The lanes of `v` rounded to f32 (to nearest, as `as f32`).
+#[inline(always)]
+#[must_use]
+pub(crate) fn narrow(v: f64x4) -> f32x4 {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        bytemuck::cast(safe_arch::convert_to_m128_from_m256d(bytemuck::cast(v)))
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        f32x4::from(v.to_array().map(|x| x as f32))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Lane by lane against `f64::from` and `as f32`: exact, halfway cases rounded to even,
+    /// out of range to infinity, NaN kept NaN.
+    #[test]
+    fn conversions_are_those_of_each_lane() {
+        let halfway = 1.0 + f64::from(f32::EPSILON) / 2.0;
+        let f64s = [
+            [0.1, -0.0, 1e300, -1e-320],
+            [halfway, -halfway, f64::NAN, f64::INFINITY],
+            [3.0e38, 3.5e38, 1.0 / 3.0, -7.25],
+        ];
+        for v in f64s {
+            let got = narrow(f64x4::from(v)).to_array();
+            for (g, x) in got.iter().zip(v) {
+                let want = x as f32;
+                assert!(
+                    g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
+                    "{x}"
+                );
+            }
+        }
+        let f32s = [
+            [0.1f32, -0.0, f32::MAX, f32::MIN_POSITIVE / 8.0],
+            [1.5, -2.0, f32::NAN, f32::NEG_INFINITY],
+        ];
+        for v in f32s {
+            let got = widen(f32x4::from(v)).to_array();
+            for (g, x) in got.iter().zip(v) {
+                let want = f64::from(x);
+                assert!(
+                    g.to_bits() == want.to_bits() || (g.is_nan() && want.is_nan()),
+                    "{x}"
+                );
+            }
+        }
+    }
+}
