@@ -31,6 +31,41 @@ pub(crate) fn narrow(v: f64x4) -> f32x4 {
     }
 }
 
+/// The transpose of the 4 x 4 matrix whose rows are `m`: lane `j` of row `i` becomes lane
+/// `i` of row `j`.
+#[inline(always)]
+#[must_use]
+pub(crate) fn transpose4(m: [f64x4; 4]) -> [f64x4; 4] {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        use safe_arch::{m256d, permute2z_m256d, unpack_hi_m256d, unpack_lo_m256d};
+        let [a, b, c, d] = m.map(bytemuck::cast::<f64x4, m256d>);
+        // Lanes 0 and 2, then 1 and 3, of two rows interleaved; then their halves paired.
+        let (ab0, ab1) = (unpack_lo_m256d(a, b), unpack_hi_m256d(a, b));
+        let (cd0, cd1) = (unpack_lo_m256d(c, d), unpack_hi_m256d(c, d));
+        [
+            permute2z_m256d::<0x20>(ab0, cd0),
+            permute2z_m256d::<0x20>(ab1, cd1),
+            permute2z_m256d::<0x31>(ab0, cd0),
+            permute2z_m256d::<0x31>(ab1, cd1),
+        ]
+        .map(bytemuck::cast)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        let rows = m.map(f64x4::to_array);
+        std::array::from_fn(|j| f64x4::from(rows.map(|r| r[j])))
+    }
+}
+
+/// Lanes neither infinite nor NaN: `f64x4::is_finite` as `|x| < inf`.
+#[inline(always)]
+#[must_use]
+pub(crate) fn finite(v: f64x4) -> f64x4 {
+    use wide::CmpLt;
+    v.abs().cmp_lt(f64x4::splat(f64::INFINITY))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,6 +89,16 @@ mod tests {
                     "{x}"
                 );
             }
+        }
+        let rows = [0.0, 4.0, 8.0, 12.0].map(|r| f64x4::from([r, r + 1.0, r + 2.0, r + 3.0]));
+        let t = transpose4(rows).map(f64x4::to_array);
+        for (j, row) in t.iter().enumerate() {
+            assert_eq!(*row, [0.0, 4.0, 8.0, 12.0].map(|r| r + j as f64));
+        }
+        let odd = f64x4::from([1.0, -f64::INFINITY, f64::NAN, f64::MAX]).to_array();
+        let got = finite(f64x4::from(odd)).to_array();
+        for (g, x) in got.iter().zip(odd) {
+            assert_eq!(g.to_bits() != 0, x.is_finite(), "{x}");
         }
         let f32s = [
             [0.1f32, -0.0, f32::MAX, f32::MIN_POSITIVE / 8.0],

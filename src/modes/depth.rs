@@ -7,7 +7,7 @@ use glam::{Vec3, Vec4};
 use serde::Deserialize;
 use wide::{f32x4, f64x4, CmpGt, CmpLt};
 
-use crate::simd::{narrow, widen};
+use crate::simd::{finite, narrow, widen};
 use crate::texture::srgb_to_linear;
 
 /// What depth shading maps to intensity.
@@ -227,7 +227,7 @@ impl Ramp {
         let (zero, one) = (f64x4::ZERO, f64x4::ONE);
         let clamped = u.cmp_lt(zero).blend(zero, u);
         let clamped = clamped.cmp_gt(one).blend(one, clamped);
-        let u = narrow(u.is_finite().blend(clamped, one)).to_array();
+        let u = narrow(finite(u).blend(clamped, one)).to_array();
         let color = |l: usize, rgb: Vec3| match q[l].is_nan() {
             true => nan,
             false => rgb.extend(1.0).to_array(),

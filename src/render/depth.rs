@@ -6,7 +6,7 @@ use std::ops::Range;
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
-use wide::f64x4;
+use wide::{f32x4, f64x4};
 
 use super::hit::f32s;
 use super::tile::{Centres, Kernel, Output, Shaded, Sink, Slot, Taken, Traced};
@@ -260,13 +260,13 @@ impl DepthKernel {
         (color, depth, quantity): (&mut [[f32; 4]], &mut [f32], &mut [f32]),
     ) {
         let (colors, depths, qs) = self.colors4(r, Self::lanes(group, n), n);
+        let depths = f32x4::from(depths);
+        let depths = depths.is_nan().blend(f32x4::splat(f32::INFINITY), depths);
+        let depths = depths.to_array();
         for l in 0..n {
             let i = pixels[l];
             color[i] = colors[l];
-            depth[i] = match depths[l].is_nan() {
-                true => f32::INFINITY,
-                false => depths[l],
-            };
+            depth[i] = depths[l];
             if self.ramp.is_none() {
                 quantity[i] = qs[l];
             }

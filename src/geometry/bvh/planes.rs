@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use wide::{f32x4, f64x4};
 
 use super::{Accel, Hit, Leaves};
-use crate::simd::widen;
+use crate::simd::{finite, transpose4, widen};
 
 /// Per leaf slot, the plane `n . p = k` of its triangle as [`Accel::point`] computes it in
 /// f64 from the f32 corners `a, b, c`: `n = (b - a) x (c - a)`, `k = a . n`, stored as
@@ -75,15 +75,13 @@ impl Accel {
     #[inline(always)]
     #[must_use]
     pub fn eye_points4(&self, hits: [&Hit<f32>; 4], dirs: [Vec3A; 4]) -> [f64x4; 3] {
-        let p = hits.map(|h| self.planes.planes[h.leaf as usize]);
-        let plane = |k: usize| f64x4::from([p[0][k], p[1][k], p[2][k], p[3][k]]);
+        let p = transpose4(hits.map(|h| f64x4::from(self.planes.planes[h.leaf as usize])));
+        let plane = |k: usize| p[k];
         let [x, y, z, _] = f32x4::transpose(dirs.map(|d| bytemuck::cast(d.extend(0.0))));
         let d = [x, y, z].map(widen);
         let dn = d[0] * plane(0) + d[1] * plane(1) + d[2] * plane(2);
         let t = plane(3) / dn;
-        let t = t
-            .is_finite()
-            .blend(t, widen(f32x4::from(hits.map(|h| h.t))));
+        let t = finite(t).blend(t, widen(f32x4::from(hits.map(|h| h.t))));
         // `o + d t` with `o = +0`: the same bits as `points4`'s sum.
         d.map(|d| f64x4::ZERO + d * t)
     }
