@@ -209,8 +209,13 @@ impl Band<'_> {
     /// [`Band::set_miss`] of each of the band's pixel indices `pixels`.
     #[inline]
     pub(crate) fn set_misses(&mut self, pixels: std::ops::Range<usize>, color: [f32; 4]) {
-        self.color[pixels.clone()].fill(color);
-        self.depth[pixels.clone()].fill(f32::INFINITY);
+        // One loop for both (two `fill`s: twice the loop, and 148 instructions for a
+        // row of 16 pixels, callgrind).
+        let depths = &mut self.depth[pixels.clone()];
+        for (c, d) in self.color[pixels.clone()].iter_mut().zip(depths) {
+            *c = color;
+            *d = f32::INFINITY;
+        }
         if self.has_layers() {
             self.normal[pixels.clone()].fill(Vec3::ZERO);
             for layer in &mut self.components {

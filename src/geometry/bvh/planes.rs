@@ -86,3 +86,84 @@ impl Accel {
         d.map(|d| f64x4::ZERO + d * t)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::super::BvhPreset;
+    use super::*;
+    use crate::geometry::{Face, Sphere, Triangles, NONE};
+
+    /// `eye_points4` against `point`, bit for bit, on thousands of hits of rays from the
+    /// eye, four at a time: triangles and spheres, after a rebase to a new eye too.
+    #[test]
+    fn eye_points_are_the_points_of_rays_from_the_eye() {
+        let mut seed = 99u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut tris = Triangles::default();
+        for i in 0..2000u32 {
+            let c = DVec3::new(rnd(), rnd(), rnd()) * 4.0;
+            for _ in 0..3 {
+                tris.positions
+                    .push(c + DVec3::new(rnd(), rnd(), rnd()) * 0.4);
+            }
+            tris.faces.push(Face {
+                p: [3 * i, 3 * i + 1, 3 * i + 2],
+                n: [NONE; 3],
+                uv: [NONE; 3],
+                colored: false,
+                material: 0,
+            });
+        }
+        let spheres: Vec<Sphere> = (0..40)
+            .map(|_| Sphere {
+                center: DVec3::new(rnd(), rnd(), rnd()) * 4.0,
+                radius: 0.2 + 0.2 * rnd().abs(),
+                material: 0,
+            })
+            .collect();
+        let mut accel = Accel::build(
+            &tris,
+            &spheres,
+            DVec3::new(0.0, 0.0, 9.0),
+            BvhPreset::Medium,
+        );
+        accel.add_planes();
+        for eye in [DVec3::new(0.0, 0.0, 9.0), DVec3::new(1.5, -0.5, 8.0)] {
+            accel.rebase(&tris, &spheres, eye);
+            let mut found = Vec::new();
+            for i in 0..6000 {
+                let a = i as f32 * 0.618;
+                let dir = Vec3A::new(0.4 * a.sin(), 0.4 * (1.3 * a).cos(), -1.0).normalize();
+                if let Some(hit) = accel.closest_hit(Vec3A::ZERO, dir) {
+                    found.push((hit, dir));
+                }
+            }
+            let spheres_hit = (found.iter())
+                .filter(|(h, _)| accel.leaves.corners_wide(h.leaf as usize).is_none())
+                .count();
+            assert!(
+                found.len() > 2000 && spheres_hit > 20,
+                "{} hits",
+                found.len()
+            );
+            for four in found.chunks_exact(4) {
+                let got = accel.eye_points4(
+                    std::array::from_fn(|l| &four[l].0),
+                    std::array::from_fn(|l| four[l].1),
+                );
+                for (l, (hit, d)) in four.iter().enumerate() {
+                    let want = accel.point(hit, Vec3A::ZERO, *d);
+                    let got = got.map(|v| v.to_array()[l].to_bits());
+                    assert_eq!(got, want.to_array().map(f64::to_bits), "{eye}, {hit:?}");
+                }
+            }
+        }
+    }
+}
