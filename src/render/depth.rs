@@ -2,14 +2,12 @@
 //! known. A fitted range spans the image's hits, so the whole image is traced before any
 //! pixel is coloured: the film keeps each sample's quantity meanwhile.
 
-use std::ops::Range;
-
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 use wide::{f32x4, f64x4};
 
 use super::hit::f32s;
-use super::tile::{Centres, Kernel, Output, Shaded, Sink, Slot, Taken, Traced};
+use super::tile::{Centres, Kernel, Output, Row, Shaded, Sink, Slot, Taken, Traced};
 use super::trace::Trace;
 use super::Renderer;
 use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
@@ -128,7 +126,7 @@ impl DepthKernel {
 /// Up to four hits of a block waiting to be shaded together: lane `l` holds a hit and its
 /// ray, its slot and which of its pixel's samples it is.
 struct Group<'b, R: Trace> {
-    hits: [Option<(&'b Hit<R>, &'b R::Ray)>; 4],
+    hits: Waiting<'b, R>,
     slots: [Slot; 4],
     samples: [u32; 4],
 }
@@ -136,10 +134,14 @@ struct Group<'b, R: Trace> {
 /// A group's hits and rays, lane by lane (lanes past the group's count repeat its last).
 type Lanes<'b, R> = ([&'b Hit<R>; 4], [&'b <R as Trace>::Ray; 4]);
 
+/// Up to four hits waiting to be shaded together, with their rays (`None` in lanes not yet
+/// filled).
+type Waiting<'b, R> = [Option<(&'b Hit<R>, &'b <R as Trace>::Ray)>; 4];
+
 impl DepthKernel {
     /// The hits and rays of lanes `..n` of `group` (`n` in `1..=4`), the last repeated.
     #[inline(always)]
-    fn lanes<'b, R: Trace>(hits: &[Option<(&'b Hit<R>, &'b R::Ray)>; 4], n: usize) -> Lanes<'b, R> {
+    fn lanes<'b, R: Trace>(hits: &Waiting<'b, R>, n: usize) -> Lanes<'b, R> {
         let lanes = [0, 1, 2, 3].map(|l| hits[l.min(n - 1)].expect("a hit in each lane"));
         (lanes.map(|l| l.0), lanes.map(|l| l.1))
     }
@@ -204,7 +206,7 @@ impl DepthKernel {
     fn shade_rows<'b, R: Trace>(
         &mut self,
         r: &Renderer,
-        rows: impl Iterator<Item = (Range<usize>, &'b [R::Ray], &'b [Option<Hit<R>>])>,
+        rows: impl Iterator<Item = Row<'b, R>>,
         band: &mut Band,
     ) {
         let Band {
@@ -218,7 +220,7 @@ impl DepthKernel {
             Some(_) => r.scene.image.background,
             None => [0.0; 4],
         };
-        let mut group: [Option<(&Hit<R>, &R::Ray)>; 4] = [None; 4];
+        let mut group: Waiting<'_, R> = [None; 4];
         let mut pixels = [0; 4];
         let mut n = 0;
         for (row, rays, hits) in rows {
@@ -252,11 +254,10 @@ impl DepthKernel {
     /// `..n` of `group` (`n` in `1..=4`) to their `pixels` of a band's colour, depth and
     /// quantity, as [`DepthKernel::shade_rows`] does.
     #[inline(always)]
-    #[allow(clippy::type_complexity)]
     fn put4<R: Trace>(
         &mut self,
         r: &Renderer,
-        (group, pixels, n): (&[Option<(&Hit<R>, &R::Ray)>; 4], &[usize; 4], usize),
+        (group, pixels, n): (&Waiting<'_, R>, &[usize; 4], usize),
         (color, depth, quantity): (&mut [[f32; 4]], &mut [f32], &mut [f32]),
     ) {
         let (colors, depths, qs) = self.colors4(r, Self::lanes(group, n), n);

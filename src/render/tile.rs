@@ -207,6 +207,10 @@ pub(super) struct Traced<'b, 'a, R: Trace, T> {
     _at: std::marker::PhantomData<&'a ()>,
 }
 
+/// A row of a block of pixel centres ([`Traced::centre_rows`]): the band's pixels, their
+/// rays and hits.
+pub(super) type Row<'b, R> = (Range<usize>, &'b [<R as Trace>::Ray], &'b [Option<Hit<R>>]);
+
 /// One traced sample of a block ([`Traced::for_each`]).
 pub(super) struct TracedSample<'b, 'a, R: Trace> {
     /// Its index in the block.
@@ -238,9 +242,7 @@ impl<'b, 'a, R: Trace, T: Taken<'a>> Traced<'b, 'a, R, T> {
     /// The block's rows when its samples are pixel centres ([`Centres`], one per pixel):
     /// each row's pixels in the band, rays and hits. `None` for listed samples.
     #[inline]
-    pub(super) fn centre_rows(
-        &self,
-    ) -> Option<impl Iterator<Item = (Range<usize>, &'b [R::Ray], &'b [Option<Hit<R>>])> + '_> {
+    pub(super) fn centre_rows(&self) -> Option<impl Iterator<Item = Row<'b, R>> + '_> {
         let (rays, hits) = (self.rays, self.hits);
         let rows = self.taken.centres()?.rows();
         Some(rows.map(move |(k, pixels)| {
