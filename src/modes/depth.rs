@@ -5,7 +5,9 @@ use std::sync::OnceLock;
 
 use glam::{Vec3, Vec4};
 use serde::Deserialize;
+use wide::{f32x4, f64x4, CmpGt, CmpLt};
 
+use crate::simd::{finite, narrow, widen};
 use crate::texture::srgb_to_linear;
 
 /// What depth shading maps to intensity.
@@ -208,6 +210,31 @@ impl Ramp {
             u.clamp(0.0, 1.0)
         } else {
             1.0
+        }
+    }
+
+    /// `[r, g, b, 1]` of [`Ramp::color`] of each of four quantities, or `nan` for a NaN
+    /// one: the same values, [`Ramp::u`] four lanes at a time.
+    #[inline(always)]
+    #[must_use]
+    pub fn colors4(&self, q: [f32; 4], nan: [f32; 4]) -> [[f32; 4]; 4] {
+        let q64 = widen(f32x4::from(q));
+        let u = match self.quantity {
+            DepthQuantity::Depth => (f64x4::splat(self.hi) - q64) * f64x4::splat(self.scale),
+            DepthQuantity::Elevation => (q64 - f64x4::splat(self.lo)) * f64x4::splat(self.scale),
+        };
+        // `f64::clamp(0, 1)` of a finite `u`, else 1.
+        let (zero, one) = (f64x4::ZERO, f64x4::ONE);
+        let clamped = u.cmp_lt(zero).blend(zero, u);
+        let clamped = clamped.cmp_gt(one).blend(one, clamped);
+        let u = narrow(finite(u).blend(clamped, one)).to_array();
+        let color = |l: usize, rgb: Vec3| match q[l].is_nan() {
+            true => nan,
+            false => rgb.extend(1.0).to_array(),
+        };
+        match self.colormap {
+            Colormap::Gray => [0, 1, 2, 3].map(|l| color(l, Vec3::splat(u[l]))),
+            _ => [0, 1, 2, 3].map(|l| color(l, self.stops.piecewise(u[l]))),
         }
     }
 

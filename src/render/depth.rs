@@ -4,10 +4,10 @@
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
-use wide::f64x4;
+use wide::{f32x4, f64x4};
 
 use super::hit::f32s;
-use super::tile::{Centres, Kernel, Output, Shaded, Sink, Slot, Taken, Traced};
+use super::tile::{Centres, Kernel, Output, Row, Shaded, Sink, Slot, Taken, Traced};
 use super::trace::Trace;
 use super::Renderer;
 use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
@@ -106,14 +106,18 @@ impl Shaded for DepthSample {
 pub(super) struct DepthKernel {
     ramp: Option<Ramp>,
     layers: bool,
+    /// Whether every ray starts at the eye and the tree keeps its planes
+    /// ([`Trace::eye_points4`]).
+    eye: bool,
     span: Span,
 }
 
 impl DepthKernel {
-    pub(super) fn new(ramp: Option<Ramp>, layers: bool) -> Self {
+    pub(super) fn new(ramp: Option<Ramp>, layers: bool, eye: bool) -> Self {
         DepthKernel {
             ramp,
             layers,
+            eye,
             span: Span::EMPTY,
         }
     }
@@ -122,14 +126,53 @@ impl DepthKernel {
 /// Up to four hits of a block waiting to be shaded together: lane `l` holds a hit and its
 /// ray, its slot and which of its pixel's samples it is.
 struct Group<'b, R: Trace> {
-    hits: [Option<(&'b Hit<R>, &'b R::Ray)>; 4],
+    hits: Waiting<'b, R>,
     slots: [Slot; 4],
     samples: [u32; 4],
 }
 
+/// A group's hits and rays, lane by lane (lanes past the group's count repeat its last).
+type Lanes<'b, R> = ([&'b Hit<R>; 4], [&'b <R as Trace>::Ray; 4]);
+
+/// Up to four hits waiting to be shaded together, with their rays (`None` in lanes not yet
+/// filled).
+type Waiting<'b, R> = [Option<(&'b Hit<R>, &'b <R as Trace>::Ray)>; 4];
+
 impl DepthKernel {
-    /// Shades the hits of lanes `..n` of `group` (`n` in `1..=4`), their points and
-    /// quantities four lanes at a time (the last repeated into unused lanes).
+    /// The hits and rays of lanes `..n` of `group` (`n` in `1..=4`), the last repeated.
+    #[inline(always)]
+    fn lanes<'b, R: Trace>(hits: &Waiting<'b, R>, n: usize) -> Lanes<'b, R> {
+        let lanes = [0, 1, 2, 3].map(|l| hits[l.min(n - 1)].expect("a hit in each lane"));
+        (lanes.map(|l| l.0), lanes.map(|l| l.1))
+    }
+
+    /// The colours, planar depths and quantities of four hits (lanes `..n` counted in the
+    /// span when there is no ramp), four lanes at a time; colours are zero without a ramp.
+    #[inline(always)]
+    fn colors4<R: Trace>(
+        &mut self,
+        r: &Renderer,
+        (hits, rays): Lanes<'_, R>,
+        n: usize,
+    ) -> ([[f32; 4]; 4], [f32; 4], [f32; 4]) {
+        let points = match self.eye {
+            true => R::eye_points4(r, hits, rays),
+            false => R::points4(r, hits, rays),
+        };
+        let (qs, depths) = r.depth_quantities4(points);
+        let colors = match &self.ramp {
+            Some(ramp) => ramp.colors4(qs, r.scene.image.background),
+            None => {
+                for &q in &qs[..n] {
+                    self.span = self.span.union(Span { lo: q, hi: q });
+                }
+                [[0.0; 4]; 4]
+            }
+        };
+        (colors, depths, qs)
+    }
+
+    /// Shades the hits of lanes `..n` of `group` (`n` in `1..=4`) into `sink`.
     #[inline(always)]
     fn shade4<R: Trace, O: Output>(
         &mut self,
@@ -138,33 +181,96 @@ impl DepthKernel {
         n: usize,
         sink: &mut Sink<'_, '_, DepthSample, O>,
     ) {
-        let lane = |l: usize| group.hits[l.min(n - 1)].expect("a hit in each lane");
-        let (hits, rays) = (
-            std::array::from_fn(|l| lane(l).0),
-            std::array::from_fn(|l| lane(l).1),
-        );
-        let (qs, depths) = r.depth_quantities4(R::points4(r, hits, rays));
+        let (hits, rays) = Self::lanes(&group.hits, n);
+        let (colors, depths, qs) = self.colors4(r, (hits, rays), n);
         for l in 0..n {
-            let (q, depth, slot) = (qs[l], depths[l], group.slots[l]);
-            self.span = self.span.union(Span { lo: q, hi: q });
-            let normal = if self.layers {
-                r.seen_normal(hits[l], rays[l])
-            } else {
-                Vec3::ZERO
-            };
-            let color = match &self.ramp {
-                Some(ramp) => r.depth_color(q, ramp),
-                None => {
-                    sink.defer(slot.pixel, group.samples[l], q);
-                    [0.0; 4]
-                }
+            if self.ramp.is_none() {
+                sink.defer(group.slots[l].pixel, group.samples[l], qs[l]);
+            }
+            let normal = match self.layers {
+                true => r.seen_normal(hits[l], rays[l]),
+                false => Vec3::ZERO,
             };
             let sample = DepthSample {
-                color,
-                depth,
+                color: colors[l],
+                depth: depths[l],
                 normal,
             };
-            sink.put(slot, sample);
+            sink.put(group.slots[l], sample);
+        }
+    }
+
+    /// [`Kernel::shade`] of a block of pixel centres whose samples go straight into the
+    /// band (one per pixel) without layers, row by row: each pixel's colour and depth (and
+    /// without a ramp its quantity) written in place, what [`DepthSample::store`] writes.
+    fn shade_rows<'b, R: Trace>(
+        &mut self,
+        r: &Renderer,
+        rows: impl Iterator<Item = Row<'b, R>>,
+        band: &mut Band,
+    ) {
+        let Band {
+            color,
+            depth,
+            quantity,
+            ..
+        } = band;
+        let defer = self.ramp.is_none();
+        let miss = match self.ramp {
+            Some(_) => r.scene.image.background,
+            None => [0.0; 4],
+        };
+        let mut group: Waiting<'_, R> = [None; 4];
+        let mut pixels = [0; 4];
+        let mut n = 0;
+        for (row, rays, hits) in rows {
+            for ((i, ray), hit) in row.zip(rays).zip(hits) {
+                let Some(hit) = hit else {
+                    color[i] = miss;
+                    depth[i] = f32::INFINITY;
+                    if defer {
+                        quantity[i] = f32::NAN;
+                    }
+                    continue;
+                };
+                // `n < 4` always: the mask lets the compiler see it.
+                let l = n & 3;
+                group[l] = Some((hit, ray));
+                pixels[l] = i;
+                n += 1;
+                if n == 4 {
+                    let out = (&mut **color, &mut **depth, &mut **quantity);
+                    self.put4(r, (&group, &pixels, 4), out);
+                    n = 0;
+                }
+            }
+        }
+        if n > 0 {
+            self.put4(r, (&group, &pixels, n), (color, depth, quantity));
+        }
+    }
+
+    /// Writes the colours, depths and (without a ramp) quantities of the hits of lanes
+    /// `..n` of `group` (`n` in `1..=4`) to their `pixels` of a band's colour, depth and
+    /// quantity, as [`DepthKernel::shade_rows`] does.
+    #[inline(always)]
+    fn put4<R: Trace>(
+        &mut self,
+        r: &Renderer,
+        (group, pixels, n): (&Waiting<'_, R>, &[usize; 4], usize),
+        (color, depth, quantity): (&mut [[f32; 4]], &mut [f32], &mut [f32]),
+    ) {
+        let (colors, depths, qs) = self.colors4(r, Self::lanes(group, n), n);
+        let depths = f32x4::from(depths);
+        let depths = depths.is_nan().blend(f32x4::splat(f32::INFINITY), depths);
+        let depths = depths.to_array();
+        for l in 0..n {
+            let i = pixels[l];
+            color[i] = colors[l];
+            depth[i] = depths[l];
+            if self.ramp.is_none() {
+                quantity[i] = qs[l];
+            }
         }
     }
 }
@@ -190,6 +296,13 @@ impl<'a, R: Trace> Kernel<'a, R> for DepthKernel {
         block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, DepthSample, O>,
     ) {
+        if !O::PER_BLOCK && !self.layers {
+            // One sample per pixel, straight into the band.
+            if let Some(rows) = block.centre_rows() {
+                self.shade_rows(r, rows, sink.band);
+                return;
+            }
+        }
         // Hits four at a time: their points and quantities computed in four lanes.
         let mut group = Group {
             hits: [None; 4],
