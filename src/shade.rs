@@ -504,15 +504,15 @@ fn components<R: Real, L: Lanes<R>>(
     model: &LightModel<R>,
 ) -> [[L; 3]; 4] {
     // Written out: array `map`s and `from_fn`s here stayed calls per hit.
-    let last = materials.len() - 1;
-    // One material: its colours splat, not gathered lane by lane.
-    let lane = |c: fn(&Material<R>) -> R::V3, k: usize| match materials {
-        [m] => L::splat(c(m)[k]),
-        _ => L::from_fn(|i| c(materials[i.min(last)])[k]),
+    let [emission, ambient, diffuse, specular] = match materials {
+        // One material: its colours splat, not gathered lane by lane.
+        [m] => {
+            let splat = |c: R::V3| [L::splat(c[0]), L::splat(c[1]), L::splat(c[2])];
+            let (e, am, dm, sm) = (m.emission, m.ambient, m.diffuse, m.specular);
+            [splat(e), splat(am), splat(dm), splat(sm)]
+        }
+        _ => gathered(materials),
     };
-    let lanes = |c: fn(&Material<R>) -> R::V3| [lane(c, 0), lane(c, 1), lane(c, 2)];
-    let (emission, ambient) = (lanes(|m| m.emission), lanes(|m| m.ambient));
-    let (diffuse, specular) = (lanes(|m| m.diffuse), lanes(|m| m.specular));
     let global = |k: usize| L::splat(model.ambient[k]);
     // Absurd attenuations can exceed the float range: saturate before the material
     // colour multiplies (0 * inf would be NaN).
@@ -532,6 +532,20 @@ fn components<R: Real, L: Lanes<R>>(
         term(diffuse, d),
         term(specular, s),
     ]
+}
+
+/// The emission, ambient, diffuse and specular colours (each `[r, g, b]`) of `materials`
+/// in lanes, lane `i` `materials[i]` (the last one for lanes beyond). Not inlined: inlined,
+/// the one material's splats of [`components`] were made as these gathers.
+#[inline(never)]
+fn gathered<R: Real, L: Lanes<R>>(materials: &[&Material<R>]) -> [[L; 3]; 4] {
+    let last = materials.len() - 1;
+    let lane =
+        |c: fn(&Material<R>) -> R::V3, k: usize| L::from_fn(|i| c(materials[i.min(last)])[k]);
+    let lanes = |c: fn(&Material<R>) -> R::V3| [lane(c, 0), lane(c, 1), lane(c, 2)];
+    let (emission, ambient) = (lanes(|m| m.emission), lanes(|m| m.ambient));
+    let (diffuse, specular) = (lanes(|m| m.diffuse), lanes(|m| m.specular));
+    [emission, ambient, diffuse, specular]
 }
 
 /// Over `each` light (all lanes one light) at the points `x` (one per lane): per lane, the

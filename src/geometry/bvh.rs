@@ -113,7 +113,7 @@ impl BvhPreset {
 }
 
 /// A closest hit: distance along the (unit) ray direction and where on the primitive.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Hit<R> {
     /// Distance from the ray origin, > 0.
     pub t: R,
@@ -136,6 +136,8 @@ pub struct Accel {
     /// The mesh's vertex normals rounded to f32, as [`Accel::surface`] reads them in f32
     /// (half the bytes of the f64 ones, no conversion per hit).
     vertex_normals: Vec<Vec3>,
+    /// What the `lit` kernel reads per slot besides the leaves ([`Accel::keep_lit_slots`]).
+    lit: lit::LitSlots,
     origin: DVec3,
     face_count: u32,
     triangles: usize,
@@ -228,6 +230,7 @@ impl Accel {
             leaf_nodes: leaf_nodes.iter().map(|&n| n as u32).collect(),
             normals,
             vertex_normals: tris.normals.iter().map(|n| n.as_vec3()).collect(),
+            lit: lit::LitSlots::default(),
             origin,
             face_count: tris.faces.len() as u32,
             triangles: triangles.len(),
@@ -286,7 +289,8 @@ impl Accel {
             + self.bvh4.bytes()
             + self.leaves.bytes()
             + self.leaf_nodes.len() * std::mem::size_of::<u32>()
-            + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>();
+            + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>()
+            + self.lit.bytes();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
 

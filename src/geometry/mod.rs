@@ -11,7 +11,7 @@ pub use bvh4::PACKET;
 
 use glam::{DVec3, Vec2, Vec3};
 
-use crate::real::Real;
+use crate::real::{Lanes, Real};
 
 /// Marks a missing per-corner attribute index.
 pub const NONE: u32 = u32::MAX;
@@ -88,32 +88,18 @@ pub struct SurfacePoint<R: Real> {
     pub prim_id: u32,
 }
 
-/// What the lighting reads of a [`SurfacePoint`]: its point, shading normal, vertex colour,
-/// material and side ([`Accel::lit_surface`] computes only these), in the same frame and
-/// precision.
-#[derive(Clone, Copy, Debug)]
-pub struct LitPoint<R: Real> {
-    /// The hit point.
-    pub p: R::V3,
-    /// Unit shading normal, as the geometry gives it (not yet reversed for back faces).
-    pub n: R::V3,
-    /// Vertex colour, if the triangle has one.
-    pub color: Option<Vec3>,
+/// What the lighting reads of eight [`SurfacePoint`]s, point `i` in lane `i`
+/// ([`Accel::lit_points`] computes only these), in the same frame and precision.
+pub struct LitPoints<R: Real> {
+    /// The hit points, `[x, y, z]`.
+    pub p: [R::V8; 3],
+    /// Unit shading normals, `[x, y, z]`, as the geometry gives them (not yet reversed for
+    /// back faces).
+    pub n: [R::V8; 3],
+    /// The lanes whose ray met the side the geometric normal points away from.
+    pub back_facing: <R::V8 as Lanes<R>>::Mask,
+    /// Vertex colours, where the triangle has them.
+    pub color: [Option<Vec3>; 8],
     /// Into the scene's materials.
-    pub material: u32,
-    /// The ray met the side the geometric normal points away from.
-    pub back_facing: bool,
-}
-
-impl<R: Real> From<SurfacePoint<R>> for LitPoint<R> {
-    #[inline]
-    fn from(sp: SurfacePoint<R>) -> Self {
-        LitPoint {
-            p: sp.p,
-            n: sp.n,
-            color: sp.color,
-            material: sp.material,
-            back_facing: sp.back_facing,
-        }
-    }
+    pub material: [u32; 8],
 }

@@ -10,7 +10,7 @@ use super::tile::{Kernel, Output, Shaded, Sink, Slot, Taken, Traced};
 use super::trace::{Seen, Trace};
 use super::Renderer;
 use crate::film::{Band, LayerSum, PixelSum, Sample, SampleHit};
-use crate::geometry::SurfacePoint;
+use crate::geometry::{Hit, SurfacePoint};
 use crate::real::{Lanes, Real, Vector};
 use crate::shade::{Lights, Material};
 
@@ -19,33 +19,20 @@ const TOTALS: usize = 8;
 /// Hits lit together by [`LitTerms`].
 const TERMS: usize = 4;
 
-/// Where a hit waiting in [`LitTotals`] finds its material.
-#[derive(Clone, Copy)]
-enum Side {
-    /// A side of a scene material ([`Shading::material`](super::shading::Shading::material)),
-    /// referred to rather than copied.
-    Scene,
-    /// Its own, with its vertex colour ([`colored`]).
-    Own,
-}
-
-/// `lit` for a film of colour alone, without textures: hits lit [`TOTALS`] at a time, the
-/// colour alone ([`Lights::shade_lanes_total`]), depth cued.
-pub(super) struct LitTotals<R: Real> {
-    /// Each waiting hit's point and normal of the side seen (`[x, y, z]`, hit `i` at `[i]`),
-    /// scene material and side of it, where its material is, and slot; the first `len` are
-    /// in use.
-    p: [[R; TOTALS]; 3],
-    n: [[R; TOTALS]; 3],
-    material: [(u32, bool); TOTALS],
-    side: [Side; TOTALS],
-    /// The materials of the hits whose `side` is [`Side::Own`].
-    own: [Material<R>; TOTALS],
+/// `lit` for a film of colour alone, without textures: hits lit [`TOTALS`] at a time, their
+/// surfaces in lanes ([`Trace::lit_points`]), the colour alone
+/// ([`Lights::shade_lanes_total`]), depth cued.
+pub(super) struct LitTotals<R: Trace> {
+    /// Each waiting hit, its ray and slot; the first `len` are in use.
+    hit: [Hit<R>; TOTALS],
+    ray: [R::Ray; TOTALS],
     slot: [Slot; TOTALS],
+    /// The materials of the hits with a vertex colour ([`colored`]).
+    own: [Material<R>; TOTALS],
     len: usize,
 }
 
-impl<R: Real> Default for LitTotals<R> {
+impl<R: Trace> Default for LitTotals<R> {
     fn default() -> Self {
         let (zero, none) = (R::V3::ZERO, R::zero());
         let material = Material {
@@ -57,12 +44,10 @@ impl<R: Real> Default for LitTotals<R> {
             shininess: none,
         };
         LitTotals {
-            p: [[none; TOTALS]; 3],
-            n: [[none; TOTALS]; 3],
-            material: [(0, false); TOTALS],
-            side: [Side::Scene; TOTALS],
-            own: [material; TOTALS],
+            hit: [Hit::default(); TOTALS],
+            ray: [R::Ray::default(); TOTALS],
             slot: [Slot::default(); TOTALS],
+            own: [material; TOTALS],
             len: 0,
         }
     }
@@ -118,47 +103,49 @@ impl<R: Trace> LitTotals<R> {
     fn light<S: Output>(&mut self, r: &Renderer, sink: &mut Sink<'_, '_, Total, S>) {
         let prepared = R::shading(r);
         let k = self.len;
-        for axis in 0..3 {
-            let (p, n) = (&mut self.p[axis], &mut self.n[axis]);
-            let last = (p[k - 1], n[k - 1]);
-            p[k..].fill(last.0);
-            n[k..].fill(last.1);
-        }
-        let material = |l: usize| {
-            let l = l.min(k - 1);
-            match self.side[l] {
-                Side::Scene => {
-                    let (material, back) = self.material[l];
-                    prepared.material(material, back)
-                }
-                Side::Own => &self.own[l],
-            }
-        };
+        let last = (self.hit[k - 1], self.ray[k - 1]);
+        self.hit[k..].fill(last.0);
+        self.ray[k..].fill(last.1);
+        let s = R::lit_points(r, &self.hit, &self.ray);
+        let (n, back) = prepared.facing_lanes(s.n, s.back_facing);
+        let side = |l: usize| (s.material[l], back >> l & 1 == 1);
         // One scene material for all: read once, not per lane.
-        let shared = (self.side[..k].iter()).all(|s| matches!(s, Side::Scene))
-            && self.material[1..k].iter().all(|&m| m == self.material[0]);
+        let used = (1u32 << k) - 1;
+        let shared = s.color[..k].iter().all(Option::is_none)
+            && s.material[1..k].iter().all(|&m| m == s.material[0])
+            && (back & used == 0 || back & used == used);
         let (one, each): ([&Material<R>; 1], [&Material<R>; TOTALS]);
         let materials: &[&Material<R>] = if shared {
-            one = [material(0)];
+            let (material, back) = side(0);
+            one = [prepared.material(material, back)];
             &one
         } else {
-            each = std::array::from_fn(material);
+            for (l, c) in s.color.iter().enumerate().take(k) {
+                if let Some(c) = c {
+                    let (material, back) = side(l);
+                    self.own[l] = colored(prepared.material(material, back), *c);
+                }
+            }
+            each = std::array::from_fn(|l| {
+                let l = l.min(k - 1);
+                match s.color[l] {
+                    None => {
+                        let (material, back) = side(l);
+                        prepared.material(material, back)
+                    }
+                    Some(_) => &self.own[l],
+                }
+            });
             &each
         };
-        // Written out: as `map`s the transpositions stayed calls.
-        let lanes = |v: &[[R; TOTALS]; 3]| {
-            let axis = |k: usize| R::V8::from_fn(|i| v[k][i]);
-            [axis(0), axis(1), axis(2)]
-        };
-        let (p, n) = (lanes(&self.p), lanes(&self.n));
         let lights: &Lights<R> = &prepared.lights;
-        let total = lights.shade_lanes_total(p, n, materials, &prepared.model);
-        let along = prepared.along_view(p);
+        let total = lights.shade_lanes_total(s.p, n, materials, &prepared.model);
+        let along = prepared.along_view(s.p);
         let (total, along) = (total.map(lanes_of::<R>), lanes_of::<R>(along));
         for (l, slot) in self.slot.iter().enumerate().take(k) {
             let rgb = R::V3::new(total[0][l], total[1][l], total[2][l]);
             let depth = along[l].abs().wide();
-            let at = || R::V3::new(self.p[0][l], self.p[1][l], self.p[2][l]);
+            let at = || R::V3::new(s.p[0].lane(l), s.p[1].lane(l), s.p[2].lane(l));
             let rgb = prepared.fog_at::<f32>(f32s::<R>(rgb), at, depth);
             let alpha = materials[l.min(materials.len() - 1)].alpha;
             let s = Total {
@@ -193,27 +180,14 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
         block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Total, O>,
     ) {
-        let prepared = R::shading(r);
         block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());
                 return;
             };
-            let sp = R::lit_surface(r, hit, t.ray);
-            let (n, back) = prepared.facing(sp.n, sp.back_facing);
-            let l = self.len;
-            for axis in 0..3 {
-                (self.p[axis][l], self.n[axis][l]) = (sp.p[axis], n[axis]);
-            }
-            self.slot[l] = t.slot();
-            self.material[l] = (sp.material, back);
-            self.side[l] = match sp.color {
-                None => Side::Scene,
-                Some(c) => {
-                    self.own[l] = colored(prepared.material(sp.material, back), c);
-                    Side::Own
-                }
-            };
+            // `len < TOTALS` always: the remainder only spares three bounds checks.
+            let l = self.len % TOTALS;
+            (self.hit[l], self.ray[l], self.slot[l]) = (*hit, *t.ray, t.slot());
             self.len += 1;
             if self.len == TOTALS {
                 self.light(r, sink);

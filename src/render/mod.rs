@@ -194,7 +194,10 @@ impl<'a> Renderer<'a> {
             preset: preset.unwrap_or_else(|| BvhPreset::auto(primitives, rays)),
             automatic: preset.is_none(),
         };
-        let accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset.preset);
+        let mut accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset.preset);
+        if scene.shading.mode == Mode::Lit {
+            accel.keep_lit_slots(&scene.triangles);
+        }
         let bvh_time = started.elapsed();
         Renderer {
             scene,

@@ -90,6 +90,22 @@ impl<R: Real> Shading<R> {
         (if back { -n } else { n }, back)
     }
 
+    /// [`Shading::facing`] of normals in lanes (`[x, y, z]`) whose rays met the back in the
+    /// lanes of `back_facing`: the normals, and the lanes whose back side is seen (lane `i`
+    /// bit `i`).
+    #[inline(always)]
+    pub(crate) fn facing_lanes<L: Lanes<R>>(
+        &self,
+        n: [L; 3],
+        back_facing: L::Mask,
+    ) -> ([L; 3], u32) {
+        if !self.two_sided {
+            return (n, 0);
+        }
+        let side = |v: L| L::select(back_facing, -v, v);
+        ([side(n[0]), side(n[1]), side(n[2])], L::bits(back_facing))
+    }
+
     /// The front or (`back`) back side of scene material `material`.
     #[inline]
     pub(crate) fn material(&self, material: u32, back: bool) -> &Material<R> {

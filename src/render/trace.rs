@@ -6,13 +6,13 @@ use wide::f64x4;
 use super::shading::Shading;
 use super::{half_size, Mode, Quadrant, Renderer};
 use crate::camera::Camera;
-use crate::geometry::{Hit, LitPoint, SurfacePoint, PACKET};
-use crate::real::{Real, Vector};
+use crate::geometry::{Hit, LitPoints, SurfacePoint, PACKET};
+use crate::real::{Lanes, Real, Vector};
 
 /// Tracing in one precision: camera rays and closest hits.
-pub(super) trait Trace: Real {
+pub(super) trait Trace: Real + Default {
     /// A ray as the traversal takes it: origin and unit direction.
-    type Ray: Copy + Send;
+    type Ray: Copy + Send + Default;
     /// The origin and direction of `ray`.
     fn ends(ray: &Self::Ray) -> (Self::V3, Self::V3);
     /// The rays through image positions `at` (pixels), appended to `out`.
@@ -23,9 +23,9 @@ pub(super) trait Trace: Real {
     fn hit(r: &Renderer, ray: &Self::Ray) -> Option<Hit<Self>>;
     /// Where `ray` meets the surface at `hit`, as exactly as this precision allows, in f64.
     fn point(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> DVec3;
-    /// What the lighting reads of the surface at `hit` of `ray`: that of
-    /// [`Accel::surface`](crate::geometry::Accel::surface), bit for bit.
-    fn lit_surface(r: &Renderer, hit: &Hit<Self>, ray: &Self::Ray) -> LitPoint<Self>;
+    /// What the lighting reads of the surfaces at eight hits, hit `i` of `rays[i]` in lane
+    /// `i`: that of [`Accel::surface`](crate::geometry::Accel::surface), bit for bit.
+    fn lit_points(r: &Renderer, hits: &[Hit<Self>; 8], rays: &[Self::Ray; 8]) -> LitPoints<Self>;
     /// [`Trace::point`] of four hits, hit `l` along ray `l`: the points' x, y and z.
     fn points4(r: &Renderer, hits: [&Hit<Self>; 4], rays: [&Self::Ray; 4]) -> [f64x4; 3];
     /// [`Trace::hit`] of each ray, written to `hits` (one by one unless overridden).
@@ -59,9 +59,13 @@ impl Trace for f32 {
         r.accel.point(hit, o, d)
     }
     #[inline(always)]
-    fn lit_surface(r: &Renderer, hit: &Hit<f32>, &(o, d): &(Vec3A, Vec3A)) -> LitPoint<f32> {
+    fn lit_points(
+        r: &Renderer,
+        hits: &[Hit<f32>; 8],
+        rays: &[(Vec3A, Vec3A); 8],
+    ) -> LitPoints<f32> {
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
-        r.accel.lit_surface(hit, o.into(), d.into(), tris, spheres)
+        r.accel.lit_points(hits, rays, tris, spheres)
     }
     #[inline(always)]
     fn points4(r: &Renderer, hits: [&Hit<f32>; 4], rays: [&(Vec3A, Vec3A); 4]) -> [f64x4; 3] {
@@ -113,9 +117,27 @@ impl Trace for f64 {
     fn point(_: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> DVec3 {
         o + d * hit.t
     }
-    fn lit_surface(r: &Renderer, hit: &Hit<f64>, &(o, d): &(DVec3, DVec3)) -> LitPoint<f64> {
+    fn lit_points(
+        r: &Renderer,
+        hits: &[Hit<f64>; 8],
+        rays: &[(DVec3, DVec3); 8],
+    ) -> LitPoints<f64> {
+        type L = <f64 as Real>::V8;
         let (tris, spheres) = (&r.scene.triangles, &r.scene.spheres);
-        r.accel.surface(hit, o, d, tris, spheres).into()
+        let sp: [SurfacePoint<f64>; 8] = std::array::from_fn(|i| {
+            let (o, d) = rays[i];
+            r.accel.surface(&hits[i], o, d, tris, spheres)
+        });
+        let lanes =
+            |v: fn(&SurfacePoint<f64>) -> DVec3| [0, 1, 2].map(|k| L::from_fn(|i| v(&sp[i])[k]));
+        let back = L::from_fn(|i| if sp[i].back_facing { 1.0 } else { 0.0 });
+        LitPoints {
+            p: lanes(|s| s.p),
+            n: lanes(|s| s.n),
+            back_facing: back.gt(L::splat(0.0)),
+            color: sp.map(|s| s.color),
+            material: sp.map(|s| s.material),
+        }
     }
     fn points4(r: &Renderer, hits: [&Hit<f64>; 4], rays: [&(DVec3, DVec3); 4]) -> [f64x4; 3] {
         let p: [DVec3; 4] = std::array::from_fn(|l| Self::point(r, hits[l], rays[l]));

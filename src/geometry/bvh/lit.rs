@@ -1,62 +1,192 @@
-//! The surface at an f32 hit as the `lit` kernel reads it.
+//! The surfaces at eight f32 hits as the `lit` kernel reads them, in lanes.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
+use wide::{f32x8, CmpGt};
 
 use super::{Accel, Hit};
-use crate::geometry::leaves::Shape;
-use crate::geometry::{LitPoint, Sphere, Triangles, NONE};
+use crate::geometry::leaves::{Leaves, Shape};
+use crate::geometry::{LitPoints, Sphere, SurfacePoint, Triangles, NONE};
+
+/// Lanes of one quantity per hit, `[x, y, z]`.
+type Gathered = [[f32; 8]; 3];
+
+/// What [`Accel::lit_points`] reads of the triangles besides their leaves, kept per leaf
+/// slot by [`Accel::keep_lit_slots`] (empty until then).
+#[derive(Clone, Debug, Default)]
+pub(super) struct LitSlots {
+    /// Each slot's triangle's f32 vertex normals, as [`Accel::surface`] reads them in f32;
+    /// zero for a flat face, a sphere and an unused slot (zero sums to a zero normal: the
+    /// geometric normal, as for a flat face).
+    normals: Vec<[Vec3; 3]>,
+    /// The material of every face, when they all have the same one and none has vertex
+    /// colours: no face is read.
+    material: Option<u32>,
+}
+
+impl LitSlots {
+    /// Bytes held.
+    pub(super) fn bytes(&self) -> usize {
+        self.normals.len() * std::mem::size_of::<[Vec3; 3]>()
+    }
+}
 
 impl Accel {
-    /// [`Accel::surface`] in f32 of what the lighting reads, bit for bit: for a triangle the
-    /// corners and geometric normal from the leaf, the f32 vertex normals, no texture
-    /// coordinates or primitive id (a sphere through [`Accel::surface`]).
+    /// Keeps beside the leaves, for [`Accel::lit_points`], each slot's triangle's vertex
+    /// normals in slot order (36 bytes a slot; only when some face of `tris`, the
+    /// triangles the tree was built over, has vertex normals) and whether every face has
+    /// the same material without vertex colours: the same points and normals with fewer
+    /// and nearer loads.
+    pub fn keep_lit_slots(&mut self, tris: &Triangles) {
+        let first = tris.faces.first().map(|f| f.material);
+        let uniform = tris
+            .faces
+            .iter()
+            .all(|f| Some(f.material) == first && !f.colored);
+        let smooth = tris.faces.iter().any(|f| f.n[0] != NONE);
+        let normals = if smooth {
+            let refs = self.leaves.refs(0..self.leaves.len());
+            (refs.iter().enumerate())
+                .map(
+                    |(slot, &r)| match (self.leaves.get(slot), Leaves::unpack(r)) {
+                        ((Shape::Triangle(_), _), Ok(face)) => {
+                            let n = tris.faces[face as usize].n;
+                            if n[0] == NONE {
+                                [Vec3::ZERO; 3]
+                            } else {
+                                n.map(|i| self.vertex_normals[i as usize])
+                            }
+                        }
+                        _ => [Vec3::ZERO; 3],
+                    },
+                )
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.lit = LitSlots {
+            normals,
+            material: if uniform { first } else { None },
+        };
+    }
+
+    /// [`Accel::surface`] in f32 of what the lighting reads at eight hits, hit `i` of ray
+    /// `rays[i]` (origin, unit direction) in lane `i`, bit for bit: for a triangle its
+    /// corners and geometric normal from the leaf and its f32 vertex normals gathered lane
+    /// by lane, then the same operations as one hit's, per lane (eight SIMD lanes); no
+    /// texture coordinates or primitive id (a sphere through [`Accel::surface`]).
     #[inline(always)]
     #[must_use]
-    pub fn lit_surface(
+    pub fn lit_points(
         &self,
-        hit: &Hit<f32>,
-        origin: Vec3,
-        dir: Vec3,
+        hits: &[Hit<f32>; 8],
+        rays: &[(Vec3A, Vec3A); 8],
         tris: &Triangles,
         spheres: &[Sphere],
-    ) -> LitPoint<f32> {
-        let slot = hit.leaf as usize;
-        let (Shape::Triangle(v), index) = self.leaves.get(slot) else {
-            return self.sphere_lit(hit, origin, dir, tris, spheres);
-        };
-        let face = &tris.faces[index as usize];
-        let ng = self.normals[slot];
-        let [b1, b2] = hit.b;
-        let b0 = 1.0 - b1 - b2;
-        let [a, b, c] = v.map(Vec3::from);
-        let p = a * b0 + b * b1 + c * b2;
-        let n = if face.n[0] != NONE {
-            let corner = |k: usize| self.vertex_normals[face.n[k] as usize];
-            // From zero, as `Accel::surface` sums (-0 + 0 = +0).
-            let n = Vec3::ZERO + corner(0) * b0 + corner(1) * b1 + corner(2) * b2;
-            let len = n.length();
-            if len > 0.0 && len.is_finite() {
-                n * (1.0 / len)
-            } else {
-                ng
+    ) -> LitPoints<f32> {
+        // Per lane: the corners, the vertex normals (zero for a flat face), the geometric
+        // normal, the ray direction, the barycentric weights `b1`, `b2`, and 1 where the
+        // face is smooth, else 0.
+        let mut corners = [[[0.0; 8]; 3]; 3];
+        let mut normals = [[[0.0; 8]; 3]; 3];
+        let (mut ng, mut dir): (Gathered, Gathered) = ([[0.0; 8]; 3], [[0.0; 8]; 3]);
+        let (mut w, mut smooth) = ([[0.0; 8]; 2], [0.0; 8]);
+        let mut color = [None; 8];
+        let mut material = [0; 8];
+        // The spheres' lanes: 1 where a sphere is, its point and normal, 1 where back facing.
+        let mut sphere = [0.0; 8];
+        let (mut sphere_p, mut sphere_n): (Gathered, Gathered) = ([[0.0; 8]; 3], [[0.0; 8]; 3]);
+        let mut sphere_back = [0.0; 8];
+        for (l, (hit, &(o, d))) in hits.iter().zip(rays).enumerate() {
+            let [b1, b2] = hit.b;
+            (w[0][l], w[1][l]) = (b1, b2);
+            for (axis, x) in dir.iter_mut().zip(d.to_array()) {
+                axis[l] = x;
             }
-        } else {
-            ng
-        };
-        let w = [b0, b1, b2];
-        let color = face
-            .colored
-            .then(|| (0..3).map(|k| tris.colors[face.p[k] as usize] * w[k]).sum());
-        LitPoint {
+            let slot = hit.leaf as usize;
+            let (Shape::Triangle(v), index) = self.leaves.get(slot) else {
+                let sp = self.sphere_lit(hit, o.into(), d.into(), tris, spheres);
+                sphere[l] = 1.0;
+                sphere_back[l] = if sp.back_facing { 1.0 } else { 0.0 };
+                for k in 0..3 {
+                    (sphere_p[k][l], sphere_n[k][l]) = (sp.p[k], sp.n[k]);
+                }
+                material[l] = sp.material;
+                continue;
+            };
+            let g = self.normals[slot];
+            for k in 0..3 {
+                ng[k][l] = g[k];
+                for (c, v) in corners.iter_mut().zip(&v) {
+                    c[k][l] = v[k];
+                }
+            }
+            let kept = self.lit.normals.get(slot);
+            if let Some(vn) = kept {
+                smooth[l] = 1.0;
+                for (c, vn) in normals.iter_mut().zip(vn) {
+                    for k in 0..3 {
+                        c[k][l] = vn[k];
+                    }
+                }
+            }
+            if let (Some(m), Some(_)) = (self.lit.material, kept) {
+                material[l] = m;
+                continue;
+            }
+            let face = &tris.faces[index as usize];
+            if kept.is_none() && face.n[0] != NONE {
+                smooth[l] = 1.0;
+                for (c, &i) in normals.iter_mut().zip(&face.n) {
+                    let vn = self.vertex_normals[i as usize];
+                    for k in 0..3 {
+                        c[k][l] = vn[k];
+                    }
+                }
+            }
+            if face.colored {
+                let w = [1.0 - b1 - b2, b1, b2];
+                color[l] = Some((0..3).map(|k| tris.colors[face.p[k] as usize] * w[k]).sum());
+            }
+            material[l] = face.material;
+        }
+        let lanes = |v: &Gathered| [f32x8::new(v[0]), f32x8::new(v[1]), f32x8::new(v[2])];
+        let (zero, one) = (f32x8::splat(0.0), f32x8::splat(1.0));
+        let (b1, b2) = (f32x8::new(w[0]), f32x8::new(w[1]));
+        let b0 = one - b1 - b2;
+        let [a, b, c] = [lanes(&corners[0]), lanes(&corners[1]), lanes(&corners[2])];
+        let point = |k: usize| a[k] * b0 + b[k] * b1 + c[k] * b2;
+        let mut p = [point(0), point(1), point(2)];
+        let [n0, n1, n2] = [lanes(&normals[0]), lanes(&normals[1]), lanes(&normals[2])];
+        // From zero, as `Accel::surface` sums (-0 + 0 = +0).
+        let sum = |k: usize| zero + n0[k] * b0 + n1[k] * b1 + n2[k] * b2;
+        let s = [sum(0), sum(1), sum(2)];
+        let len = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+        let inverse = one / len;
+        let ng = lanes(&ng);
+        let keep = len.cmp_gt(zero) & len.is_finite() & f32x8::new(smooth).cmp_gt(zero);
+        let normal = |k: usize| keep.blend(s[k] * inverse, ng[k]);
+        let mut n = [normal(0), normal(1), normal(2)];
+        let d = lanes(&dir);
+        let mut back_facing = (d[0] * ng[0] + d[1] * ng[1] + d[2] * ng[2]).cmp_gt(zero);
+        if sphere != [0.0; 8] {
+            let at = f32x8::new(sphere).cmp_gt(zero);
+            let (sp, sn) = (lanes(&sphere_p), lanes(&sphere_n));
+            for k in 0..3 {
+                p[k] = at.blend(sp[k], p[k]);
+                n[k] = at.blend(sn[k], n[k]);
+            }
+            back_facing = at.blend(f32x8::new(sphere_back).cmp_gt(zero), back_facing);
+        }
+        LitPoints {
             p,
             n,
+            back_facing,
             color,
-            material: face.material,
-            back_facing: dir.dot(ng) > 0.0,
+            material,
         }
     }
 
-    /// [`Accel::lit_surface`] of a sphere.
+    /// [`Accel::surface`] of a sphere.
     #[cold]
     #[inline(never)]
     fn sphere_lit(
@@ -66,7 +196,114 @@ impl Accel {
         dir: Vec3,
         tris: &Triangles,
         spheres: &[Sphere],
-    ) -> LitPoint<f32> {
-        self.surface::<f32>(hit, origin, dir, tris, spheres).into()
+    ) -> SurfacePoint<f32> {
+        self.surface::<f32>(hit, origin, dir, tris, spheres)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+    use crate::geometry::{BvhPreset, Face};
+    use crate::real::Lanes;
+
+    /// Triangles around the origin, smooth (some with zero vertex normals, which fall back to
+    /// the geometric normal), flat and (unless `uniform`) vertex coloured or of a second
+    /// material; spheres among them with `spheres`.
+    fn scene(uniform: bool, spheres: bool) -> (Triangles, Vec<Sphere>) {
+        let mut seed = 987u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut tris = Triangles::default();
+        for i in 0..2000u32 {
+            let c = DVec3::new(rnd(), rnd(), rnd()) * 4.0;
+            for _ in 0..3 {
+                tris.positions
+                    .push(c + DVec3::new(rnd(), rnd(), rnd()) * 0.4);
+                let n = DVec3::new(rnd(), rnd(), rnd()).normalize();
+                tris.normals.push(if i % 7 == 3 { DVec3::ZERO } else { n });
+                tris.colors
+                    .push(Vec3::new(0.5, 0.25, 0.75) * (1.0 + rnd() as f32));
+            }
+            let corners = [3 * i, 3 * i + 1, 3 * i + 2];
+            tris.faces.push(Face {
+                p: corners,
+                n: if i % 3 == 1 { [NONE; 3] } else { corners },
+                uv: [NONE; 3],
+                colored: !uniform && i % 5 == 2,
+                material: if uniform { 1 } else { i % 2 },
+            });
+        }
+        let spheres = (0..if spheres { 40 } else { 0 })
+            .map(|i| Sphere {
+                center: DVec3::new(rnd(), rnd(), rnd()) * 4.0,
+                radius: 0.2 + 0.2 * rnd().abs(),
+                material: 2 + i % 2,
+            })
+            .collect();
+        (tris, spheres)
+    }
+
+    /// Eight surfaces at once in lanes are each what `Accel::surface` gives one hit, bit for
+    /// bit (point, shading normal, side, colour, material), with and without the slots kept
+    /// by `keep_lit_slots`, in scenes of one material and of several with vertex colours,
+    /// with spheres and without.
+    #[test]
+    fn eight_points_in_lanes_are_each_the_surface_alone() {
+        let (mut checked, mut kinds) = (0, [0; 4]);
+        for (uniform, with_spheres) in [(true, false), (false, true), (true, true)] {
+            let (tris, spheres) = scene(uniform, with_spheres);
+            let eye = DVec3::new(0.3, -0.2, 11.0);
+            let plain = Accel::build(&tris, &spheres, eye, BvhPreset::Medium);
+            let mut kept = plain.clone();
+            kept.keep_lit_slots(&tris);
+            assert_eq!(kept.lit.material.is_some(), uniform);
+            assert!(kept.lit.bytes() > 0);
+            let mut found = Vec::new();
+            for i in 0..8000 {
+                let a = i as f32 * 0.618;
+                let dir = Vec3A::new(0.35 * a.sin(), 0.35 * (1.3 * a).cos(), -1.0).normalize();
+                let origin = match i % 3 {
+                    0 => Vec3A::ZERO,
+                    _ => Vec3A::new((0.7 * a).sin(), (1.1 * a).cos(), 0.5 * (0.3 * a).sin()),
+                };
+                if let Some(hit) = plain.closest_hit(origin, dir) {
+                    found.push((hit, (origin, dir)));
+                }
+            }
+            for accel in [&plain, &kept] {
+                for eight in found.chunks_exact(8) {
+                    let hits = std::array::from_fn(|l| eight[l].0);
+                    let rays = std::array::from_fn(|l| eight[l].1);
+                    let got = accel.lit_points(&hits, &rays, &tris, &spheres);
+                    for (l, (hit, (o, d))) in eight.iter().enumerate() {
+                        let want =
+                            accel.surface::<f32>(hit, (*o).into(), (*d).into(), &tris, &spheres);
+                        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+                        let lane =
+                            |v: [f32x8; 3]| Vec3::new(v[0].lane(l), v[1].lane(l), v[2].lane(l));
+                        assert_eq!(bits(lane(got.p)), bits(want.p), "point, lane {l}");
+                        assert_eq!(bits(lane(got.n)), bits(want.n), "normal, lane {l}");
+                        let back = <f32x8 as Lanes<f32>>::bits(got.back_facing) >> l & 1 == 1;
+                        assert_eq!(back, want.back_facing, "side, lane {l}");
+                        let color = got.color[l].map(bits);
+                        assert_eq!(color, want.color.map(bits), "colour, lane {l}");
+                        assert_eq!(got.material[l], want.material, "material, lane {l}");
+                        checked += 1;
+                        let smooth = want.n != want.ng;
+                        kinds[usize::from(want.color.is_some()) + 2 * usize::from(smooth)] += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 20_000, "{checked} hits");
+        // Flat and smooth, coloured and not: every kind met.
+        assert!(kinds.iter().all(|&n| n > 100), "{kinds:?}");
     }
 }
