@@ -114,7 +114,7 @@ impl BvhPreset {
 }
 
 /// A closest hit: distance along the (unit) ray direction and where on the primitive.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Hit<R> {
     /// Distance from the ray origin, > 0.
     pub t: R,
@@ -139,6 +139,8 @@ pub struct Accel {
     vertex_normals: Vec<Vec3>,
     /// Per leaf slot, its triangle's f64 plane (empty unless [`Accel::add_planes`]).
     planes: planes::Planes,
+    /// What the `lit` kernel reads per slot besides the leaves ([`Accel::keep_lit_slots`]).
+    lit: lit::LitSlots,
     origin: DVec3,
     face_count: u32,
     triangles: usize,
@@ -232,6 +234,7 @@ impl Accel {
             normals,
             vertex_normals: tris.normals.iter().map(|n| n.as_vec3()).collect(),
             planes: planes::Planes::default(),
+            lit: lit::LitSlots::default(),
             origin,
             face_count: tris.faces.len() as u32,
             triangles: triangles.len(),
@@ -292,7 +295,8 @@ impl Accel {
             + self.leaves.bytes()
             + self.leaf_nodes.len() * std::mem::size_of::<u32>()
             + (self.normals.len() + self.vertex_normals.len()) * std::mem::size_of::<Vec3>()
-            + self.planes.bytes();
+            + self.planes.bytes()
+            + self.lit.bytes();
         (self.bvh.nodes.len(), self.leaves.len(), bytes)
     }
 

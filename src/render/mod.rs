@@ -198,6 +198,9 @@ impl<'a> Renderer<'a> {
         if eye_planes(scene, &camera, precision) {
             accel.add_planes();
         }
+        if scene.shading.mode == Mode::Lit {
+            accel.keep_lit_slots(&scene.triangles);
+        }
         let bvh_time = started.elapsed();
         Renderer {
             scene,
