@@ -218,14 +218,24 @@ impl Accel {
             }
             (shape @ Shape::Sphere { .. }, index) => (shape, index, Vec3::ZERO),
         });
-        for (&n, first) in leaf_nodes.iter().zip(firsts) {
+        for (&n, &first) in leaf_nodes.iter().zip(&firsts) {
             bvh.nodes[n].first_index = first;
+        }
+        // Parents before children: `refit_all` ([`Accel::rebase`]) then refits in one sweep
+        // (no walk of the tree to order it each time). The same tree, its nodes renumbered;
+        // the leaves found again by their first slot (distinct: a leaf has a primitive).
+        bvh.reorder_in_stack_traversal_order();
+        let mut leaf_nodes = vec![0; firsts.len()];
+        for (i, node) in bvh.nodes.iter().enumerate().filter(|(_, n)| n.is_leaf()) {
+            leaf_nodes[firsts
+                .binary_search(&node.first_index)
+                .expect("a leaf's slot")] = i as u32;
         }
         Accel {
             bvh4: Bvh4::from_bvh2(&bvh),
             bvh,
             leaves,
-            leaf_nodes: leaf_nodes.iter().map(|&n| n as u32).collect(),
+            leaf_nodes,
             normals,
             vertex_normals: tris.normals.iter().map(|n| n.as_vec3()).collect(),
             origin,
@@ -246,9 +256,14 @@ impl Accel {
             return;
         }
         let local = |p: DVec3| Vec3A::from((p - origin).as_vec3());
+        // Each vertex rounded once (the bunny's serves six triangles), the same bits.
+        let vertices: Vec<Vec3A> = (tris.positions.par_iter())
+            .with_min_len(1 << 12)
+            .map(|&p| local(p))
+            .collect();
         // A primitive's shape from its reference.
         let shape = |r: u32| match Leaves::unpack(r) {
-            Ok(face) => Shape::Triangle(tris.corners(&tris.faces[face as usize]).map(local)),
+            Ok(face) => Shape::Triangle(tris.faces[face as usize].p.map(|i| vertices[i as usize])),
             Err(s) => Shape::Sphere {
                 center: local(spheres[s as usize].center),
                 radius: spheres[s as usize].radius as f32,

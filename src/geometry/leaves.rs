@@ -1,7 +1,7 @@
 //! The primitives in tree order, four to a block of SIMD lanes: each BVH leaf starts a new
 //! block, so one four-lane watertight test covers up to four of its triangles.
 
-use glam::{DVec3, Vec3A, Vec4};
+use glam::{DVec3, Mat4, Vec3A, Vec4};
 use rayon::prelude::*;
 use wide::f64x4;
 
@@ -103,7 +103,8 @@ impl Leaves {
     /// task): `leaves` each leaf's first slot and primitive count, in slot order (as
     /// [`Leaves::build`] returned them), and `shape` the new shape of a reference
     /// ([`Leaves::refs`]), which must be of the same kind. The references and the layout are
-    /// kept. Returns each leaf's box, least and greatest corner of its primitives' boxes.
+    /// kept; each block is written whole (its unused lanes zero, as built). Returns each
+    /// leaf's box, least and greatest corner of its primitives' boxes.
     pub fn reshape(
         &mut self,
         leaves: &[(u32, u32)],
@@ -128,26 +129,37 @@ impl Leaves {
             .into_par_iter()
             .for_each(|(group, blocks, boxes, base)| {
                 for (&(first, count), bounds) in group.iter().zip(boxes) {
-                    let first = first as usize;
-                    let slots = first..first + count as usize;
-                    for (slot, &r) in slots.clone().zip(&refs[slots]) {
-                        let (block, lane) = (slot / 4 - base, slot % 4);
-                        let (corners, lo, hi) = match shape(r) {
-                            Shape::Triangle(v) => {
-                                (v, v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
-                            }
-                            Shape::Sphere { center, radius } => (
-                                [center, Vec3A::splat(radius), Vec3A::ZERO],
-                                center - radius,
-                                center + radius,
-                            ),
-                        };
-                        for (j, v) in corners.iter().enumerate() {
-                            for axis in 0..3 {
-                                blocks[block][3 * j + axis][lane] = v[axis];
-                            }
+                    let (first, end) = (first as usize, (first + count) as usize);
+                    for b in first / 4..end.div_ceil(4) {
+                        // The block's lanes, unused ones zero (as built), written whole.
+                        let mut lanes = [[Vec3A::ZERO; 3]; 4];
+                        for (lane, &r) in lanes.iter_mut().zip(&refs[4 * b..end.min(4 * b + 4)]) {
+                            let (corners, lo, hi) = match shape(r) {
+                                Shape::Triangle(v) => {
+                                    (v, v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
+                                }
+                                Shape::Sphere { center, radius } => (
+                                    [center, Vec3A::splat(radius), Vec3A::ZERO],
+                                    center - radius,
+                                    center + radius,
+                                ),
+                            };
+                            *lane = corners;
+                            *bounds = [bounds[0].min(lo), bounds[1].max(hi)];
                         }
-                        *bounds = [bounds[0].min(lo), bounds[1].max(hi)];
+                        // Corner `j` of the four lanes transposed: its x, y and z per lane.
+                        let block = &mut blocks[b - base];
+                        for j in 0..3 {
+                            let t = Mat4::from_cols(
+                                lanes[0][j].extend(0.0),
+                                lanes[1][j].extend(0.0),
+                                lanes[2][j].extend(0.0),
+                                lanes[3][j].extend(0.0),
+                            )
+                            .transpose();
+                            block[3 * j..3 * j + 3]
+                                .copy_from_slice(&[t.x_axis, t.y_axis, t.z_axis]);
+                        }
                     }
                 }
             });

@@ -82,29 +82,6 @@ impl<'a> GeometryLayers<'a> {
             p[pixels].fill(-1);
         }
     }
-
-    /// Pixel `i` as a miss.
-    #[inline]
-    fn miss(&mut self, i: usize) {
-        if let Some(d) = &mut self.depth {
-            d[i] = f32::INFINITY;
-        }
-        if let Some(d) = &mut self.distance {
-            d[i] = f32::INFINITY;
-        }
-        if let Some(n) = &mut self.normal {
-            n[i] = [0.0; 3];
-        }
-        if let Some(p) = &mut self.position {
-            p[i] = [f32::NAN; 3];
-        }
-        if let Some(g) = &mut self.geometry_id {
-            g[i] = -1;
-        }
-        if let Some(p) = &mut self.primitive_id {
-            p[i] = -1;
-        }
-    }
 }
 
 impl Renderer<'_> {
@@ -191,8 +168,17 @@ impl Renderer<'_> {
                 f32::hits(self, rays, hits);
                 let traced = rays.chunks_exact(bw).zip(hits.chunks_exact(bw));
                 for (row, (rays, hits)) in rows.step_by(width).zip(traced) {
-                    for (i, (ray, hit)) in (row..).zip(rays.iter().zip(hits)) {
-                        self.geometry_pixel(i, ray, hit.as_ref(), ids, band);
+                    let mut j = 0;
+                    while j < bw {
+                        if let Some(hit) = &hits[j] {
+                            self.geometry_pixel(row + j, &rays[j], hit, ids, band);
+                            j += 1;
+                            continue;
+                        }
+                        // A run of misses, each layer filled at once.
+                        let run = hits[j..].iter().take_while(|h| h.is_none()).count();
+                        band.misses(row + j..row + j + run);
+                        j += run;
                     }
                 }
             }
@@ -205,7 +191,7 @@ impl Renderer<'_> {
         &self,
         i: usize,
         ray: &<f32 as Trace>::Ray,
-        hit: Option<&Hit<f32>>,
+        hit: &Hit<f32>,
         ids: &GeometryIds,
         band: &mut GeometryLayers,
     ) {
@@ -216,10 +202,6 @@ impl Renderer<'_> {
         let surface = band.normal.is_some() || (band.depth.is_some() && !depth_mode);
         let point = band.distance.is_some() || band.position.is_some() || depth_mode;
         let ids_wanted = band.geometry_id.is_some() || band.primitive_id.is_some();
-        let Some(hit) = hit else {
-            band.miss(i);
-            return;
-        };
         let (o, d) = *ray;
         let p = point.then(|| f32::point(self, hit, ray));
         if surface {
