@@ -1,6 +1,7 @@
 //! The surfaces at eight f32 hits as the `lit` kernel reads them, in lanes.
 
 use glam::{Vec3, Vec3A};
+use rayon::prelude::*;
 use wide::{f32x8, CmpGt};
 
 use super::{Accel, Hit};
@@ -45,7 +46,8 @@ impl Accel {
         let smooth = tris.faces.iter().any(|f| f.n[0] != NONE);
         let normals = if smooth {
             let refs = self.leaves.refs(0..self.leaves.len());
-            (refs.iter().enumerate())
+            (refs.par_iter().enumerate())
+                .with_min_len(1 << 12)
                 .map(
                     |(slot, &r)| match (self.leaves.get(slot), Leaves::unpack(r)) {
                         ((Shape::Triangle(_), _), Ok(face)) => {
