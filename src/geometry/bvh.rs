@@ -339,7 +339,9 @@ impl Accel {
     /// [`PACKET`] rays whose directions share their signs (as neighbouring camera rays do)
     /// traverse the tree together; a packet's rays of several sign octants (a block on an
     /// axis of the image) are traced as one packet per octant. Same hits as one ray at a
-    /// time, up to which of two primitives at exactly the same distance is reported.
+    /// time, up to which of two primitives is reported where they meet the ray at the same
+    /// distance within rounding (a shared edge or vertex: the watertight test compares the
+    /// distance to the best one scaled, so the one met first can keep the ray).
     pub fn closest_hits(&self, rays: &[(Vec3A, Vec3A)], hits: &mut [Option<Hit<f32>>]) {
         let octant = |r: &(Vec3A, Vec3A)| r.1.is_negative_bitmask();
         for (rays, hits) in rays.chunks(PACKET).zip(hits.chunks_mut(PACKET)) {

@@ -522,11 +522,18 @@ impl<'a> Renderer<'a> {
 }
 
 /// Whether a frame of `scene` seen through `camera` in `precision` reads the tree's planes
-/// ([`Accel::add_planes`]): f32 `depth` shading from a perspective eye.
+/// ([`Accel::add_planes`]): f32 `depth` shading from a perspective eye, with at least two
+/// rays a primitive. Making a slot's plane costs about what it saves at one hit (~45
+/// instructions, callgrind), and a frame hits fewer primitives than it has rays (the 2M
+/// terrain's 1080p frame: 2.07M rays over 2.0M triangles, +80 MB of planes for no gain).
 fn eye_planes(scene: &Scene, camera: &Camera, precision: Precision) -> bool {
+    let image = &scene.image;
+    let rays = u64::from(image.width) * u64::from(image.height) * u64::from(image.samples);
+    let primitives = (scene.triangles.faces.len() + scene.spheres.len()) as u64;
     scene.shading.mode == Mode::Depth
         && precision == Precision::F32
         && camera.projection() == Projection::Perspective
+        && rays >= 2 * primitives
 }
 
 /// Width of the left and height of the top quadrants of the components mosaic.
