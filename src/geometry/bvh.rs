@@ -1199,12 +1199,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn packets_aimed_at_shared_vertices_find_the_same_hits_as_single_rays() {
-        // A 40 x 40 grid of squares at z = -2, each split in two; rays aimed exactly at its
-        // vertices and edge midpoints, in 8 x 8 blocks, take the edge path of the leaf test.
+    /// A 40 x 40 grid of squares, each split in two, vertex `(i, j)` at `at(i, j)`.
+    fn grid(at: impl Fn(u32, u32) -> DVec3) -> Triangles {
         let mut tris = Triangles::default();
-        let at = |i: u32, j: u32| DVec3::new(i as f64 * 0.05 - 1.0, j as f64 * 0.05 - 1.0, -2.0);
         for j in 0..=40 {
             for i in 0..=40 {
                 tris.positions.push(at(i, j));
@@ -1226,6 +1223,15 @@ mod tests {
                     .push(face([id(i, j), id(i + 1, j + 1), id(i, j + 1)]));
             }
         }
+        tris
+    }
+
+    #[test]
+    fn packets_aimed_at_shared_vertices_find_the_same_hits_as_single_rays() {
+        // A 40 x 40 grid of squares at z = -2, each split in two; rays aimed exactly at its
+        // vertices and edge midpoints, in 8 x 8 blocks, take the edge path of the leaf test.
+        let at = |i: u32, j: u32| DVec3::new(i as f64 * 0.05 - 1.0, j as f64 * 0.05 - 1.0, -2.0);
+        let tris = grid(at);
         let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
         let rays: Vec<(Vec3A, Vec3A)> = (0..64 * 64)
             .map(|k| {
@@ -1329,29 +1335,8 @@ mod tests {
         // A ground grid of squares split in two, 0.02 below the eye, seen at 40 degrees
         // down to half a degree (and past its far edge), rays towards its vertices and edge
         // midpoints.
-        let mut tris = Triangles::default();
         let at = |i: u32, j: u32| DVec3::new(i as f64 * 0.05 - 1.0, -0.02, -(j as f64) * 0.05);
-        for j in 0..=40 {
-            for i in 0..=40 {
-                tris.positions.push(at(i, j));
-            }
-        }
-        let id = |i: u32, j: u32| j * 41 + i;
-        let face = |p| Face {
-            p,
-            n: [NONE; 3],
-            uv: [NONE; 3],
-            colored: false,
-            material: 0,
-        };
-        for j in 0..40 {
-            for i in 0..40 {
-                tris.faces
-                    .push(face([id(i, j), id(i + 1, j), id(i + 1, j + 1)]));
-                tris.faces
-                    .push(face([id(i, j), id(i + 1, j + 1), id(i, j + 1)]));
-            }
-        }
+        let tris = grid(at);
         let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
         let (mut found, mut ties) = (0, 0);
         for block in 0..40u32 {
