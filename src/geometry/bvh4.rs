@@ -286,7 +286,8 @@ pub fn group_range(mask: &Mask) -> (usize, usize) {
 
 /// A packet's rays by coordinate, eight to a group.
 struct Packet {
-    /// Origin x, y, z, direction x, y, z and inverse direction x, y, z.
+    /// Origin x, y, z, direction x, y, z and inverse direction x, y, z (`safe_inverse`; only
+    /// in packets without a [`Projection`], the others read none).
     o: [[f32x8; GROUPS]; 3],
     d: [[f32x8; GROUPS]; 3],
     inv: [[f32x8; GROUPS]; 3],
@@ -384,8 +385,8 @@ impl Bvh4 {
         } = scratch;
         p.groups = groups;
         // The rays by coordinate, eight at a time (one 8 x 8 transpose of their origins and
-        // directions), with the extremes of their inverse directions; lanes without a ray
-        // repeat the last one, and their `tmax` keeps them out.
+        // directions), with the extremes of their directions; lanes without a ray repeat the
+        // last one, and their `tmax` keeps them out.
         let (o0, d0) = rays[0];
         let first_o = [o0.x, o0.y, o0.z].map(f32x8::splat);
         let first_d = [d0.x, d0.y, d0.z].map(f32x8::splat);
@@ -409,12 +410,11 @@ impl Bvh4 {
             };
             let [ox, oy, oz, _, dx, dy, dz, _] = f32x8::transpose(rows);
             for (axis, (o, d)) in [(ox, dx), (oy, dy), (oz, dz)].into_iter().enumerate() {
-                let inv = safe_inverse8(d);
                 flipped |= d ^ first_d[axis];
                 moved |= o.cmp_ne(first_o[axis]);
-                (p.o[axis][g], p.d[axis][g], p.inv[axis][g]) = (o, d, inv);
-                lo[axis] = lo[axis].fast_min(inv);
-                hi[axis] = hi[axis].fast_max(inv);
+                (p.o[axis][g], p.d[axis][g]) = (o, d);
+                lo[axis] = lo[axis].fast_min(d);
+                hi[axis] = hi[axis].fast_max(d);
             }
             p.tmax[g] = if full {
                 f32x8::splat(f32::INFINITY)
@@ -456,14 +456,37 @@ impl Bvh4 {
                 }),
             )
         };
-        let least = |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::INFINITY, f32::min));
-        let most =
-            |v: f32x8| Vec4::splat(v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max));
+        let least = |v: f32x8| v.to_array().into_iter().fold(f32::INFINITY, f32::min);
+        let most = |v: f32x8| v.to_array().into_iter().fold(f32::NEG_INFINITY, f32::max);
+        // The inverse directions by group only where `node_test` reads them (no projection);
+        // with one, only their extremes, from the directions': `safe_inverse` does not
+        // increase on either sign's half-line (rounding included), the rays' directions
+        // share their sign bits on each axis, and a projection has no NaN direction.
+        let (inv_lo, inv_hi) = if view.is_some() {
+            (
+                hi.map(|v| safe_inverse(most(v))),
+                lo.map(|v| safe_inverse(least(v))),
+            )
+        } else {
+            let (mut ilo, mut ihi) = (
+                [f32x8::splat(f32::INFINITY); 3],
+                [f32x8::splat(f32::NEG_INFINITY); 3],
+            );
+            for g in 0..groups {
+                for axis in 0..3 {
+                    let inv = safe_inverse8(p.d[axis][g]);
+                    p.inv[axis][g] = inv;
+                    ilo[axis] = ilo[axis].fast_min(inv);
+                    ihi[axis] = ihi[axis].fast_max(inv);
+                }
+            }
+            (ilo.map(least), ihi.map(most))
+        };
         p.bounds = Bounds {
-            inv_lo: lo.map(least),
-            inv_hi: hi.map(most),
-            o_lo: olo.map(least),
-            o_hi: ohi.map(most),
+            inv_lo: inv_lo.map(Vec4::splat),
+            inv_hi: inv_hi.map(Vec4::splat),
+            o_lo: olo.map(|v| Vec4::splat(least(v))),
+            o_hi: ohi.map(|v| Vec4::splat(most(v))),
         };
         let negative = d0.is_negative_bitmask();
         let near = [0, 1, 2].map(|axis| {
@@ -537,7 +560,7 @@ impl Bvh4 {
                         bits &= bits - 1;
                         let (g, l) = (i / WIDTH, i % WIDTH);
                         let at = |v: &[[f32x8; GROUPS]; 3]| v.map(|a| a[g].as_array_ref()[l]);
-                        let (origin, inv) = (at(&p.o), at(&p.inv));
+                        let (origin, inv) = (at(&p.o), at(&p.d).map(safe_inverse));
                         let tmax = p.tmax[g].as_array_ref()[l];
                         let mut one = [0; WORDS];
                         one[w] = 1 << (i % 64);
@@ -565,7 +588,7 @@ impl Bvh4 {
             let reached = (0..4)
                 .filter(|&l| kids[l] != [0; WORDS])
                 .fold(0, |m, l| m | 1 << l);
-            top = push_nearest_last(stack, top, children, reached);
+            top = push_by_entry(stack, top, &children, reached);
         }
         true
     }
@@ -759,12 +782,18 @@ fn node_view(
         } else {
             *mask
         };
-        if entry[c] > least && m != [0; WORDS] {
+        if entry[c] > least {
+            // A word's eight groups at a time (one word of the mask, no shifts by the group).
             let e = f32x8::splat(entry[c]);
-            let (g0, g1) = group_range(&m);
-            for g in g0..g1 {
-                let short = p.tmax[g].cmp_lt(e).move_mask() as u64;
-                m[g / 8] &= !(short << (8 * (g % 8)));
+            for w in 0..WORDS {
+                if m[w] == 0 {
+                    continue;
+                }
+                let tmax = &p.tmax[8 * w..8 * w + 8];
+                let short = (0..8).fold(0u64, |s, j| {
+                    s | u64::from(tmax[j].cmp_lt(e).move_mask() as u32) << (8 * j)
+                });
+                m[w] &= !short;
             }
         }
         kids[c] = m;
@@ -856,6 +885,37 @@ fn push_nearest_last<T: Copy>(
     top + k
 }
 
+/// [`push_nearest_last`] for entries too large to move about (a packet's, with its
+/// [`Mask`]): sorts the lanes, then copies each entry once. The same comparisons in the
+/// same order, so the same order on the stack.
+#[inline(always)]
+fn push_by_entry<T: Copy>(
+    stack: &mut [T],
+    top: usize,
+    children: &[(T, f32); 4],
+    reached: u32,
+) -> usize {
+    let mut order = [0usize; 4];
+    let mut k = 0;
+    for lane in 0..4 {
+        if reached & (1 << lane) != 0 {
+            order[k] = lane;
+            k += 1;
+        }
+    }
+    for i in 1..k {
+        let mut j = i;
+        while j > 0 && children[order[j - 1]].1 < children[order[j]].1 {
+            order.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    for (slot, &lane) in stack[top..top + k].iter_mut().zip(&order[..k]) {
+        *slot = children[lane].0;
+    }
+    top + k
+}
+
 fn empty_node() -> Node4 {
     Node4 {
         bounds: [
@@ -887,5 +947,70 @@ fn safe_inverse(x: f32) -> f32 {
         x.signum() / f32::EPSILON
     } else {
         1.0 / x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A projected packet takes its inverse directions' extremes from its directions'
+    /// (`safe_inverse` of the greatest is the least and of the least the greatest): rays of
+    /// one sign, directions of zero, subnormal, at and around `EPSILON` (where
+    /// `safe_inverse` clamps) and ordinary, lane by lane as the packet computes them.
+    #[test]
+    fn inverse_extremes_are_those_of_the_direction_extremes() {
+        let mut seed = 7u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let eps = f32::EPSILON;
+        let special = [
+            0.0,
+            f32::MIN_POSITIVE / 4.0,
+            f32::MIN_POSITIVE,
+            eps / 2.0,
+            eps,
+            eps * (1.0 + eps),
+            2.0 * eps,
+            0.5,
+            1.0,
+        ];
+        let (mut clamped, mut free) = (0, 0);
+        for case in 0..4000 {
+            let sign = if case % 2 == 0 { 1.0 } else { -1.0 };
+            let d = f32x8::from(std::array::from_fn::<f32, 8, _>(|_| {
+                let r = rnd();
+                let v = if r < 0.5 {
+                    special[(rnd() * 9.0) as usize % 9]
+                } else {
+                    r.powi(1 + case % 12)
+                };
+                sign * v
+            }));
+            let inv = safe_inverse8(d).to_array();
+            let d = d.to_array();
+            let least = |v: [f32; 8]| v.into_iter().fold(f32::INFINITY, f32::min);
+            let most = |v: [f32; 8]| v.into_iter().fold(f32::NEG_INFINITY, f32::max);
+            assert_eq!(safe_inverse(most(d)).to_bits(), least(inv).to_bits(), "{d:?}");
+            assert_eq!(safe_inverse(least(d)).to_bits(), most(inv).to_bits(), "{d:?}");
+            // And each lane's inverse, by the definition (the clamp at `EPSILON`, else
+            // the quotient), in f64 rounded once: `1 / x` in f32 is the correctly rounded
+            // quotient.
+            for (&x, &i) in d.iter().zip(&inv) {
+                let want = if x.abs() <= eps {
+                    clamped += 1;
+                    f64::from(sign) / f64::from(eps)
+                } else {
+                    free += 1;
+                    1.0 / f64::from(x)
+                };
+                assert_eq!(i, want as f32, "{x}");
+            }
+        }
+        assert!(clamped > 1000 && free > 1000, "{clamped} {free}");
     }
 }
