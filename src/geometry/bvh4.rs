@@ -506,18 +506,39 @@ impl Bvh4 {
             }
         });
         // The largest best distance of any ray (entries beyond it reach no ray) and the
-        // smallest: lanes without a ray hold `-inf`, the others distances `>= 0` (or
-        // `inf`), so the absolute values leave the former out of the least.
-        let reach = |p: &Packet| {
-            let (most, least) = p.tmax[..p.groups].iter().fold(
-                (f32x8::splat(f32::NEG_INFINITY), f32x8::splat(f32::INFINITY)),
-                |(m, l), &t| (m.fast_max(t), l.fast_min(t.abs())),
-            );
+        // smallest, after the rays of `mask` have lowered theirs: lanes without a ray hold
+        // `-inf`, the others distances `>= 0` (or `inf`), so the absolute values leave the
+        // former out of the least. Per word of a mask (eight groups) the largest, lane by
+        // lane, in `word_most`: only the words of `mask` are folded again, and the least is
+        // the old one or one of theirs (distances only fall).
+        let words = groups.div_ceil(8);
+        let mut word_most: [f32x8; WORDS] = std::array::from_fn(|w| {
+            f32x8::splat(if w < words {
+                f32::INFINITY
+            } else {
+                f32::NEG_INFINITY
+            })
+        });
+        let reach = |p: &Packet, mask: &Mask, word_most: &mut [f32x8; WORDS], least: f32| {
+            let mut low = f32x8::splat(least);
+            for w in 0..WORDS {
+                if mask[w] == 0 {
+                    continue;
+                }
+                let (most, l) = p.tmax[8 * w..(8 * w + 8).min(p.groups)].iter().fold(
+                    (f32x8::splat(f32::NEG_INFINITY), low),
+                    |(m, l), &t| (m.fast_max(t), l.fast_min(t.abs())),
+                );
+                (word_most[w], low) = (most, l);
+            }
+            let most = word_most[1..]
+                .iter()
+                .fold(word_most[0], |m, &v| m.fast_max(v));
             (
                 most.to_array()
                     .into_iter()
                     .fold(f32::NEG_INFINITY, f32::max),
-                least.to_array().into_iter().fold(f32::INFINITY, f32::min),
+                low.to_array().into_iter().fold(f32::INFINITY, f32::min),
             )
         };
         if self.root & LEAF != 0 {
@@ -549,7 +570,7 @@ impl Bvh4 {
             }
             if r & LEAF != 0 {
                 leaf(&mask, (r & !LEAF) >> 4, r & 15, &mut p.tmax, view);
-                (most, least) = reach(p);
+                (most, least) = reach(p, &mask, &mut word_most, least);
                 continue;
             }
             if mask.iter().map(|w| w.count_ones()).sum::<u32>() <= SINGLE {
@@ -571,7 +592,7 @@ impl Bvh4 {
                         });
                     }
                 }
-                (most, least) = reach(p);
+                (most, least) = reach(p, &mask, &mut word_most, least);
                 continue;
             }
             let node = &self.nodes[r as usize];
