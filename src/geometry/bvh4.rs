@@ -525,10 +525,11 @@ impl Bvh4 {
                 if mask[w] == 0 {
                     continue;
                 }
-                let (most, l) = p.tmax[8 * w..(8 * w + 8).min(p.groups)].iter().fold(
-                    (f32x8::splat(f32::NEG_INFINITY), low),
-                    |(m, l), &t| (m.fast_max(t), l.fast_min(t.abs())),
-                );
+                let (most, l) = p.tmax[8 * w..(8 * w + 8).min(p.groups)]
+                    .iter()
+                    .fold((f32x8::splat(f32::NEG_INFINITY), low), |(m, l), &t| {
+                        (m.fast_max(t), l.fast_min(t.abs()))
+                    });
                 (word_most[w], low) = (most, l);
             }
             let most = word_most[1..]
@@ -1016,8 +1017,16 @@ mod tests {
             let d = d.to_array();
             let least = |v: [f32; 8]| v.into_iter().fold(f32::INFINITY, f32::min);
             let most = |v: [f32; 8]| v.into_iter().fold(f32::NEG_INFINITY, f32::max);
-            assert_eq!(safe_inverse(most(d)).to_bits(), least(inv).to_bits(), "{d:?}");
-            assert_eq!(safe_inverse(least(d)).to_bits(), most(inv).to_bits(), "{d:?}");
+            assert_eq!(
+                safe_inverse(most(d)).to_bits(),
+                least(inv).to_bits(),
+                "{d:?}"
+            );
+            assert_eq!(
+                safe_inverse(least(d)).to_bits(),
+                most(inv).to_bits(),
+                "{d:?}"
+            );
             // And each lane's inverse, by the definition (the clamp at `EPSILON`, else
             // the quotient), in f64 rounded once: `1 / x` in f32 is the correctly rounded
             // quotient.
