@@ -1,7 +1,7 @@
 //! The camera and the sample pattern: which ray each sample of each pixel shoots.
 
 use glam::{DVec2, DVec3, Vec2, Vec3A, Vec4};
-use wide::{f32x4, f32x8, f64x4};
+use wide::{f32x8, f64x4};
 
 /// Perspective (pinhole) or orthographic projection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -281,6 +281,8 @@ impl Camera {
         let (right, up, forward) = (self.right, self.up, self.forward);
         // Each half narrowed at once (one conversion of a vector).
         let narrow = |v: [f64x4; 2]| bytemuck::cast::<_, f32x8>(v.map(crate::simd::narrow));
+        let perspective = self.projection == Projection::Perspective;
+        let f = [forward.x, forward.y, forward.z].map(f64x4::splat);
         for c0 in (x0..x1).step_by(8) {
             let lanes = (x1 - c0).min(8) as usize;
             // `rays`' `sx` of each column (lanes beyond the block repeat its last), and its
@@ -297,24 +299,22 @@ impl Camera {
             for y in y0..y1 {
                 let py = f64::from(y as f32 + 0.5);
                 let sy = (1.0 - py * scale[1]) * half[1];
-                let d = |k: usize, up: f64| rx[k].map(|r| r + f64x4::splat(up * sy));
-                let d = [d(0, up.x), d(1, up.y), d(2, up.z)];
+                // `right * sx + up * sy`, each axis's two halves.
+                let u = [up.x, up.y, up.z].map(|u| f64x4::splat(u * sy));
+                let d = |k: usize| [rx[k][0] + u[k], rx[k][1] + u[k]];
                 let start = (y - y0) as usize * width + (c0 - x0) as usize;
                 let rays = &mut out[start..start + lanes];
-                match self.projection {
-                    Projection::Perspective => {
-                        let f = [forward.x, forward.y, forward.z];
-                        let [x, y, z]: [f32x8; 3] =
-                            std::array::from_fn(|k| narrow(d[k].map(|v| f64x4::splat(f[k]) + v)));
-                        let inverse = f32x8::ONE / (x * x + y * y + z * z).sqrt();
-                        let d = vectors([x * inverse, y * inverse, z * inverse]);
-                        store(rays, |l| (Vec3A::ZERO, d[l]));
-                    }
-                    Projection::Orthographic => {
-                        let o = vectors(d.map(narrow));
-                        let forward = forward.as_vec3a();
-                        store(rays, |l| (o[l], forward));
-                    }
+                if perspective {
+                    let dx = narrow(d(0).map(|v| f[0] + v));
+                    let dy = narrow(d(1).map(|v| f[1] + v));
+                    let dz = narrow(d(2).map(|v| f[2] + v));
+                    let inverse = f32x8::ONE / (dx * dx + dy * dy + dz * dz).sqrt();
+                    let d = vectors([dx * inverse, dy * inverse, dz * inverse]);
+                    store(rays, |l| (Vec3A::ZERO, d[l]));
+                } else {
+                    let o = vectors([narrow(d(0)), narrow(d(1)), narrow(d(2))]);
+                    let forward = forward.as_vec3a();
+                    store(rays, |l| (o[l], forward));
                 }
             }
         }
@@ -322,26 +322,63 @@ impl Camera {
 }
 
 /// The eight vectors whose coordinates are the lanes of `[x, y, z]`, each as
-/// [`Vec3A::new`] makes it (its fourth lane `z`): four by four, one transpose each.
+/// [`Vec3A::new`] makes it (its fourth lane `z`). With AVX: eight shuffles, rays `l` and
+/// `l + 4` side by side in the two halves of one register.
 #[inline(always)]
 fn vectors([x, y, z]: [f32x8; 3]) -> [Vec3A; 8] {
-    let [x, y, z] = [x, y, z].map(f32x8::to_array);
-    let half = |v: &[f32; 8], h: usize| f32x4::from(std::array::from_fn(|l| v[4 * h + l]));
-    let [a, b] = [0, 1].map(|h| {
-        let z = half(&z, h);
-        f32x4::transpose([half(&x, h), half(&y, h), z, z])
-    });
-    std::array::from_fn(|l| {
-        let v = if l < 4 { a[l] } else { b[l - 4] };
-        Vec3A::from_vec4(Vec4::from_array(v.to_array()))
-    })
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        use safe_arch::{m256, shuffle_m256, unpack_hi_m256, unpack_lo_m256};
+        let [x, y, z] = [x, y, z].map(bytemuck::cast::<f32x8, m256>);
+        // Per half: `x y` of two rays, then `z z` of the same two.
+        let (xy0, xy1) = (unpack_lo_m256(x, y), unpack_hi_m256(x, y));
+        let (zz0, zz1) = (unpack_lo_m256(z, z), unpack_hi_m256(z, z));
+        let pairs: [[Vec4; 2]; 4] = [
+            shuffle_m256::<0x44>(xy0, zz0),
+            shuffle_m256::<0xEE>(xy0, zz0),
+            shuffle_m256::<0x44>(xy1, zz1),
+            shuffle_m256::<0xEE>(xy1, zz1),
+        ]
+        .map(bytemuck::cast);
+        let [p0, p1, p2, p3] = pairs;
+        // Written out: `from_fn` here stayed a loop through memory.
+        let v = Vec3A::from_vec4;
+        [
+            v(p0[0]),
+            v(p1[0]),
+            v(p2[0]),
+            v(p3[0]),
+            v(p0[1]),
+            v(p1[1]),
+            v(p2[1]),
+            v(p3[1]),
+        ]
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        use wide::f32x4;
+        let [x, y, z] = [x, y, z].map(f32x8::to_array);
+        let half = |v: &[f32; 8], h: usize| f32x4::from(std::array::from_fn(|l| v[4 * h + l]));
+        let [a, b] = [0, 1].map(|h| {
+            let z = half(&z, h);
+            f32x4::transpose([half(&x, h), half(&y, h), z, z])
+        });
+        std::array::from_fn(|l| {
+            let v = if l < 4 { a[l] } else { b[l - 4] };
+            Vec3A::from_vec4(Vec4::from_array(v.to_array()))
+        })
+    }
 }
 
 /// `rays[l] = ray(l)` for each of `rays` (at most eight), unrolled for eight.
 #[inline(always)]
 fn store(rays: &mut [(Vec3A, Vec3A)], ray: impl Fn(usize) -> (Vec3A, Vec3A)) {
     match <&mut [_; 8]>::try_from(&mut *rays) {
-        Ok(eight) => *eight = std::array::from_fn(ray),
+        Ok(eight) => {
+            for (l, r) in eight.iter_mut().enumerate() {
+                *r = ray(l);
+            }
+        }
         Err(_) => (0..).zip(rays).for_each(|(l, r)| *r = ray(l)),
     }
 }

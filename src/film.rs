@@ -209,13 +209,11 @@ impl Band<'_> {
     /// [`Band::set_miss`] of each of the band's pixel indices `pixels`.
     #[inline]
     pub(crate) fn set_misses(&mut self, pixels: std::ops::Range<usize>, color: [f32; 4]) {
-        // One loop for both (two `fill`s: twice the loop, and 148 instructions for a
-        // row of 16 pixels, callgrind).
-        let depths = &mut self.depth[pixels.clone()];
-        for (c, d) in self.color[pixels.clone()].iter_mut().zip(depths) {
-            *c = color;
-            *d = f32::INFINITY;
-        }
+        fill_misses(
+            &mut self.color[pixels.clone()],
+            &mut self.depth[pixels.clone()],
+            color,
+        );
         if self.has_layers() {
             self.normal[pixels.clone()].fill(Vec3::ZERO);
             for layer in &mut self.components {
@@ -273,6 +271,24 @@ impl Band<'_> {
                 layer[i] = c / n;
             }
         }
+    }
+}
+
+/// Each of `colors` set to `color` and each of `depths` (as many) to `+inf`: a row of a
+/// block of 16 pixels in 16 and 2 vector stores, others in one loop for both.
+#[inline]
+pub(crate) fn fill_misses(colors: &mut [[f32; 4]], depths: &mut [f32], color: [f32; 4]) {
+    if let (Ok(c), Ok(d)) = (
+        <&mut [_; 16]>::try_from(&mut *colors),
+        <&mut [_; 16]>::try_from(&mut *depths),
+    ) {
+        *c = [color; 16];
+        *d = [f32::INFINITY; 16];
+        return;
+    }
+    for (c, d) in colors.iter_mut().zip(depths) {
+        *c = color;
+        *d = f32::INFINITY;
     }
 }
 

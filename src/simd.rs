@@ -1,7 +1,9 @@
 //! Conversions between four f32 and four f64 lanes: one instruction each with AVX (what
-//! `f64::from` and `as f32` lane by lane compile to is one per lane), the same values.
+//! `f64::from` and `as f32` lane by lane compile to is one per lane), the same values; and
+//! transposes of eight-lane rows.
 
-use wide::{f32x4, f64x4};
+use glam::Vec3A;
+use wide::{f32x4, f32x8, f64x4};
 
 /// The lanes of `v` widened to f64 (exact).
 #[inline(always)]
@@ -55,6 +57,74 @@ pub(crate) fn transpose4(m: [f64x4; 4]) -> [f64x4; 4] {
     {
         let rows = m.map(f64x4::to_array);
         std::array::from_fn(|j| f64x4::from(rows.map(|r| r[j])))
+    }
+}
+
+/// The transpose of the 8 x 8 matrix whose rows are `m`: lane `j` of row `i` becomes lane
+/// `i` of row `j` (with AVX 24 shuffles).
+#[inline(always)]
+#[must_use]
+pub(crate) fn transpose8(m: [f32x8; 8]) -> [f32x8; 8] {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        use safe_arch::{m256, permute2z_m256, shuffle_m256, unpack_hi_m256, unpack_lo_m256};
+        let r = m.map(bytemuck::cast::<f32x8, m256>);
+        // Lanes 0, 1 then 2, 3 of two rows interleaved, per half; then four rows' lanes
+        // side by side per half; then the halves paired.
+        let lo = |a: usize| unpack_lo_m256(r[a], r[a + 1]);
+        let hi = |a: usize| unpack_hi_m256(r[a], r[a + 1]);
+        let t = [lo(0), hi(0), lo(2), hi(2), lo(4), hi(4), lo(6), hi(6)];
+        let s = [
+            shuffle_m256::<0x44>(t[0], t[2]),
+            shuffle_m256::<0xEE>(t[0], t[2]),
+            shuffle_m256::<0x44>(t[1], t[3]),
+            shuffle_m256::<0xEE>(t[1], t[3]),
+            shuffle_m256::<0x44>(t[4], t[6]),
+            shuffle_m256::<0xEE>(t[4], t[6]),
+            shuffle_m256::<0x44>(t[5], t[7]),
+            shuffle_m256::<0xEE>(t[5], t[7]),
+        ];
+        [
+            permute2z_m256::<0x20>(s[0], s[4]),
+            permute2z_m256::<0x20>(s[1], s[5]),
+            permute2z_m256::<0x20>(s[2], s[6]),
+            permute2z_m256::<0x20>(s[3], s[7]),
+            permute2z_m256::<0x31>(s[0], s[4]),
+            permute2z_m256::<0x31>(s[1], s[5]),
+            permute2z_m256::<0x31>(s[2], s[6]),
+            permute2z_m256::<0x31>(s[3], s[7]),
+        ]
+        .map(bytemuck::cast)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        let rows = m.map(f32x8::to_array);
+        std::array::from_fn(|j| f32x8::from(rows.map(|r| r[j])))
+    }
+}
+
+/// The x, y and z of eight vectors in lanes, lane `i` vector `i`'s.
+#[inline(always)]
+#[must_use]
+pub(crate) fn lanes8(v: [Vec3A; 8]) -> [f32x8; 3] {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        use safe_arch::{m128, set_m128_m256, shuffle_m256, unpack_hi_m256, unpack_lo_m256};
+        let m = v.map(|v| m128(std::arch::x86_64::__m128::from(v)));
+        // Vectors `i` and `i + 4` in the two halves, then a 4 x 4 transpose in each.
+        let p: [_; 4] = std::array::from_fn(|i| set_m128_m256(m[i + 4], m[i]));
+        let (t0, t1) = (unpack_lo_m256(p[0], p[1]), unpack_lo_m256(p[2], p[3]));
+        let (t2, t3) = (unpack_hi_m256(p[0], p[1]), unpack_hi_m256(p[2], p[3]));
+        [
+            shuffle_m256::<0x44>(t0, t1),
+            shuffle_m256::<0xEE>(t0, t1),
+            shuffle_m256::<0x44>(t2, t3),
+        ]
+        .map(bytemuck::cast)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        std::array::from_fn(|k| f32x8::from(v.map(|v| v[k])))
     }
 }
 

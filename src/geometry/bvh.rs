@@ -287,6 +287,7 @@ impl Accel {
         self.bvh.refit_all();
         self.bvh4.refit(&self.bvh);
         self.planes.update(&self.leaves);
+        self.lit.update(&self.leaves);
         self.origin = origin;
     }
 

@@ -228,6 +228,10 @@ impl Ramp {
         let clamped = u.cmp_lt(zero).blend(zero, u);
         let clamped = clamped.cmp_gt(one).blend(one, clamped);
         let u = narrow(finite(u).blend(clamped, one)).to_array();
+        if self.colormap == Colormap::Gray && f32x4::from(q).is_nan().none() {
+            // No lane a miss: each `[u, u, u, 1]` as it is.
+            return u.map(|u| [u, u, u, 1.0]);
+        }
         let color = |l: usize, rgb: Vec3| match q[l].is_nan() {
             true => nan,
             false => rgb.extend(1.0).to_array(),

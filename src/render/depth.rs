@@ -10,7 +10,7 @@ use super::hit::f32s;
 use super::tile::{Centres, Kernel, Output, Row, Shaded, Sink, Slot, Taken, Traced};
 use super::trace::Trace;
 use super::Renderer;
-use crate::film::{Band, Film, LayerSum, PixelSum, Sample, SampleHit};
+use crate::film::{fill_misses, Band, Film, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::Hit;
 use crate::modes::{DepthQuantity, Ramp};
 
@@ -201,8 +201,9 @@ impl DepthKernel {
     }
 
     /// [`Kernel::shade`] of a block of pixel centres whose samples go straight into the
-    /// band (one per pixel) without layers, row by row: each pixel's colour and depth (and
-    /// without a ramp its quantity) written in place, what [`DepthSample::store`] writes.
+    /// band (one per pixel) without layers, row by row: each row's pixels written as misses
+    /// at once, then each hit's colour and depth (and without a ramp its quantity) over
+    /// them: what [`DepthSample::store`] writes.
     fn shade_rows<'b, R: Trace>(
         &mut self,
         r: &Renderer,
@@ -220,57 +221,83 @@ impl DepthKernel {
             Some(_) => r.scene.image.background,
             None => [0.0; 4],
         };
-        let mut group: Waiting<'_, R> = [None; 4];
-        let mut pixels = [0; 4];
+        let mut queue = Queue::<R>::default();
         let mut n = 0;
         for (row, rays, hits) in rows {
+            fill_misses(&mut color[row.clone()], &mut depth[row.clone()], miss);
+            if defer {
+                quantity[row.clone()].fill(f32::NAN);
+            }
             for ((i, ray), hit) in row.zip(rays).zip(hits) {
                 let Some(hit) = hit else {
-                    color[i] = miss;
-                    depth[i] = f32::INFINITY;
-                    if defer {
-                        quantity[i] = f32::NAN;
-                    }
                     continue;
                 };
                 // `n < 4` always: the mask lets the compiler see it.
                 let l = n & 3;
-                group[l] = Some((hit, ray));
-                pixels[l] = i;
+                (queue.hits[l], queue.rays[l], queue.pixels[l]) = (*hit, *ray, i);
                 n += 1;
                 if n == 4 {
-                    let out = (&mut **color, &mut **depth, &mut **quantity);
-                    self.put4(r, (&group, &pixels, 4), out);
+                    self.put4(r, &queue, 4, (&mut **color, &mut **depth, &mut **quantity));
                     n = 0;
                 }
             }
         }
         if n > 0 {
-            self.put4(r, (&group, &pixels, n), (color, depth, quantity));
+            // The lanes beyond the hits repeat the last.
+            for l in n..4 {
+                (queue.hits[l], queue.rays[l]) = (queue.hits[n - 1], queue.rays[n - 1]);
+            }
+            self.put4(r, &queue, n, (color, depth, quantity));
         }
     }
 
-    /// Writes the colours, depths and (without a ramp) quantities of the hits of lanes
-    /// `..n` of `group` (`n` in `1..=4`) to their `pixels` of a band's colour, depth and
-    /// quantity, as [`DepthKernel::shade_rows`] does.
-    #[inline(always)]
+    /// Writes the colours, depths and (without a ramp) quantities of the first `n` hits of
+    /// `queue` (`n` in `1..=4`; its four lanes hold hits) to their pixels of a band's
+    /// colour, depth and quantity, as [`DepthKernel::shade_rows`] does.
+    #[inline(never)]
     fn put4<R: Trace>(
         &mut self,
         r: &Renderer,
-        (group, pixels, n): (&Waiting<'_, R>, &[usize; 4], usize),
+        queue: &Queue<R>,
+        n: usize,
         (color, depth, quantity): (&mut [[f32; 4]], &mut [f32], &mut [f32]),
     ) {
-        let (colors, depths, qs) = self.colors4(r, Self::lanes(group, n), n);
+        let hits = [0, 1, 2, 3].map(|l| &queue.hits[l]);
+        let rays = [0, 1, 2, 3].map(|l| &queue.rays[l]);
+        let (colors, depths, qs) = self.colors4(r, (hits, rays), n);
         let depths = f32x4::from(depths);
         let depths = depths.is_nan().blend(f32x4::splat(f32::INFINITY), depths);
         let depths = depths.to_array();
-        for l in 0..n {
-            let i = pixels[l];
+        // One length for both: one bounds check a pixel.
+        let len = color.len().min(depth.len());
+        let (color, depth) = (&mut color[..len], &mut depth[..len]);
+        for l in 0..n.min(4) {
+            let i = queue.pixels[l];
             color[i] = colors[l];
             depth[i] = depths[l];
-            if self.ramp.is_none() {
-                quantity[i] = qs[l];
+        }
+        if self.ramp.is_none() {
+            for l in 0..n.min(4) {
+                quantity[queue.pixels[l]] = qs[l];
             }
+        }
+    }
+}
+
+/// Up to four hits of a block waiting to be shaded together by
+/// [`DepthKernel::shade_rows`]: lane `l`'s hit, ray and pixel in the band.
+struct Queue<R: Trace> {
+    hits: [Hit<R>; 4],
+    rays: [R::Ray; 4],
+    pixels: [usize; 4],
+}
+
+impl<R: Trace> Default for Queue<R> {
+    fn default() -> Self {
+        Queue {
+            hits: [Hit::default(); 4],
+            rays: [R::Ray::default(); 4],
+            pixels: [0; 4],
         }
     }
 }
@@ -371,7 +398,7 @@ impl Renderer<'_> {
         let dot = |v: DVec3, [x, y, z]: [f64x4; 3]| {
             x * f64x4::splat(v.x) + y * f64x4::splat(v.y) + z * f64x4::splat(v.z)
         };
-        let narrow = |v: f64x4| v.to_array().map(|v| v as f32);
+        let narrow = |v: f64x4| crate::simd::narrow(v).to_array();
         let depth = narrow(dot(self.camera.forward, [x, y, z]).abs());
         let q = match self.scene.depth_shading.quantity {
             DepthQuantity::Depth => depth,

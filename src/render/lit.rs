@@ -9,7 +9,7 @@ use super::shading::colored;
 use super::tile::{Kernel, Output, Shaded, Sink, Slot, Taken, Traced};
 use super::trace::{Seen, Trace};
 use super::Renderer;
-use crate::film::{Band, LayerSum, PixelSum, Sample, SampleHit};
+use crate::film::{fill_misses, Band, LayerSum, PixelSum, Sample, SampleHit};
 use crate::geometry::{Hit, SurfacePoint};
 use crate::real::{Lanes, Real, Vector};
 use crate::shade::{Lights, Material};
@@ -142,6 +142,24 @@ impl<R: Trace> LitTotals<R> {
         let total = lights.shade_lanes_total(s.p, n, materials, &prepared.model);
         let along = prepared.along_view(s.p);
         let (total, along) = (total.map(lanes_of::<R>), lanes_of::<R>(along));
+        let opaque = materials.iter().all(|m| m.alpha == R::one());
+        if !S::PER_BLOCK && !sink.band.has_layers() && opaque && !prepared.fogs() {
+            // One opaque sample per pixel, no fog, no layers: each hit's colour and depth
+            // written in place, what [`Total::store`] writes (a NaN depth as a miss's).
+            let Band { color, depth, .. } = &mut *sink.band;
+            // One length for both: one bounds check a pixel.
+            let len = color.len().min(depth.len());
+            let (color, depth) = (&mut color[..len], &mut depth[..len]);
+            for (l, slot) in self.slot.iter().enumerate().take(k) {
+                let rgb = f32s::<R>(R::V3::new(total[0][l], total[1][l], total[2][l]));
+                let d = along[l].abs().wide() as f32;
+                let i = slot.pixel as usize;
+                color[i] = (Vec4::ZERO + rgb.extend(1.0)).to_array();
+                depth[i] = if d.is_nan() { f32::INFINITY } else { d };
+            }
+            self.len = 0;
+            return;
+        }
         for (l, slot) in self.slot.iter().enumerate().take(k) {
             let rgb = R::V3::new(total[0][l], total[1][l], total[2][l]);
             let depth = along[l].abs().wide();
@@ -180,6 +198,37 @@ impl<'a, R: Trace> Kernel<'a, R> for LitTotals<R> {
         block: &Traced<'_, 'a, R, T>,
         sink: &mut Sink<'_, '_, Total, O>,
     ) {
+        if !O::PER_BLOCK && !sink.band.has_layers() {
+            if let Some(rows) = block.centre_rows() {
+                // One sample per pixel, straight into the band, row by row: the row's
+                // pixels written as misses at once, its hits over them as they are lit.
+                let miss = Kernel::<R>::miss(self, r).miss_color();
+                for (row, rays, hits) in rows {
+                    let band = &mut *sink.band;
+                    fill_misses(
+                        &mut band.color[row.clone()],
+                        &mut band.depth[row.clone()],
+                        miss,
+                    );
+                    for ((i, ray), hit) in row.zip(rays).zip(hits) {
+                        let Some(hit) = hit else {
+                            continue;
+                        };
+                        let slot = Slot {
+                            sample: 0,
+                            pixel: i as u32,
+                        };
+                        let l = self.len % TOTALS;
+                        (self.hit[l], self.ray[l], self.slot[l]) = (*hit, *ray, slot);
+                        self.len += 1;
+                        if self.len == TOTALS {
+                            self.light(r, sink);
+                        }
+                    }
+                }
+                return;
+            }
+        }
         block.for_each(|t| {
             let Some(hit) = t.hit else {
                 sink.put_miss(t.slot());

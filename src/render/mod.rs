@@ -199,7 +199,10 @@ impl<'a> Renderer<'a> {
             accel.add_planes();
         }
         if scene.shading.mode == Mode::Lit {
-            accel.keep_lit_slots(&scene.triangles);
+            // Whole records where the frame hits more than its primitives (as for the
+            // planes: a record costs about what it saves at one hit).
+            let records = rays >= 2 * primitives as u64;
+            accel.keep_lit_slots(&scene.triangles, records);
         }
         let bvh_time = started.elapsed();
         Renderer {

@@ -141,6 +141,12 @@ impl<R: Real> Shading<R> {
         self.fog_at::<F>(rgb, || p, depth)
     }
 
+    /// Whether colours are depth cued ([`Shading::fog`] changes them).
+    #[inline]
+    pub(crate) fn fogs(&self) -> bool {
+        self.depth_cue.is_some()
+    }
+
     /// [`Shading::fog`] with the point `p()` made only if depth cueing needs it.
     #[inline]
     pub(crate) fn fog_at<F: Real>(&self, rgb: F::V3, p: impl Fn() -> R::V3, depth: f64) -> F::V3 {
