@@ -141,7 +141,7 @@ mod tests {
     use super::*;
 
     /// Lane by lane against `f64::from` and `as f32`: exact, halfway cases rounded to even,
-    /// out of range to infinity, NaN kept NaN.
+    /// out of range to infinity, NaN kept NaN; the transposes element by element.
     #[test]
     fn conversions_are_those_of_each_lane() {
         let halfway = 1.0 + f64::from(f32::EPSILON) / 2.0;
@@ -164,6 +164,17 @@ mod tests {
         let t = transpose4(rows).map(f64x4::to_array);
         for (j, row) in t.iter().enumerate() {
             assert_eq!(*row, [0.0, 4.0, 8.0, 12.0].map(|r| r + j as f64));
+        }
+        let rows: [f32x8; 8] =
+            std::array::from_fn(|i| f32x8::from(std::array::from_fn(|j| (8 * i + j) as f32)));
+        for (j, row) in transpose8(rows).iter().enumerate() {
+            let want: [f32; 8] = std::array::from_fn(|i| (8 * i + j) as f32);
+            assert_eq!(row.to_array(), want, "row {j}");
+        }
+        let v: [Vec3A; 8] =
+            std::array::from_fn(|i| Vec3A::new(i as f32, -(i as f32), 0.5 + i as f32));
+        for (k, axis) in lanes8(v).iter().enumerate() {
+            assert_eq!(axis.to_array(), v.map(|v| v[k]), "axis {k}");
         }
         let odd = f64x4::from([1.0, -f64::INFINITY, f64::NAN, f64::MAX]).to_array();
         let got = finite(f64x4::from(odd)).to_array();
