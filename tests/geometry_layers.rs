@@ -10,18 +10,52 @@ use raylit::{Precision, Renderer, Scene};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// A bundled scene at 45 x 37 pixels (partial blocks on both axes) in `mode`.
-fn scene(name: &str, mode: &str, samples: u32) -> Scene {
+/// A bundled scene at 45 x 37 pixels (partial blocks on both axes) in `mode`, lit two-sided
+/// with `two_sided`.
+fn scene_with(name: &str, mode: &str, samples: u32, two_sided: bool) -> Scene {
     let overrides: Vec<(String, String)> = [
         ("image.width", "45".to_string()),
         ("image.height", "37".to_string()),
         ("image.samples", samples.to_string()),
         ("shading.mode", format!("\"{mode}\"")),
+        ("shading.two_sided", two_sided.to_string()),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     Scene::load_with(Path::new(ROOT).join("scenes").join(name), &overrides).expect("loads")
+}
+
+/// [`scene_with`], lit one-sided.
+fn scene(name: &str, mode: &str, samples: u32) -> Scene {
+    scene_with(name, mode, samples, false)
+}
+
+/// The six layers of a geometry render of `r`, those of `keep` alone asked for (the others
+/// left as made: 7 or `[7; 3]`).
+type Layers = (
+    Vec<f32>,
+    Vec<f32>,
+    Vec<[f32; 3]>,
+    Vec<[f32; 3]>,
+    Vec<i32>,
+    Vec<i32>,
+);
+
+fn layers_of(r: &Renderer, ids: &GeometryIds, n: usize, keep: [bool; 6]) -> Layers {
+    let (mut depth, mut distance, mut gid, mut pid) =
+        (vec![7.0; n], vec![7.0; n], vec![7; n], vec![7; n]);
+    let (mut normal, mut position) = (vec![[7.0; 3]; n], vec![[7.0; 3]; n]);
+    let layers = GeometryLayers {
+        depth: keep[0].then_some(&mut depth[..]),
+        distance: keep[1].then_some(&mut distance[..]),
+        normal: keep[2].then_some(&mut normal[..]),
+        position: keep[3].then_some(&mut position[..]),
+        geometry_id: keep[4].then_some(&mut gid[..]),
+        primitive_id: keep[5].then_some(&mut pid[..]),
+    };
+    assert!(r.render_geometry(ids, layers));
+    (depth, distance, normal, position, gid, pid)
 }
 
 fn bits(v: impl IntoIterator<Item = f32>) -> Vec<u32> {
@@ -30,30 +64,44 @@ fn bits(v: impl IntoIterator<Item = f32>) -> Vec<u32> {
 
 #[test]
 fn geometry_layers_are_the_films_and_its_hits() {
-    for (name, mode) in [
-        ("bunny.toml", "lit"),
-        ("cornell.toml", "depth"),
-        ("lights-point.toml", "normals"),
-        ("ply-colours.toml", "unlit"),
+    for (name, mode, two_sided) in [
+        ("bunny.toml", "lit", false),
+        ("bunny.toml", "unlit", true),
+        ("cornell.toml", "depth", false),
+        ("lights-point.toml", "normals", false),
+        ("lights-point.toml", "depth", true),
+        ("ply-colours.toml", "unlit", false),
+        ("cow.toml", "lit", true),
     ] {
-        let scene = scene(name, mode, 1);
+        let scene = scene_with(name, mode, 1, two_sided);
         let ids = GeometryIds::of_scene(&scene);
         let r = Renderer::new(&scene, None, Precision::F32).with_hits(true);
         let film = r.render(&|_| {});
         let n = film.depth.len();
-        let (mut depth, mut distance, mut gid, mut pid) =
-            (vec![0.0; n], vec![0.0; n], vec![0; n], vec![0; n]);
-        let (mut normal, mut position) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
-        let layers = GeometryLayers {
-            depth: Some(&mut depth),
-            distance: Some(&mut distance),
-            normal: Some(&mut normal),
-            position: Some(&mut position),
-            geometry_id: Some(&mut gid),
-            primitive_id: Some(&mut pid),
-        };
         assert!(r.renders_geometry());
-        assert!(r.render_geometry(&ids, layers), "{name}");
+        let all = layers_of(&r, &ids, n, [true; 6]);
+        // Any layers alone are those of all six.
+        for keep in [
+            [true, false, false, false, false, false],
+            [false, true, false, false, false, false],
+            [false, false, true, false, false, false],
+            [false, false, false, true, true, false],
+            [false, false, false, false, false, true],
+            [true, false, true, false, true, true],
+        ] {
+            let some = layers_of(&r, &ids, n, keep);
+            let flat = |v: &[[f32; 3]]| bits(v.iter().flatten().copied());
+            let same = [
+                bits(some.0.iter().copied()) == bits(all.0.iter().copied()),
+                bits(some.1.iter().copied()) == bits(all.1.iter().copied()),
+                flat(&some.2) == flat(&all.2),
+                flat(&some.3) == flat(&all.3),
+                some.4 == all.4,
+                some.5 == all.5,
+            ];
+            assert_eq!(same, keep, "{name} {mode}: layers {keep:?} alone");
+        }
+        let (depth, distance, normal, position, gid, pid) = all;
         assert_eq!(
             bits(depth),
             bits(film.depth.iter().copied()),

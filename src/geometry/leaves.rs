@@ -130,11 +130,12 @@ impl Leaves {
             .for_each(|(group, blocks, boxes, base)| {
                 for (&(first, count), bounds) in group.iter().zip(boxes) {
                     let (first, end) = (first as usize, (first + count) as usize);
+                    let [mut lo, mut hi] = *bounds;
                     for b in first / 4..end.div_ceil(4) {
                         // The block's lanes, unused ones zero (as built), written whole.
                         let mut lanes = [[Vec3A::ZERO; 3]; 4];
                         for (lane, &r) in lanes.iter_mut().zip(&refs[4 * b..end.min(4 * b + 4)]) {
-                            let (corners, lo, hi) = match shape(r) {
+                            let (corners, l, h) = match shape(r) {
                                 Shape::Triangle(v) => {
                                     (v, v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
                                 }
@@ -145,22 +146,11 @@ impl Leaves {
                                 ),
                             };
                             *lane = corners;
-                            *bounds = [bounds[0].min(lo), bounds[1].max(hi)];
+                            (lo, hi) = (lo.min(l), hi.max(h));
                         }
-                        // Corner `j` of the four lanes transposed: its x, y and z per lane.
-                        let block = &mut blocks[b - base];
-                        for j in 0..3 {
-                            let t = Mat4::from_cols(
-                                lanes[0][j].extend(0.0),
-                                lanes[1][j].extend(0.0),
-                                lanes[2][j].extend(0.0),
-                                lanes[3][j].extend(0.0),
-                            )
-                            .transpose();
-                            block[3 * j..3 * j + 3]
-                                .copy_from_slice(&[t.x_axis, t.y_axis, t.z_axis]);
-                        }
+                        blocks[b - base] = transposed(&lanes);
                     }
+                    *bounds = [lo, hi];
                 }
             });
         boxes
@@ -274,4 +264,23 @@ impl Leaves {
     pub fn bytes(&self) -> usize {
         self.blocks.len() * (std::mem::size_of::<Triangles4>() + 1) + self.refs.len() * 4
     }
+}
+
+/// A block of four lanes' corners: corner `j`'s x, y and z of the lanes in rows `3 j`,
+/// `3 j + 1` and `3 j + 2`.
+#[inline(always)]
+fn transposed(lanes: &[[Vec3A; 3]; 4]) -> Triangles4 {
+    let corner = |j: usize| {
+        Mat4::from_cols(
+            lanes[0][j].extend(0.0),
+            lanes[1][j].extend(0.0),
+            lanes[2][j].extend(0.0),
+            lanes[3][j].extend(0.0),
+        )
+        .transpose()
+    };
+    let [a, b, c] = [corner(0), corner(1), corner(2)];
+    [
+        a.x_axis, a.y_axis, a.z_axis, b.x_axis, b.y_axis, b.z_axis, c.x_axis, c.y_axis, c.z_axis,
+    ]
 }

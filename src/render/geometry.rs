@@ -4,8 +4,9 @@
 //! fills it). The values are those of a render without colour ([`Renderer::with_color`]),
 //! its film's depth and normal and its [`Film::hits`](crate::Film::hits), bit for bit.
 
-use glam::Vec3;
+use glam::DVec3;
 use rayon::prelude::*;
+use wide::{f32x8, CmpGt};
 
 use super::trace::Trace;
 use super::{Mode, Precision, Renderer, BLOCK, TILE};
@@ -122,122 +123,203 @@ impl Renderer<'_> {
             sizes.iter().flatten().all(|&len| len == n),
             "render_geometry: layers of {sizes:?} entries for {w} x {h} pixels"
         );
+        let wants = Wants::of(&out, self.scene.shading.mode == Mode::Depth);
         let rows = TILE as usize;
         let bands = out.split(rows * w as usize, (h as usize).div_ceil(rows));
         bands.into_par_iter().enumerate().for_each_init(
-            || (Vec::new(), Vec::new()),
-            |(rays, hits), (b, mut band)| {
+            Scratch::default,
+            |scratch, (b, mut band)| {
                 let y0 = b as u32 * TILE;
                 let y1 = (y0 + TILE).min(h);
+                // Every pixel a miss, then the hits written over.
+                band.misses(0..(y1 - y0) as usize * w as usize);
                 for x0 in (0..w).step_by(TILE as usize) {
                     let x1 = (x0 + TILE).min(w);
-                    self.geometry_tile([x0, y0, x1, y1], ids, (rays, hits), &mut band);
+                    let rect = [x0, y0, x1, y1];
+                    self.geometry_tile(rect, ids, scratch, (&mut band, wants));
+                }
+                if scratch.group.len > 0 {
+                    self.geometry_hits(&mut scratch.group, ids, &mut band, wants);
                 }
             },
         );
         true
     }
 
-    /// The tile `rect` of the band `band` (whose top row is `rect`'s) block by block, as
-    /// [`super::tile::tile`] traces it.
+    /// The hits of the tile `rect` of the band `band` (whose top row is `rect`'s, every
+    /// pixel already a miss) block by block, as [`super::tile::tile`] traces it, eight at a
+    /// time through `scratch`'s group.
     fn geometry_tile(
         &self,
         rect: [u32; 4],
         ids: &GeometryIds,
-        (rays, hits): (&mut Vec<<f32 as Trace>::Ray>, &mut Vec<Option<Hit<f32>>>),
-        band: &mut GeometryLayers,
+        scratch: &mut Scratch,
+        (band, wants): (&mut GeometryLayers, Wants),
     ) {
+        let Scratch { rays, hits, group } = scratch;
         let [x0, y0, x1, y1] = rect;
         let width = self.scene.image.width as usize;
         for by in (y0..y1).step_by(BLOCK as usize) {
             for bx in (x0..x1).step_by(BLOCK as usize) {
                 let block = [bx, by, (bx + BLOCK).min(x1), (by + BLOCK).min(y1)];
                 let bw = (block[2] - bx) as usize;
-                // The band's pixel of the block's first sample, and its rows.
-                let first = (by - y0) as usize * width + bx as usize;
-                let rows = first..first + (block[3] - by) as usize * width;
                 if f32::culls(self) && !self.bounds.may_meet_block(&self.camera, block) {
-                    for row in rows.step_by(width) {
-                        band.misses(row..row + bw);
-                    }
                     continue;
                 }
+                // The band's pixel of the block's first sample.
+                let first = (by - y0) as usize * width + bx as usize;
                 f32::centre_rays(&self.camera, block, rays);
                 hits.clear();
                 hits.resize(rays.len(), None);
                 f32::hits(self, rays, hits);
                 let traced = rays.chunks_exact(bw).zip(hits.chunks_exact(bw));
-                for (row, (rays, hits)) in rows.step_by(width).zip(traced) {
-                    let mut j = 0;
-                    while j < bw {
-                        if let Some(hit) = &hits[j] {
-                            self.geometry_pixel(row + j, &rays[j], hit, ids, band);
-                            j += 1;
-                            continue;
+                for (row, (rays, hits)) in (first..).step_by(width).zip(traced) {
+                    for (i, (ray, hit)) in (row..).zip(rays.iter().zip(hits.iter())) {
+                        let Some(hit) = hit else { continue };
+                        // `len < 8` always: the mask lets the compiler see it.
+                        let l = group.len & 7;
+                        (group.hits[l], group.rays[l], group.pixels[l]) = (*hit, *ray, i);
+                        group.len += 1;
+                        if group.len == 8 {
+                            self.geometry_hits(group, ids, band, wants);
                         }
-                        // A run of misses, each layer filled at once.
-                        let run = hits[j..].iter().take_while(|h| h.is_none()).count();
-                        band.misses(row + j..row + j + run);
-                        j += run;
                     }
                 }
             }
         }
     }
 
-    /// Pixel `i` of `band` from its ray and hit.
-    #[inline(always)]
-    fn geometry_pixel(
+    /// The layers of the hits waiting in `group` (lanes past its count repeat the last), and
+    /// the group emptied.
+    #[inline(never)]
+    fn geometry_hits(
         &self,
-        i: usize,
-        ray: &<f32 as Trace>::Ray,
-        hit: &Hit<f32>,
+        group: &mut Group,
         ids: &GeometryIds,
         band: &mut GeometryLayers,
+        wants: Wants,
     ) {
-        let depth_mode = self.scene.shading.mode == Mode::Depth;
-        let shading = f32::shading(self);
+        let k = group.len;
+        let last = (group.hits[k - 1], group.rays[k - 1]);
+        group.hits[k..].fill(last.0);
+        group.rays[k..].fill(last.1);
+        group.len = 0;
+        let pixels = &group.pixels[..k];
         let (tris, spheres) = (&self.scene.triangles, &self.scene.spheres);
-        let shaded = band.normal.is_some();
-        let surface = band.normal.is_some() || (band.depth.is_some() && !depth_mode);
-        let point = band.distance.is_some() || band.position.is_some() || depth_mode;
-        let ids_wanted = band.geometry_id.is_some() || band.primitive_id.is_some();
-        let (o, d) = *ray;
-        let p = point.then(|| f32::point(self, hit, ray));
-        if surface {
-            let (org, dir) = (o.into(), d.into());
-            let sp = match shaded {
-                true => self.accel.surface::<f32>(hit, org, dir, tris, spheres),
-                false => (self.accel).surface_unshaded::<f32>(hit, org, dir, tris, spheres),
-            };
-            if let Some(n) = &mut band.normal {
-                let normal = shading.facing(sp.n, sp.back_facing).0;
-                n[i] = (Vec3::ZERO + normal).normalize_or_zero().to_array();
+        let mut prims = None;
+        if wants.surface {
+            let (s, p) = (self.accel).seen_points(&group.hits, &group.rays, tris, spheres);
+            prims = Some(p);
+            if let Some(out) = &mut band.normal {
+                // `facing`, then `Vec3::normalize_or_zero` of `0 + n`, lane by lane.
+                let (n, _) = f32::shading(self).facing_lanes(s.n, s.back_facing);
+                let zero = f32x8::splat(0.0);
+                let n = n.map(|v| zero + v);
+                let rcp = f32x8::splat(1.0) / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                let keep = rcp.is_finite() & rcp.cmp_gt(zero);
+                let [x, y, z] = n.map(|v| keep.blend(v * rcp, zero).to_array());
+                for (l, &i) in pixels.iter().enumerate() {
+                    out[i] = [x[l], y[l], z[l]];
+                }
             }
-            if let (Some(z), false) = (&mut band.depth, depth_mode) {
-                z[i] = shading.depth(sp.p) as f32;
-            }
-        }
-        if let Some(p) = p {
-            if let (Some(z), true) = (&mut band.depth, depth_mode) {
-                // Planar depth in f64, rounded once, as the depth kernel stores it.
-                z[i] = p.dot(self.camera.forward).abs() as f32;
-            }
-            if let Some(dist) = &mut band.distance {
-                dist[i] = p.length() as f32;
-            }
-            if let Some(pos) = &mut band.position {
-                pos[i] = (self.camera.eye + p).as_vec3().to_array();
+            if let (Some(out), false) = (&mut band.depth, wants.depth_mode) {
+                // `Shading::depth` of each point, rounded to f32 (it is one).
+                let z = f32::shading(self).along_view(s.p).abs().to_array();
+                for (l, &i) in pixels.iter().enumerate() {
+                    out[i] = z[l];
+                }
             }
         }
-        if ids_wanted {
-            let (g, k) = ids.of(self.accel.prim_id(hit));
-            if let Some(gid) = &mut band.geometry_id {
-                gid[i] = g as i32;
+        if wants.point {
+            for (half, pixels) in pixels.chunks(4).enumerate() {
+                let at = |l: usize| 4 * half + l;
+                let hits = [0, 1, 2, 3].map(|l| &group.hits[at(l)]);
+                let rays = [0, 1, 2, 3].map(|l| &group.rays[at(l)]);
+                let [x, y, z] = self.accel.points4(hits, rays).map(|v| v.to_array());
+                for (l, &i) in pixels.iter().enumerate() {
+                    let p = DVec3::new(x[l], y[l], z[l]);
+                    self.geometry_point(i, p, band, wants);
+                }
             }
-            if let Some(pid) = &mut band.primitive_id {
-                pid[i] = k as i32;
+        }
+        if wants.ids {
+            for (l, &i) in pixels.iter().enumerate() {
+                let prim = match prims {
+                    Some(p) => p[l],
+                    None => self.accel.prim_id(&group.hits[l]),
+                };
+                let (g, k) = ids.of(prim);
+                if let Some(gid) = &mut band.geometry_id {
+                    gid[i] = g as i32;
+                }
+                if let Some(pid) = &mut band.primitive_id {
+                    pid[i] = k as i32;
+                }
             }
         }
     }
+
+    /// Pixel `i`'s layers of its eye-relative hit point `p` ([`Trace::point`]): its planar
+    /// depth in `depth` mode, distance and world position.
+    #[inline(always)]
+    fn geometry_point(&self, i: usize, p: DVec3, band: &mut GeometryLayers, wants: Wants) {
+        if let (Some(z), true) = (&mut band.depth, wants.depth_mode) {
+            // Planar depth in f64, rounded once, as the depth kernel stores it.
+            z[i] = p.dot(self.camera.forward).abs() as f32;
+        }
+        if let Some(dist) = &mut band.distance {
+            dist[i] = p.length() as f32;
+        }
+        if let Some(pos) = &mut band.position {
+            pos[i] = (self.camera.eye + p).as_vec3().to_array();
+        }
+    }
+}
+
+/// What a geometry render computes at each hit, decided once for the whole image from the
+/// layers asked for.
+#[derive(Clone, Copy, Debug)]
+struct Wants {
+    /// `depth` mode: depth is the planar depth of the f64 point.
+    depth_mode: bool,
+    /// The surface in lanes ([`Accel::seen_points`](crate::geometry::Accel::seen_points)):
+    /// for the normal, or the depth outside `depth` mode.
+    surface: bool,
+    /// The f64 point ([`Trace::point`]): for the distance, the position or `depth` mode's
+    /// depth.
+    point: bool,
+    /// Either id.
+    ids: bool,
+}
+
+impl Wants {
+    fn of(out: &GeometryLayers, depth_mode: bool) -> Wants {
+        Wants {
+            depth_mode,
+            surface: out.normal.is_some() || (out.depth.is_some() && !depth_mode),
+            point: out.distance.is_some()
+                || out.position.is_some()
+                || (out.depth.is_some() && depth_mode),
+            ids: out.geometry_id.is_some() || out.primitive_id.is_some(),
+        }
+    }
+}
+
+/// What a task of a geometry render keeps from block to block (no allocation per block): a
+/// block's rays and hits, and the hits waiting for their layers.
+#[derive(Default)]
+struct Scratch {
+    rays: Vec<<f32 as Trace>::Ray>,
+    hits: Vec<Option<Hit<f32>>>,
+    group: Group,
+}
+
+/// Up to eight hits waiting for their layers: each one's hit, ray and pixel in the band;
+/// the first `len` are in use.
+#[derive(Default)]
+struct Group {
+    hits: [Hit<f32>; 8],
+    rays: [<f32 as Trace>::Ray; 8],
+    pixels: [usize; 8],
+    len: usize,
 }

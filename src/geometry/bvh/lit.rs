@@ -6,7 +6,7 @@ use wide::{f32x8, CmpGt};
 
 use super::{Accel, Hit};
 use crate::geometry::leaves::{Leaves, Shape};
-use crate::geometry::{LitPoints, Sphere, SurfacePoint, Triangles, NONE};
+use crate::geometry::{Face, LitPoints, Sphere, SurfacePoint, Triangles, NONE};
 
 /// Lanes of one quantity per hit, `[x, y, z]`.
 type Gathered = [[f32; 8]; 3];
@@ -85,6 +85,36 @@ impl Accel {
         tris: &Triangles,
         spheres: &[Sphere],
     ) -> LitPoints<f32> {
+        self.points8::<true>(hits, rays, tris, spheres).0
+    }
+
+    /// [`Accel::lit_points`] without colours and materials (`None` and 0 in every lane), and
+    /// each hit's primitive id ([`Accel::prim_id`]): the point, shading normal and side of
+    /// eight hits, bit for bit those of [`Accel::surface`], for layers of geometry alone. A
+    /// face is read only for its vertex normals, when the mesh has some and
+    /// [`Accel::keep_lit_slots`] did not keep them.
+    #[inline(always)]
+    #[must_use]
+    pub fn seen_points(
+        &self,
+        hits: &[Hit<f32>; 8],
+        rays: &[(Vec3A, Vec3A); 8],
+        tris: &Triangles,
+        spheres: &[Sphere],
+    ) -> (LitPoints<f32>, [u32; 8]) {
+        self.points8::<false>(hits, rays, tris, spheres)
+    }
+
+    /// [`Accel::lit_points`] (with `LIT`) or [`Accel::seen_points`] (without: no colour or
+    /// material), and the hits' primitive ids.
+    #[inline(always)]
+    fn points8<const LIT: bool>(
+        &self,
+        hits: &[Hit<f32>; 8],
+        rays: &[(Vec3A, Vec3A); 8],
+        tris: &Triangles,
+        spheres: &[Sphere],
+    ) -> (LitPoints<f32>, [u32; 8]) {
         // Per lane: the corners, the vertex normals (zero for a flat face), the geometric
         // normal, the ray direction, the barycentric weights `b1`, `b2`, and 1 where the
         // face is smooth, else 0.
@@ -94,10 +124,12 @@ impl Accel {
         let (mut w, mut smooth) = ([[0.0; 8]; 2], [0.0; 8]);
         let mut color = [None; 8];
         let mut material = [0; 8];
+        let mut prims = [0; 8];
         // The spheres' lanes: 1 where a sphere is, its point and normal, 1 where back facing.
         let mut sphere = [0.0; 8];
         let (mut sphere_p, mut sphere_n): (Gathered, Gathered) = ([[0.0; 8]; 3], [[0.0; 8]; 3]);
         let mut sphere_back = [0.0; 8];
+        let mut any_sphere = false;
         for (l, (hit, &(o, d))) in hits.iter().zip(rays).enumerate() {
             let [b1, b2] = hit.b;
             (w[0][l], w[1][l]) = (b1, b2);
@@ -107,14 +139,15 @@ impl Accel {
             let slot = hit.leaf as usize;
             let (Shape::Triangle(v), index) = self.leaves.get(slot) else {
                 let sp = self.sphere_lit(hit, o.into(), d.into(), tris, spheres);
-                sphere[l] = 1.0;
+                (sphere[l], any_sphere) = (1.0, true);
                 sphere_back[l] = if sp.back_facing { 1.0 } else { 0.0 };
                 for k in 0..3 {
                     (sphere_p[k][l], sphere_n[k][l]) = (sp.p[k], sp.n[k]);
                 }
-                material[l] = sp.material;
+                (material[l], prims[l]) = (sp.material, sp.prim_id);
                 continue;
             };
+            prims[l] = index;
             let g = self.normals[slot];
             for k in 0..3 {
                 ng[k][l] = g[k];
@@ -131,19 +164,32 @@ impl Accel {
                     }
                 }
             }
+            // A face's vertex normals into lane `l`, if it has some.
+            let mut face_normals = |face: &Face| {
+                if face.n[0] != NONE {
+                    smooth[l] = 1.0;
+                    for (c, &i) in normals.iter_mut().zip(&face.n) {
+                        let vn = self.vertex_normals[i as usize];
+                        for k in 0..3 {
+                            c[k][l] = vn[k];
+                        }
+                    }
+                }
+            };
+            if !LIT {
+                // No face has vertex normals when the mesh has none.
+                if kept.is_none() && !self.vertex_normals.is_empty() {
+                    face_normals(&tris.faces[index as usize]);
+                }
+                continue;
+            }
             if let (Some(m), Some(_)) = (self.lit.material, kept) {
                 material[l] = m;
                 continue;
             }
             let face = &tris.faces[index as usize];
-            if kept.is_none() && face.n[0] != NONE {
-                smooth[l] = 1.0;
-                for (c, &i) in normals.iter_mut().zip(&face.n) {
-                    let vn = self.vertex_normals[i as usize];
-                    for k in 0..3 {
-                        c[k][l] = vn[k];
-                    }
-                }
+            if kept.is_none() {
+                face_normals(face);
             }
             if face.colored {
                 let w = [1.0 - b1 - b2, b1, b2];
@@ -170,7 +216,7 @@ impl Accel {
         let mut n = [normal(0), normal(1), normal(2)];
         let d = lanes(&dir);
         let mut back_facing = (d[0] * ng[0] + d[1] * ng[1] + d[2] * ng[2]).cmp_gt(zero);
-        if sphere != [0.0; 8] {
+        if any_sphere {
             let at = f32x8::new(sphere).cmp_gt(zero);
             let (sp, sn) = (lanes(&sphere_p), lanes(&sphere_n));
             for k in 0..3 {
@@ -179,13 +225,14 @@ impl Accel {
             }
             back_facing = at.blend(f32x8::new(sphere_back).cmp_gt(zero), back_facing);
         }
-        LitPoints {
+        let points = LitPoints {
             p,
             n,
             back_facing,
             color,
             material,
-        }
+        };
+        (points, prims)
     }
 
     /// [`Accel::surface`] of a sphere.
@@ -253,7 +300,8 @@ mod tests {
     }
 
     /// Eight surfaces at once in lanes are each what `Accel::surface` gives one hit, bit for
-    /// bit (point, shading normal, side, colour, material), with and without the slots kept
+    /// bit (point, shading normal, side, colour, material; `seen_points`' point, normal,
+    /// side and primitive id), with and without the slots kept
     /// by `keep_lit_slots`, in scenes of one material and of several with vertex colours,
     /// with spheres and without.
     #[test]
@@ -284,16 +332,22 @@ mod tests {
                     let hits = std::array::from_fn(|l| eight[l].0);
                     let rays = std::array::from_fn(|l| eight[l].1);
                     let got = accel.lit_points(&hits, &rays, &tris, &spheres);
+                    let (seen, prims) = accel.seen_points(&hits, &rays, &tris, &spheres);
                     for (l, (hit, (o, d))) in eight.iter().enumerate() {
                         let want =
                             accel.surface::<f32>(hit, (*o).into(), (*d).into(), &tris, &spheres);
                         let bits = |v: Vec3| v.to_array().map(f32::to_bits);
                         let lane =
                             |v: [f32x8; 3]| Vec3::new(v[0].lane(l), v[1].lane(l), v[2].lane(l));
-                        assert_eq!(bits(lane(got.p)), bits(want.p), "point, lane {l}");
-                        assert_eq!(bits(lane(got.n)), bits(want.n), "normal, lane {l}");
-                        let back = <f32x8 as Lanes<f32>>::bits(got.back_facing) >> l & 1 == 1;
-                        assert_eq!(back, want.back_facing, "side, lane {l}");
+                        let side = |m| <f32x8 as Lanes<f32>>::bits(m) >> l & 1 == 1;
+                        for (got, what) in [(&got, "lit"), (&seen, "seen")] {
+                            assert_eq!(bits(lane(got.p)), bits(want.p), "{what} point, lane {l}");
+                            assert_eq!(bits(lane(got.n)), bits(want.n), "{what} normal, lane {l}");
+                            let back = side(got.back_facing);
+                            assert_eq!(back, want.back_facing, "{what} side, lane {l}");
+                        }
+                        assert_eq!(prims[l], want.prim_id, "primitive, lane {l}");
+                        assert_eq!(prims[l], accel.prim_id(hit), "primitive, lane {l}");
                         let color = got.color[l].map(bits);
                         assert_eq!(color, want.color.map(bits), "colour, lane {l}");
                         assert_eq!(got.material[l], want.material, "material, lane {l}");
