@@ -763,7 +763,6 @@ fn filled<T: bytemuck::Pod + Send + Sync>(n: usize, v: T) -> Vec<T> {
         }
         None => {
             let mut a = Vec::with_capacity(n);
-            pool::huge_pages(&a);
             a.par_extend(rayon::iter::repeat_n(v, n));
             a
         }
@@ -894,14 +893,10 @@ const MISS: u32 = PixelHit::MISS.prim_id;
 const PIXELS: usize = 1 << 14;
 
 /// A buffer of `n` values for arrays the render writes whole: pooled ([`pool::reuse`]),
-/// else new and zeroed (fresh pages for a large one, huge where the system allows
-/// ([`pool::huge_pages`]), first touched by the workers that write them).
+/// else new and zeroed (fresh pages for a large one, first touched by the workers that
+/// write them).
 fn buffer<T: bytemuck::Pod>(n: usize) -> Vec<T> {
-    pool::reuse(n).unwrap_or_else(|| {
-        let v = bytemuck::zeroed_vec(n);
-        pool::huge_pages(&v);
-        v
-    })
+    pool::reuse(n).unwrap_or_else(|| bytemuck::zeroed_vec(n))
 }
 
 /// `src` as the whole of `dst` (one view), without a copy.

@@ -49,29 +49,6 @@ pub fn reuse<T: bytemuck::Pod>(n: usize) -> Option<Vec<T>> {
     Some(bytemuck::cast_vec(free.remove(at)))
 }
 
-/// Asks the system to back `v`'s memory (its capacity) with transparent huge pages where
-/// it can: a new buffer's pages are then faulted in 2 MiB at a time, not 4 KiB (for a
-/// 100-view batch's 737 MB, some 350 faults instead of 180,000). Only whole aligned 2 MiB
-/// spans of a buffer of at least that are advised; a system without them ignores it.
-pub fn huge_pages<T>(v: &Vec<T>) {
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let at = v.as_ptr() as usize;
-        let (start, end) = (
-            at.next_multiple_of(HUGE),
-            (at + v.capacity() * size_of::<T>()) / HUGE * HUGE,
-        );
-        if end > start {
-            // SAFETY: the span lies within `v`'s allocation, and `MADV_HUGEPAGE` changes only
-            // how its pages are backed, never what they hold; a failure changes nothing.
-            unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = v;
-}
-
 /// Gives `v` back, freeing the oldest buffers beyond the limit (`v` itself when it alone is
 /// beyond it).
 fn give(v: Vec<u32>) {
