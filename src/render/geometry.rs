@@ -1,8 +1,10 @@
 //! Geometry alone, without a film: each pixel's planar depth, distance, shading normal,
 //! hit point and ids written straight into the caller's arrays, band by band of rows by
 //! the tasks that trace them (each page of the arrays first touched by the task that
-//! fills it). The values are those of a render without colour ([`Renderer::with_color`]),
-//! its film's depth and normal and its [`Film::hits`](crate::Film::hits), bit for bit.
+//! fills it: the band's pixels first as misses, then its hits over them, eight at a time,
+//! their surfaces in SIMD lanes, [`Accel::seen_points`](crate::geometry::Accel::seen_points)).
+//! The values are those of a render without colour ([`Renderer::with_color`]), its film's
+//! depth and normal and its [`Film::hits`](crate::Film::hits), bit for bit.
 
 use glam::DVec3;
 use rayon::prelude::*;
