@@ -1440,4 +1440,96 @@ mod tests {
         let found = packets_match_single_rays(&accel, &rays);
         assert!(found > 1000, "only {found} hits");
     }
+
+    /// A heightfield of `n x n` cells, each split in two, seen from the eye at the origin:
+    /// vertex `(i, j)` at `x = (i - n / 2) h`, `z = -near - j h`, its height `y` rough
+    /// (random within a tenth of a cell) over a slope, `h = span / n`.
+    fn heightfield(n: u32, span: f64, near: f64) -> Triangles {
+        let mut seed = 77u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let h = span / f64::from(n);
+        let mut tris = Triangles::default();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, z) = (
+                    (f64::from(i) - f64::from(n) / 2.0) * h,
+                    -near - f64::from(j) * h,
+                );
+                let y = -0.4 + 0.2 * (x * 3.0).sin() * (z * 2.0).cos() + 0.1 * h * rnd();
+                tris.positions.push(DVec3::new(x, y, z));
+            }
+        }
+        let id = |i: u32, j: u32| j * (n + 1) + i;
+        let face = |p| Face {
+            p,
+            n: [NONE; 3],
+            uv: [NONE; 3],
+            colored: false,
+            material: 0,
+        };
+        for j in 0..n {
+            for i in 0..n {
+                tris.faces
+                    .push(face([id(i, j), id(i + 1, j), id(i + 1, j + 1)]));
+                tris.faces
+                    .push(face([id(i, j), id(i + 1, j + 1), id(i, j + 1)]));
+            }
+        }
+        tris
+    }
+
+    /// Packets of 16 x 16 pinhole rays over a heightfield of about two triangles a pixel
+    /// (and a quarter of that to four times it), from its near edge to past its horizon:
+    /// the same hits as single rays, but where two triangles meet a ray at one edge or
+    /// vertex at distances within rounding of each other; there the packet's triangle is
+    /// hit by its own test, within 4 ulp of the single ray's distance.
+    #[test]
+    fn packets_over_a_fine_heightfield_find_the_same_hits_as_single_rays() {
+        let tris = heightfield(400, 2.0, 0.3);
+        let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::VeryFast);
+        let (mut found, mut ties) = (0, 0);
+        let forward = Vec3A::new(0.0, -0.35, -1.0).normalize();
+        let right = Vec3A::X;
+        let up = right.cross(forward);
+        for (case, pitch) in [0.0025f32, 0.005, 0.01, 0.02].into_iter().enumerate() {
+            for block in 0..24u32 {
+                let (bx, by) = (block % 6, block / 6);
+                let rays: Vec<(Vec3A, Vec3A)> = (0..256u32)
+                    .map(|k| {
+                        let x = pitch * ((bx * 16 + k % 16) as f32 - 48.0);
+                        let y = pitch * ((by * 16 + k / 16) as f32 - 32.0);
+                        (Vec3A::ZERO, (forward + right * x - up * y).normalize())
+                    })
+                    .collect();
+                let mut hits = vec![None; rays.len()];
+                accel.closest_hits(&rays, &mut hits);
+                for (i, (&(o, d), hit)) in rays.iter().zip(&hits).enumerate() {
+                    let at = format!("pitch {case} block {block} ray {i}");
+                    let single = accel.closest_hit(o, d);
+                    assert_eq!(hit.is_some(), single.is_some(), "{at}");
+                    let (Some(hit), Some(single)) = (hit, single) else {
+                        continue;
+                    };
+                    found += 1;
+                    if (hit.t, hit.b, hit.leaf) != (single.t, single.b, single.leaf) {
+                        let Shape::Triangle(v) = accel.leaves.get(hit.leaf as usize).0 else {
+                            panic!("{at}: not a triangle");
+                        };
+                        let own = RayShear::new(o, d).triangle(&v, f32::INFINITY);
+                        assert_eq!(own.map(|h| h.0), Some(hit.t), "{at}");
+                        let apart = (single.t - hit.t).abs();
+                        assert!(apart <= 4.0 * f32::EPSILON * single.t, "{at}");
+                        ties += 1;
+                    }
+                }
+            }
+        }
+        assert!(found > 20_000, "only {found} hits");
+        assert!(ties * 1000 < found, "{ties} ties of {found} hits");
+    }
 }

@@ -263,9 +263,6 @@ const WORDS: usize = PACKET / 64;
 /// A set of a packet's rays: ray `i` is bit `i % 64` of word `i / 64`, so group `g`'s
 /// rays are byte `g % 8` of word `g / 8`.
 pub type Mask = [u64; WORDS];
-/// A node reached by at most this many of a packet's rays has its subtree traced ray by
-/// ray ([`Bvh4::traverse_from`]: four boxes per SIMD operation, not one box per group).
-const SINGLE: u32 = 2;
 
 /// The rays of group `g` in `mask`, bit per lane.
 #[inline(always)]
@@ -339,14 +336,16 @@ impl Bvh4 {
     /// rays): each node is first tested once for the whole packet (interval arithmetic
     /// over the rays' origins and inverse directions: a child no ray can enter is set
     /// aside), then only for the groups of eight rays that reach it, eight rays per SIMD
-    /// operation; a node that at most [`SINGLE`] rays reach is traced ray by ray. Children
+    /// operation, however few rays reach it (tracing the subtree of a node of at most 2 to
+    /// 32 rays ray by ray instead costs 3 to 1380 M instructions more in the 2M terrain's
+    /// 1080p `depth` frame, callgrind). Children
     /// are visited in the order of the nearest ray's entry (for a child that the interval
     /// test proves every ray enters, a lower bound of it). Rays from one origin are
     /// projected ([`Projection`]): a node's children take the rays of their rectangles'
     /// columns and rows that can reach them before their best distances, in the order of
     /// the interval test's least entry. `leaf(rays, first, count, tmax, view)` tests the
     /// primitives for the rays of `rays` and lowers their best distances, `tmax` by group;
-    /// `view` is the packet's projection, if any (`None` for a subtree traced ray by ray).
+    /// `view` is the packet's projection, if any.
     #[inline]
     pub fn traverse_packet(
         &self,
@@ -526,28 +525,6 @@ impl Bvh4 {
             }
             if r & LEAF != 0 {
                 leaf(&mask, (r & !LEAF) >> 4, r & 15, &mut p.tmax, view);
-                (most, least) = reach(p);
-                continue;
-            }
-            if mask.iter().map(|w| w.count_ones()).sum::<u32>() <= SINGLE {
-                for (w, &bits) in mask.iter().enumerate() {
-                    let mut bits = bits;
-                    while bits != 0 {
-                        let i = 64 * w + bits.trailing_zeros() as usize;
-                        bits &= bits - 1;
-                        let (g, l) = (i / WIDTH, i % WIDTH);
-                        let at = |v: &[[f32x8; GROUPS]; 3]| v.map(|a| a[g].as_array_ref()[l]);
-                        let (origin, inv) = (at(&p.o), at(&p.inv));
-                        let tmax = p.tmax[g].as_array_ref()[l];
-                        let mut one = [0; WORDS];
-                        one[w] = 1 << (i % 64);
-                        let all_tmax = &mut p.tmax;
-                        self.traverse_from(r, origin, inv, tmax, grow.x, |first, count, _| {
-                            leaf(&one, first, count, all_tmax, None);
-                            all_tmax[g].as_array_ref()[l]
-                        });
-                    }
-                }
                 (most, least) = reach(p);
                 continue;
             }
