@@ -254,7 +254,7 @@ impl DepthKernel {
     /// Writes the colours, depths and (without a ramp) quantities of the first `n` hits of
     /// `queue` (`n` in `1..=4`; its four lanes hold hits) to their pixels of a band's
     /// colour, depth and quantity, as [`DepthKernel::shade_rows`] does.
-    #[inline(never)]
+    #[inline(always)]
     fn put4<R: Trace>(
         &mut self,
         r: &Renderer,
