@@ -8,11 +8,13 @@ ratios hold under load only because each round runs both contenders back to back
 
 1. cast_rays of 1920x1080 pinhole rays on the bunny: raylit vs Open3D's
    RaycastingScene.cast_rays, the same rays and thread count (both BVHs built before).
-2. render of scenes/bunny.toml from Python (BVH build + render + arrays) vs the CLI's
-   own "bvh + render" times for the same render.
+2. render of scenes/bunny.toml from Python (BVH build + render + arrays: the first render of
+   a loaded scene) vs the CLI's own "bvh + render" times for the same render; and a render
+   again of that scene, which rebases the tree of the one before.
 3. render_batch of 100 views of the bunny at 640x480 (depth, normal, ids) vs Open3D's
    create_rays_pinhole + cast_rays loop over the same poses, after a first call of each
-   (printed apart: raylit's first call fills fresh memory, the next ones its pool's).
+   (printed apart: raylit's first call fills fresh memory and builds the tree, the next ones
+   use its pool's memory and rebase the tree, as Open3D's scene keeps its BVH).
 """
 
 import argparse
@@ -90,11 +92,13 @@ def main():
           f"({a * 1e3:.1f} ms), Open3D {n / b / 1e6:.1f} Mrays/s ({b * 1e3:.1f} ms): {b / a:.2f}x")
 
     # 2. render from Python vs the CLI.
-    bunny = raylit.Scene.load(ROOT / "scenes" / "bunny.toml")
-    py, cli = [], []
+    py, again, cli = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.rounds):
+            bunny = raylit.Scene.load(ROOT / "scenes" / "bunny.toml")
+            bunny.camera  # loads the mesh (as the CLI's load, outside its bvh + render)
             py.append(timed(lambda: bunny.render(outputs=("color",), threads=threads)))
+            again.append(timed(lambda: bunny.render(outputs=("color",), threads=threads)))
             line = subprocess.run(
                 [args.cli, "render", str(ROOT / "scenes" / "bunny.toml"), "-o", f"{tmp}/b.png",
                  "--threads", str(threads)],
@@ -104,7 +108,8 @@ def main():
             cli.append(float(m.group(1)) + float(m.group(2)))
     a, b = statistics.median(py), statistics.median(cli)
     print(f"render scenes/bunny.toml (640x640, 4 spp), {threads} threads: Python {a:.3f} s, "
-          f"CLI bvh + render {b:.3f} s: Python / CLI = {a / b:.3f}")
+          f"CLI bvh + render {b:.3f} s: Python / CLI = {a / b:.3f}; "
+          f"rendered again (the tree rebased) {statistics.median(again):.3f} s")
 
     # 3. render_batch of 100 views vs Open3D's loop.
     w, h = 640, 480
@@ -121,11 +126,12 @@ def main():
             out["t_hit"].numpy(), out["primitive_normals"].numpy(), out["primitive_ids"].numpy()
 
     outputs = ("depth", "normal", "geometry_id", "primitive_id")
-    # A first call of each, untimed in the ratio: raylit's arrays then come from its pool
+    # A first call of each, untimed in the ratio (raylit's builds its tree, as Open3D's
+    # scene built its BVH in 1.): raylit's arrays then come from its pool
     # of freed output memory as Open3D's come from malloc's (its loop frees each view's).
     first = timed(lambda: scene.render_batch(cams, outputs=outputs, threads=threads))
     first_o3d = timed(open3d_loop)
-    print(f"100 views, first calls: raylit render_batch {first:.3f} s (fresh memory), "
+    print(f"100 views, first calls: raylit render_batch {first:.3f} s (fresh memory, tree built), "
           f"Open3D loop {first_o3d:.3f} s")
     ours, theirs = [], []
     for _ in range(max(1, args.rounds // 2)):

@@ -364,7 +364,9 @@ class Scene:
         and ``primitive_id`` (H, W) int32, -1 on a miss; ``ambient``, ``diffuse``,
         ``specular``, ``emission`` (H, W, 3). With ``samples > 1`` colour, depth, normal and
         the components are the EXR's resolve, the others those of the pixel's nearest
-        sample. ``threads``: worker threads (all cores when None).
+        sample. ``threads``: worker threads (all cores when None). The scene keeps the
+        BVH of its last render: a render after the first rebases it to its eye rather than
+        building one (a loop of ``render`` calls costs little more than ``render_batch``).
         """
         return self._build().render(
             camera, list(outputs), samples, mode, threads, precision

@@ -179,6 +179,9 @@ struct Built {
     part_ids: Vec<usize>,
     /// The ray-cast BVH and a box around the scene, world space.
     cast: Option<(Accel, Bounds)>,
+    /// The last render's tree, for the next render to rebase rather than build
+    /// ([`Renderer::reusing`]).
+    tree: Option<Accel>,
 }
 
 impl Built {
@@ -367,6 +370,7 @@ fn build(
         part_ids,
         scene,
         cast: None,
+        tree: None,
     }))
 }
 
@@ -1161,11 +1165,12 @@ impl NativeScene {
                             .with_hits(hits);
                         frames.put(b, &mut renderer.render(&|_| {}), view.eye, built);
                     }
-                    return frames;
+                    return (frames, None);
                 }
+                let tree = state.tree.take();
                 let built: &Built = state;
                 let first = lib_camera(&built.scene, &cameras[0]);
-                let mut renderer = Renderer::with_camera(&built.scene, first, None, precision)
+                let mut renderer = Renderer::reusing(&built.scene, first, None, precision, tree)
                     .with_layers(layers)
                     .with_color(colour)
                     .with_hits(hits);
@@ -1174,11 +1179,11 @@ impl NativeScene {
                     .collect();
                 if !colour && renderer.renders_geometry() {
                     geometry_views(&mut renderer, &views, &built.ids, frames.geometry_views());
-                    return frames;
+                    return (frames, Some(renderer.into_accel()));
                 }
                 if cameras.len() == 1 {
                     frames.put(0, &mut renderer.render(&|_| {}), first.eye, built);
-                    return frames;
+                    return (frames, Some(renderer.into_accel()));
                 }
                 // Each view copied into the arrays beside the rendering of the next, the
                 // BVH rebased for the next beside the rendering of this one.
@@ -1202,7 +1207,13 @@ impl NativeScene {
                     &|_| {},
                 );
                 wrote.expect("the copies cannot fail");
-                frames.into_inner().unwrap()
+                (frames.into_inner().unwrap(), Some(renderer.into_accel()))
+            });
+            let result = result.map(|(frames, tree)| {
+                if tree.is_some() {
+                    state.tree = tree;
+                }
+                frames
             });
             let scene = &mut state.scene;
             (scene.image, scene.camera, scene.shading.mode) = kept;

@@ -103,6 +103,25 @@ def test_render_batch_is_the_single_renders():
             np.testing.assert_array_equal(batch[k][b], one[k], err_msg=f"{k} of view {b}")
 
 
+def test_a_render_after_others_is_that_of_a_new_scene():
+    # Each render rebases the tree of the one before (other views, modes, outputs, sizes):
+    # the arrays of a scene that builds its own tree.
+    path = ROOT / "scenes" / "bunny.toml"
+    used = raylit.Scene.load(path)
+    geometry = ("depth", "normal", "geometry_id", "primitive_id")
+    runs = [(0.3, None, raylit.OUTPUTS, 1), (2.0, "depth", raylit.OUTPUTS, 2), (4.1, None, geometry, 1),
+            (5.0, "normals", raylit.OUTPUTS, 1), (1.1, None, geometry, 1)]
+    for k, (a, mode, outputs, samples) in enumerate(runs):
+        size = (200, 150) if k % 2 == 0 else (160, 120)
+        eye = [0.3 * np.sin(a), 0.15, 0.3 * np.cos(a)]
+        cam = raylit.Camera.look_at(eye, [-0.017, 0.11, 0], width=size[0], height=size[1])
+        again = used.render(cam, outputs=outputs, mode=mode, samples=samples)
+        new = raylit.Scene.load(path).render(cam, outputs=outputs, mode=mode, samples=samples)
+        assert np.isfinite(new["depth"]).sum() > 1000
+        for key in outputs:
+            np.testing.assert_array_equal(again[key], new[key], err_msg=f"{key} of run {k}")
+
+
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
 def test_outputs_not_asked_are_absent_and_the_asked_ones_those_of_a_full_render(path):
     scene = raylit.Scene.load(path)

@@ -144,6 +144,7 @@ pub struct Accel {
     origin: DVec3,
     face_count: u32,
     triangles: usize,
+    preset: BvhPreset,
 }
 
 impl Accel {
@@ -248,7 +249,21 @@ impl Accel {
             origin,
             face_count: tris.faces.len() as u32,
             triangles: triangles.len(),
+            preset,
         }
+    }
+
+    /// The preset the tree was built with.
+    #[must_use]
+    pub fn preset(&self) -> BvhPreset {
+        self.preset
+    }
+
+    /// Drops what [`Accel::add_planes`] and [`Accel::keep_lit_slots`] kept: the tree as
+    /// [`Accel::build`] made it (relative to its origin).
+    pub fn drop_kept(&mut self) {
+        self.planes = planes::Planes::default();
+        self.lit = lit::LitSlots::default();
     }
 
     /// The same tree with its leaf data relative to `origin` instead: every primitive

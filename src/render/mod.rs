@@ -154,7 +154,8 @@ pub struct Renderer<'a> {
     quadrants: [Camera; 4],
     /// Lights that move with the eye ([`Renderer::with_eye_lights`]).
     eye_lights: Vec<LightDesc>,
-    /// Wall time of the BVH build.
+    /// Wall time of the BVH build (of its rebase for a tree [`Renderer::reusing`] reused),
+    /// its planes and lit slots included.
     pub bvh_time: Duration,
     /// The BVH's build preset, and whether it was the automatic one.
     pub preset: PresetChoice,
@@ -184,6 +185,24 @@ impl<'a> Renderer<'a> {
         preset: Option<BvhPreset>,
         precision: Precision,
     ) -> Renderer<'a> {
+        Renderer::reusing(scene, camera, preset, precision, None)
+    }
+
+    /// [`Renderer::with_camera`] on `tree`, the tree of an earlier renderer of this same
+    /// scene ([`Renderer::into_accel`]), where it was built with the preset this renderer
+    /// picks: rebased to `camera`'s eye (as [`Renderer::set_camera`] moves a renderer) instead
+    /// of built again. Its leaves are then those of a tree built at that eye, bit for bit,
+    /// so are the hits, but for which of two primitives at exactly the same distance a ray
+    /// reports (a tree built there may differ in shape by rounding). Else, or with `None`,
+    /// a new tree.
+    #[must_use]
+    pub fn reusing(
+        scene: &'a Scene,
+        camera: Camera,
+        preset: Option<BvhPreset>,
+        precision: Precision,
+        tree: Option<Accel>,
+    ) -> Renderer<'a> {
         let image = &scene.image;
         let started = Instant::now();
         // The rays of one render of the scene (a caller rendering many frames may pick a
@@ -194,7 +213,15 @@ impl<'a> Renderer<'a> {
             preset: preset.unwrap_or_else(|| BvhPreset::auto(primitives, rays)),
             automatic: preset.is_none(),
         };
-        let mut accel = Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset.preset);
+        let mut accel = match tree.filter(|t| t.preset() == preset.preset) {
+            Some(mut tree) => {
+                // Planes and lit slots are kept below as this render needs them.
+                tree.drop_kept();
+                tree.rebase(&scene.triangles, &scene.spheres, camera.eye);
+                tree
+            }
+            None => Accel::build(&scene.triangles, &scene.spheres, camera.eye, preset.preset),
+        };
         if eye_planes(scene, &camera, precision) {
             accel.add_planes();
         }
@@ -235,6 +262,12 @@ impl<'a> Renderer<'a> {
             bvh_time,
             preset,
         }
+    }
+
+    /// The renderer's tree, for [`Renderer::reusing`].
+    #[must_use]
+    pub fn into_accel(self) -> Accel {
+        self.accel
     }
 
     /// Sees the scene through `camera` (for the scene's image size) from now on, as
