@@ -1005,21 +1005,32 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
 mod tests {
     use super::*;
 
-    /// A deterministic soup of triangles and spheres, and rays through it.
-    fn soup() -> (Triangles, Vec<Sphere>) {
-        let mut seed = 12345u64;
-        let mut rnd = move || {
+    /// Numbers in [-1, 1), the same ones for the same `seed` (a 64-bit LCG).
+    pub(super) fn numbers(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        }
+    }
+
+    /// A deterministic soup from `seed`: `count` flat triangles, their corners within
+    /// `size` (per axis) of centres in [-4, 4)^3, then `spheres` spheres there, radius 0.2
+    /// to 0.4.
+    pub(super) fn soup_of(
+        seed: u64,
+        count: u32,
+        size: f64,
+        spheres: usize,
+    ) -> (Triangles, Vec<Sphere>) {
+        let mut rnd = numbers(seed);
         let mut tris = Triangles::default();
-        for i in 0..3000u32 {
+        for i in 0..count {
             let c = DVec3::new(rnd(), rnd(), rnd()) * 4.0;
             for _ in 0..3 {
                 tris.positions
-                    .push(c + DVec3::new(rnd(), rnd(), rnd()) * 0.3);
+                    .push(c + DVec3::new(rnd(), rnd(), rnd()) * size);
             }
             tris.faces.push(Face {
                 p: [3 * i, 3 * i + 1, 3 * i + 2],
@@ -1029,7 +1040,7 @@ mod tests {
                 material: 0,
             });
         }
-        let spheres = (0..50)
+        let spheres = (0..spheres)
             .map(|_| Sphere {
                 center: DVec3::new(rnd(), rnd(), rnd()) * 4.0,
                 radius: 0.2 + 0.2 * rnd().abs(),
@@ -1037,6 +1048,11 @@ mod tests {
             })
             .collect();
         (tris, spheres)
+    }
+
+    /// The soup most tests here trace.
+    fn soup() -> (Triangles, Vec<Sphere>) {
+        soup_of(12345, 3000, 0.3, 50)
     }
 
     /// `points4` against `point`, bit for bit, on thousands of hits four at a time: rays

@@ -396,13 +396,7 @@ mod tests {
     /// the geometric normal), flat and (unless `uniform`) vertex coloured or of a second
     /// material; spheres among them with `spheres`.
     fn scene(uniform: bool, spheres: bool) -> (Triangles, Vec<Sphere>) {
-        let mut seed = 987u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rnd = super::super::tests::numbers(987);
         let mut tris = Triangles::default();
         for i in 0..2000u32 {
             let c = DVec3::new(rnd(), rnd(), rnd()) * 4.0;

@@ -93,41 +93,12 @@ mod tests {
 
     use super::super::BvhPreset;
     use super::*;
-    use crate::geometry::{Face, Sphere, Triangles, NONE};
 
     /// `eye_points4` against `point`, bit for bit, on thousands of hits of rays from the
     /// eye, four at a time: triangles and spheres, after a rebase to a new eye too.
     #[test]
     fn eye_points_are_the_points_of_rays_from_the_eye() {
-        let mut seed = 99u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        let mut tris = Triangles::default();
-        for i in 0..2000u32 {
-            let c = DVec3::new(rnd(), rnd(), rnd()) * 4.0;
-            for _ in 0..3 {
-                tris.positions
-                    .push(c + DVec3::new(rnd(), rnd(), rnd()) * 0.4);
-            }
-            tris.faces.push(Face {
-                p: [3 * i, 3 * i + 1, 3 * i + 2],
-                n: [NONE; 3],
-                uv: [NONE; 3],
-                colored: false,
-                material: 0,
-            });
-        }
-        let spheres: Vec<Sphere> = (0..40)
-            .map(|_| Sphere {
-                center: DVec3::new(rnd(), rnd(), rnd()) * 4.0,
-                radius: 0.2 + 0.2 * rnd().abs(),
-                material: 0,
-            })
-            .collect();
+        let (tris, spheres) = super::super::tests::soup_of(99, 2000, 0.4, 40);
         let mut accel = Accel::build(
             &tris,
             &spheres,
