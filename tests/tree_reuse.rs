@@ -90,3 +90,30 @@ fn a_tree_of_another_preset_is_built_again() {
         0
     );
 }
+
+#[test]
+fn a_tree_of_another_scene_is_built_again() {
+    // The cow at the bunny's image size: a tree of the same preset, of 5,856 faces.
+    let size = [
+        ("image.width", "400"),
+        ("image.height", "360"),
+        ("image.samples", "1"),
+    ];
+    let overrides: Vec<(String, String)> = (size.iter())
+        .map(|&(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    let cow = Scene::load_with(Path::new(ROOT).join("scenes/cow.toml"), &overrides).expect("loads");
+    let other = Renderer::new(&cow, None, Precision::F32).into_accel();
+    let scene = bunny("\"lit\"");
+    assert_eq!(
+        other.preset(),
+        Renderer::new(&scene, None, Precision::F32).preset.preset
+    );
+    let view = camera(&scene, [0.2, 0.2, 0.25]);
+    let reused = Renderer::reusing(&scene, view, None, Precision::F32, Some(other));
+    let fresh = Renderer::with_camera(&scene, view, None, Precision::F32);
+    assert_eq!(
+        differing(&fresh.render(&|_| {}), &reused.render(&|_| {})),
+        0
+    );
+}

@@ -143,6 +143,7 @@ pub struct Accel {
     lit: lit::LitSlots,
     origin: DVec3,
     face_count: u32,
+    sphere_count: usize,
     triangles: usize,
     preset: BvhPreset,
 }
@@ -248,9 +249,17 @@ impl Accel {
             lit: lit::LitSlots::default(),
             origin,
             face_count: tris.faces.len() as u32,
+            sphere_count: spheres.len(),
             triangles: triangles.len(),
             preset,
         }
+    }
+
+    /// Whether these faces and spheres can be the ones the tree was built over: as many of
+    /// each, as [`Accel::rebase`] needs (it cannot tell apart two scenes of as many).
+    #[must_use]
+    pub fn fits(&self, tris: &Triangles, spheres: &[Sphere]) -> bool {
+        self.face_count as usize == tris.faces.len() && self.sphere_count == spheres.len()
     }
 
     /// The preset the tree was built with.

@@ -190,8 +190,9 @@ impl<'a> Renderer<'a> {
 
     /// [`Renderer::with_camera`] on `tree`, the tree of an earlier renderer of this same
     /// scene ([`Renderer::into_accel`]), where it was built with the preset this renderer
-    /// picks: rebased to `camera`'s eye (as [`Renderer::set_camera`] moves a renderer) instead
-    /// of built again. Its leaves are then those of a tree built at that eye, bit for bit,
+    /// picks and over as many faces and spheres ([`Accel::fits`]; a tree of another scene
+    /// gives wrong hits): rebased to `camera`'s eye (as [`Renderer::set_camera`] moves a
+    /// renderer) instead of built again. Its leaves are then those of a tree built at that eye, bit for bit,
     /// so are the hits, but for which of two primitives at exactly the same distance a ray
     /// reports (a tree built there may differ in shape by rounding). Else, or with `None`,
     /// a new tree.
@@ -213,7 +214,9 @@ impl<'a> Renderer<'a> {
             preset: preset.unwrap_or_else(|| BvhPreset::auto(primitives, rays)),
             automatic: preset.is_none(),
         };
-        let mut accel = match tree.filter(|t| t.preset() == preset.preset) {
+        let fits =
+            |t: &Accel| t.preset() == preset.preset && t.fits(&scene.triangles, &scene.spheres);
+        let mut accel = match tree.filter(fits) {
             Some(mut tree) => {
                 // Planes and lit slots are kept below as this render needs them.
                 tree.drop_kept();
