@@ -1240,15 +1240,16 @@ mod tests {
         }
     }
 
-    /// A 40 x 40 grid of squares, each split in two, vertex `(i, j)` at `at(i, j)`.
-    fn grid(at: impl Fn(u32, u32) -> DVec3) -> Triangles {
+    /// An `n` x `n` grid of squares, each split in two, vertex `(i, j)` at `at(i, j)` (called
+    /// row by row, `i` fastest).
+    fn grid(n: u32, mut at: impl FnMut(u32, u32) -> DVec3) -> Triangles {
         let mut tris = Triangles::default();
-        for j in 0..=40 {
-            for i in 0..=40 {
+        for j in 0..=n {
+            for i in 0..=n {
                 tris.positions.push(at(i, j));
             }
         }
-        let id = |i: u32, j: u32| j * 41 + i;
+        let id = |i: u32, j: u32| j * (n + 1) + i;
         let face = |p| Face {
             p,
             n: [NONE; 3],
@@ -1256,8 +1257,8 @@ mod tests {
             colored: false,
             material: 0,
         };
-        for j in 0..40 {
-            for i in 0..40 {
+        for j in 0..n {
+            for i in 0..n {
                 tris.faces
                     .push(face([id(i, j), id(i + 1, j), id(i + 1, j + 1)]));
                 tris.faces
@@ -1272,7 +1273,7 @@ mod tests {
         // A 40 x 40 grid of squares at z = -2, each split in two; rays aimed exactly at its
         // vertices and edge midpoints, in 8 x 8 blocks, take the edge path of the leaf test.
         let at = |i: u32, j: u32| DVec3::new(i as f64 * 0.05 - 1.0, j as f64 * 0.05 - 1.0, -2.0);
-        let tris = grid(at);
+        let tris = grid(40, at);
         let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
         let rays: Vec<(Vec3A, Vec3A)> = (0..64 * 64)
             .map(|k| {
@@ -1377,7 +1378,7 @@ mod tests {
         // down to half a degree (and past its far edge), rays towards its vertices and edge
         // midpoints.
         let at = |i: u32, j: u32| DVec3::new(i as f64 * 0.05 - 1.0, -0.02, -(j as f64) * 0.05);
-        let tris = grid(at);
+        let tris = grid(40, at);
         let accel = Accel::build(&tris, &[], DVec3::ZERO, BvhPreset::Medium);
         let (mut found, mut ties) = (0, 0);
         for block in 0..40u32 {
@@ -1486,42 +1487,16 @@ mod tests {
     /// vertex `(i, j)` at `x = (i - n / 2) h`, `z = -near - j h`, its height `y` rough
     /// (random within a tenth of a cell) over a slope, `h = span / n`.
     fn heightfield(n: u32, span: f64, near: f64) -> Triangles {
-        let mut seed = 77u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = numbers(77);
         let h = span / f64::from(n);
-        let mut tris = Triangles::default();
-        for j in 0..=n {
-            for i in 0..=n {
-                let (x, z) = (
-                    (f64::from(i) - f64::from(n) / 2.0) * h,
-                    -near - f64::from(j) * h,
-                );
-                let y = -0.4 + 0.2 * (x * 3.0).sin() * (z * 2.0).cos() + 0.1 * h * rnd();
-                tris.positions.push(DVec3::new(x, y, z));
-            }
-        }
-        let id = |i: u32, j: u32| j * (n + 1) + i;
-        let face = |p| Face {
-            p,
-            n: [NONE; 3],
-            uv: [NONE; 3],
-            colored: false,
-            material: 0,
-        };
-        for j in 0..n {
-            for i in 0..n {
-                tris.faces
-                    .push(face([id(i, j), id(i + 1, j), id(i + 1, j + 1)]));
-                tris.faces
-                    .push(face([id(i, j), id(i + 1, j + 1), id(i, j + 1)]));
-            }
-        }
-        tris
+        grid(n, |i, j| {
+            let (x, z) = (
+                (f64::from(i) - f64::from(n) / 2.0) * h,
+                -near - f64::from(j) * h,
+            );
+            let y = -0.4 + 0.2 * (x * 3.0).sin() * (z * 2.0).cos() + 0.05 * h * rnd();
+            DVec3::new(x, y, z)
+        })
     }
 
     /// Packets of 16 x 16 pinhole rays over a heightfield of about two triangles a pixel
