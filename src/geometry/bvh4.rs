@@ -252,7 +252,7 @@ impl Bvh4 {
 }
 
 /// Rays traced together by the packet traversal (`Bvh4::traverse_packet`): at most 256
-/// (a block of 16 x 16 pixels), one bit each in a [`Mask`].
+/// (a block of 16 x 16 pixels), one bit each in a `Mask`.
 pub const PACKET: usize = 256;
 /// Rays tested together per SIMD operation (`wide`'s `f32x8`: one AVX register).
 pub const WIDTH: usize = 8;

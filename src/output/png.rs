@@ -21,7 +21,7 @@ pub fn tonemap(x: f32, map: Tonemap) -> f32 {
 
 /// The sRGB OETF (IEC 61966-2-1) of `v` in `[0, 1]`, quantised to 8 bits (round to
 /// nearest, halves up): the number of code thresholds at or below `v`, counted from the
-/// code at the start of `v`'s bucket of [`BUCKETS`] (exact, and many times faster than a
+/// code at the start of `v`'s bucket of `BUCKETS` (exact, and many times faster than a
 /// `powf` per channel). 0 for NaN.
 #[must_use]
 #[inline]

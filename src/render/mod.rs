@@ -2,18 +2,18 @@
 //! render mode's colour at its nearest hit.
 //!
 //! A frame is cut into bands of tiles, one task per band. Every tile goes through one
-//! driver ([`tile`]): a block of pixels becomes a block of rays, traced together, shaded
+//! driver (`tile`): a block of pixels becomes a block of rays, traced together, shaded
 //! by the mode's kernel and written to the film by the frame's output strategy. Which
-//! kernel and which output is decided once per frame, in [`Renderer::render_bands`]:
+//! kernel and which output is decided once per frame, in `Renderer::render_bands`:
 //!
-//! - kernels: `lit` and `components` light their hits in batches ([`lit`]); `unlit`,
-//!   `normals`, `primid` and `wireframe` shade each hit alone ([`hit`]); `depth` computes
-//!   its quantity, coloured once its range is known ([`depth`]);
+//! - kernels: `lit` and `components` light their hits in batches (`lit`); `unlit`,
+//!   `normals`, `primid` and `wireframe` shade each hit alone (`hit`); `depth` computes
+//!   its quantity, coloured once its range is known (`depth`);
 //! - outputs: one sample per pixel goes straight into the film, several through each
-//!   pixel's sums ([`tile::Direct`], [`tile::Sums`]).
+//!   pixel's sums (`tile::Direct`, `tile::Sums`).
 //!
-//! [`shading`] holds the fixed-function steps around the lighting sum, shared with the
-//! shading query; [`trace`] the rays and hits in either precision.
+//! `shading` holds the fixed-function steps around the lighting sum, shared with the
+//! shading query; `trace` the rays and hits in either precision.
 
 mod cull;
 mod depth;

@@ -90,7 +90,7 @@ impl Accel {
     /// Keeps beside the leaves, for [`Accel::lit_points`], each slot's triangle's vertex
     /// normals in slot order (only when some face of `tris`, the triangles the tree was
     /// built over, has vertex normals: 36 bytes a slot, or with `records` its whole
-    /// [`Record`], 96 bytes a slot, updated by [`Accel::rebase`]) and whether every face
+    /// `Record`, 96 bytes a slot, updated by [`Accel::rebase`]) and whether every face
     /// has the same material without vertex colours: the same points and normals with
     /// fewer and nearer loads.
     pub fn keep_lit_slots(&mut self, tris: &Triangles, records: bool) {
