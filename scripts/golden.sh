@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Hashes of every bundled scene's renders, to check that a change keeps them bit for bit:
 # scenes/*.toml and benches/peers/*.toml (a scene whose mesh is absent prints FAILED), EXR and
-# PNG, precisions f32 and f64, presets fast and medium, 1 and 2 threads.
+# PNG, precisions f32 and f64, presets fast and medium, 1 and 2 threads; and the PNG of a
+# render that writes no EXR (whose film keeps 8-bit sRGB alone: the same bytes as the
+# `f32 medium 2 png` line's), f32, medium, 2 threads.
 #   scripts/golden.sh target/release/raylit > before.txt   # then after the change:
 #   scripts/golden.sh target/release/raylit | diff before.txt -
 set -euo pipefail
@@ -24,4 +26,11 @@ for s in "$repo"/scenes/*.toml "$repo"/benches/peers/*.toml; do
       done
     done
   done
+  f=$out/$name-png
+  if "$bin" render "$s" --bvh medium --threads 2 -q -o "$f.png" 2>/dev/null; then
+    echo "$name f32 medium 2 png-only $(sha256sum < "$f.png" | cut -c1-16)"
+  else
+    echo "$name f32 medium 2 png-only FAILED"
+  fi
+  rm -f "$f.png"
 done

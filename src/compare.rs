@@ -245,7 +245,6 @@ pub fn read_exr(path: &Path) -> Result<Film> {
         depth: depth.clone(),
         normal: vec3(0)?,
         components: [vec3(1)?, vec3(2)?, vec3(3)?, vec3(4)?],
-        quantity: Vec::new(),
-        hits: Vec::new(),
+        ..Film::new(0, 0, false)
     })
 }

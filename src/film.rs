@@ -2,6 +2,8 @@
 
 use glam::{Vec3, Vec4};
 
+use crate::output::Tonemap;
+
 /// What one sample contributes to its pixel.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Sample {
@@ -165,6 +167,62 @@ impl PixelSum {
     }
 }
 
+/// How a PNG maps linear colour to 8 bits: the tone map and the exposure in stops.
+pub type PngLook = (Tonemap, f64);
+
+/// Whole rows of a [`Film`] to render: a [`Band`] of it, or the rows of a film for PNG,
+/// whose band is rendered into a task's own buffers ([`Scratch`]) and converted.
+pub(crate) enum Rows<'a> {
+    Film(Band<'a>),
+    Srgb8 {
+        width: usize,
+        out: &'a mut [[u8; 4]],
+        hits: &'a mut [PixelHit],
+        map: Tonemap,
+        gain: f32,
+    },
+}
+
+/// A task's linear colour and depth of a band of a film for PNG, reused from band to band.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    color: Vec<[f32; 4]>,
+    depth: Vec<f32>,
+}
+
+impl Rows<'_> {
+    /// Renders the rows with `render` (given their band): into the film, or into
+    /// `scratch`, then converted to 8-bit sRGB.
+    pub(crate) fn render<T>(self, scratch: &mut Scratch, render: impl FnOnce(&mut Band) -> T) -> T {
+        match self {
+            Rows::Film(mut band) => render(&mut band),
+            Rows::Srgb8 {
+                width,
+                out,
+                hits,
+                map,
+                gain,
+            } => {
+                let n = out.len();
+                scratch.color.resize(n, [0.0; 4]);
+                scratch.depth.resize(n, 0.0);
+                let mut band = Band {
+                    width,
+                    color: &mut scratch.color[..n],
+                    depth: &mut scratch.depth[..n],
+                    normal: &mut [],
+                    components: [&mut [], &mut [], &mut [], &mut []],
+                    quantity: &mut [],
+                    hits,
+                };
+                let result = render(&mut band);
+                crate::output::png::convert(&scratch.color[..n], out, map, gain);
+                result
+            }
+        }
+    }
+}
+
 /// Whole rows of a [`Film`], each layer's part of them (empty for a film without layers).
 pub(crate) struct Band<'a> {
     /// Pixels per row.
@@ -317,6 +375,10 @@ pub struct Film {
     /// Each pixel's nearest hit (primitive and point), when the renderer was asked for
     /// them ([`crate::Renderer::with_hits`]); empty otherwise.
     pub hits: Vec<PixelHit>,
+    /// A film for PNG alone ([`Film::for_png`]): its pixels in 8-bit sRGB, converted as
+    /// each band is rendered with this tone map and exposure (`color` and `depth` are then
+    /// empty).
+    pub(crate) srgb8: Option<(Vec<[u8; 4]>, PngLook)>,
 }
 
 impl Film {
@@ -337,13 +399,49 @@ impl Film {
             components: std::array::from_fn(|_| bytemuck::zeroed_vec(m)),
             quantity: Vec::new(),
             hits: Vec::new(),
+            srgb8: None,
         }
     }
 
-    /// Whether this film has `width` x `height` pixels and, with `layers`, its layers.
+    /// A film for a PNG alone, of `width` x `height` pixels: each band's linear colour is
+    /// converted to 8-bit sRGB (`exposure` in stops, then `tonemap`) as soon as it is
+    /// rendered, bit for bit the PNG of a [`Film::new`], and only those 4 bytes a pixel are
+    /// kept (a band's linear colour and depth live in buffers each task reuses): a fifth
+    /// of the memory touched for the first time. It has no `color`, `depth` or layers; a
+    /// frame that needs them (depth shading with a fitted range) replaces it with a
+    /// [`Film::new`].
+    #[must_use]
+    pub fn for_png(width: u32, height: u32, tonemap: Tonemap, exposure: f64) -> Film {
+        let n = width as usize * height as usize;
+        Film {
+            width,
+            height,
+            srgb8: Some((vec![[0; 4]; n], (tonemap, exposure))),
+            ..Film::new(0, 0, false)
+        }
+    }
+
+    /// The 8-bit sRGB pixels of a film for PNG ([`Film::for_png`]) and the tone map and
+    /// exposure they were converted with.
+    #[must_use]
+    pub fn srgb8(&self) -> Option<(&[[u8; 4]], PngLook)> {
+        self.srgb8.as_ref().map(|(p, s)| (&p[..], *s))
+    }
+
+    /// The number of pixels.
+    #[must_use]
+    pub fn pixels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Whether this film has `width` x `height` pixels and, with `layers`, its layers
+    /// (a film for PNG has none).
     #[must_use]
     pub fn fits(&self, width: u32, height: u32, layers: bool) -> bool {
         let n = width as usize * height as usize;
+        if let Some((pixels, _)) = &self.srgb8 {
+            return (self.width, self.height) == (width, height) && pixels.len() == n && !layers;
+        }
         (self.width, self.height) == (width, height)
             && self.color.len() == n
             && self.depth.len() == n
@@ -366,8 +464,23 @@ impl Film {
 
     /// The film cut into bands of `rows` rows each (the last may have fewer), top to
     /// bottom, for writing in parallel.
-    pub(crate) fn bands(&mut self, rows: usize) -> Vec<Band<'_>> {
+    pub(crate) fn bands(&mut self, rows: usize) -> Vec<Rows<'_>> {
         let band = (rows * self.width as usize).max(1);
+        let width = self.width as usize;
+        if let Some((pixels, (map, exposure))) = &mut self.srgb8 {
+            let mut hits = self.hits.chunks_mut(band);
+            let (map, gain) = (*map, crate::output::png::gain(*exposure));
+            return pixels
+                .chunks_mut(band)
+                .map(|out| Rows::Srgb8 {
+                    width,
+                    out,
+                    hits: hits.next().unwrap_or_default(),
+                    map,
+                    gain,
+                })
+                .collect();
+        }
         let samples = (self.quantity.len())
             .checked_div(self.color.len())
             .unwrap_or(0)
@@ -380,14 +493,16 @@ impl Film {
         self.color
             .chunks_mut(band)
             .zip(self.depth.chunks_mut(band))
-            .map(|(color, depth)| Band {
-                width: self.width as usize,
-                color,
-                depth,
-                normal: normal.next().unwrap_or_default(),
-                quantity: quantity.next().unwrap_or_default(),
-                hits: hits.next().unwrap_or_default(),
-                components: components.each_mut().map(|c| c.next().unwrap_or_default()),
+            .map(|(color, depth)| {
+                Rows::Film(Band {
+                    width,
+                    color,
+                    depth,
+                    normal: normal.next().unwrap_or_default(),
+                    quantity: quantity.next().unwrap_or_default(),
+                    hits: hits.next().unwrap_or_default(),
+                    components: components.each_mut().map(|c| c.next().unwrap_or_default()),
+                })
             })
             .collect()
     }

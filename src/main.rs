@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
 use raylit::geometry::BvhPreset;
 use raylit::query::{self, Shader};
 use raylit::scene::{LightType, Overrides, Scene};
-use raylit::{output, Mode, Precision, Renderer};
+use raylit::{output, Film, Mode, Precision, Renderer};
 
 mod bench;
 
@@ -345,8 +345,15 @@ fn render(args: &RenderArgs) -> Result<()> {
                     .expect("valid template"),
             )
         });
+        let (w, h) = (region[2] - region[0], region[3] - region[1]);
+        // PNG alone: a film of its 8-bit pixels (a fifth of the memory of linear colour and
+        // depth), converted band by band.
+        let mut film = match exr {
+            true => Film::new(w, h, true),
+            false => Film::for_png(w, h, scene.output.tonemap, scene.output.exposure),
+        };
         let started = Instant::now();
-        let film = renderer.render_region(region, &|n| {
+        renderer.render_region_into(region, &mut film, &|n| {
             if let Some(b) = &bar {
                 b.inc(n);
             }

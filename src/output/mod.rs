@@ -3,7 +3,7 @@
 //! partial file and never touches an existing one.
 
 mod exr;
-mod png;
+pub(crate) mod png;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -3,6 +3,7 @@
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
+use wide::{f32x8, i32x8, CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
 
 use super::Tonemap;
 use crate::film::Film;
@@ -44,6 +45,23 @@ struct Tables {
 }
 
 impl Tables {
+    /// [`Tables::code`] of each lane (as an integer).
+    #[inline]
+    fn codes(&self, v: f32x8) -> i32x8 {
+        // `v * BUCKETS` is exact; lanes outside (0, 1) or NaN take any bucket (their code
+        // is set below).
+        let b = ((v * f32x8::splat(BUCKETS as f32)).trunc_int() & i32x8::splat(BUCKETS as i32 - 1))
+            .to_array();
+        let k: [i32; 8] = std::array::from_fn(|l| i32::from(self.start[b[l] as usize]));
+        let t = f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
+            self.thresholds[k[l] as usize]
+        }));
+        let k = i32x8::from(k) - bytemuck::cast::<f32x8, i32x8>(t.cmp_le(v));
+        let low: i32x8 = bytemuck::cast(!v.cmp_gt(f32x8::ZERO));
+        let high: i32x8 = bytemuck::cast(v.cmp_ge(f32x8::ONE));
+        high.blend(i32x8::splat(255), low.blend(i32x8::ZERO, k))
+    }
+
     /// [`encode_srgb`] with the tables at hand.
     #[inline]
     fn code(&self, v: f32) -> u8 {
@@ -102,40 +120,108 @@ fn round_255(x: f32) -> u8 {
 /// Pixels converted per task.
 const CHUNK: usize = 8192;
 
-pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>, String> {
-    let gain = 2f64.powf(exposure) as f32;
-    let mut rgba = vec![0u8; film.color.len() * 4];
-    (rgba.par_chunks_mut(4 * CHUNK))
-        .zip(film.color.par_chunks(CHUNK))
-        .for_each(|(out, pixels)| {
-            let tables = tables();
-            let code = |c: f32| tables.code(tonemap(c * gain, map));
-            let convert = |&[r, g, b, a]: &[f32; 4]| {
-                [
-                    code(r),
-                    code(g),
-                    code(b),
-                    round_255(a.clamp(0.0, 1.0) * 255.0),
-                ]
-            };
-            // Runs of pixels with the same bits (the background, flat regions) are
-            // converted once.
-            let mut last = pixels[0].map(f32::to_bits);
-            let mut bytes = convert(&pixels[0]);
-            for (o, pixel) in out.chunks_exact_mut(4).zip(pixels) {
-                let bits = pixel.map(f32::to_bits);
-                if bits != last {
-                    last = bits;
-                    bytes = convert(pixel);
+/// The 8-bit sRGB RGBA of the linear RGBA `pixels` into `out` (as many): exposure `gain`
+/// (a factor), `map`, the sRGB OETF; alpha clamped and rounded. Two pixels at a time
+/// (`f32x8`), bit for bit [`convert_one`]'s codes.
+pub(crate) fn convert(pixels: &[[f32; 4]], out: &mut [[u8; 4]], map: Tonemap, gain: f32) {
+    match map {
+        Tonemap::Clamp => convert_with::<0>(pixels, out, gain),
+        Tonemap::Reinhard => convert_with::<1>(pixels, out, gain),
+        Tonemap::Aces => convert_with::<2>(pixels, out, gain),
+    }
+}
+
+/// [`convert`] with the tone map `MAP` (0 clamp, 1 Reinhard, 2 ACES).
+fn convert_with<const MAP: usize>(pixels: &[[f32; 4]], out: &mut [[u8; 4]], gain: f32) {
+    let map = [Tonemap::Clamp, Tonemap::Reinhard, Tonemap::Aces][MAP];
+    let tables = tables();
+    let (zero, one) = (f32x8::ZERO, f32x8::ONE);
+    // Lanes 3 and 7 hold the two pixels' alpha.
+    let alpha: f32x8 = bytemuck::cast(i32x8::from([0, 0, 0, -1, 0, 0, 0, -1]));
+    let gain = f32x8::splat(gain);
+    let (mut last, mut bytes) = (None, [0u8; 8]);
+    let pairs = pixels.chunks_exact(2).zip(out.chunks_exact_mut(2));
+    for (two, o) in pairs {
+        let v = f32x8::from(bytemuck::cast::<[[f32; 4]; 2], [f32; 8]>([two[0], two[1]]));
+        let bits: [u32; 8] = bytemuck::cast(v);
+        // Runs of pixels with the same bits (the background, flat regions) are converted
+        // once.
+        if last != Some(bits) {
+            last = Some(bits);
+            // `tonemap`: `x.max(0.0)` (0 for NaN; -0.0 gives code 0 as 0.0 does), then the
+            // map; the clamps to [0, 1] change no code and are left out.
+            let x = v * gain;
+            let x = (x.is_nan() | x.cmp_lt(zero)).blend(zero, x);
+            let y = match MAP {
+                0 => x,
+                1 => x
+                    .cmp_eq(f32x8::splat(f32::INFINITY))
+                    .blend(one, x / (one + x)),
+                _ => {
+                    let s = |c: f32| f32x8::splat(c);
+                    (x * (s(2.51) * x + s(0.03))) / (x * (s(2.43) * x + s(0.59)) + s(0.14))
                 }
-                o.copy_from_slice(&bytes);
-            }
-        });
+            };
+            let codes = tables.codes(y);
+            // Alpha: `round_255(a.clamp(0.0, 1.0) * 255.0)`, 0 for NaN.
+            let a = v.is_nan().blend(zero, v.fast_max(zero).fast_min(one)) * f32x8::splat(255.0);
+            let whole = a.trunc_int();
+            let up = (a - whole.round_float()).cmp_ge(f32x8::splat(0.5));
+            let rounded = whole - bytemuck::cast::<f32x8, i32x8>(up);
+            let lanes = bytemuck::cast::<f32x8, i32x8>(alpha).blend(rounded, codes);
+            bytes = lanes.to_array().map(|c| c as u8);
+        }
+        o[0].copy_from_slice(&bytes[..4]);
+        o[1].copy_from_slice(&bytes[4..]);
+    }
+    if pixels.len() % 2 == 1 {
+        let last = pixels.len() - 1;
+        out[last] = convert_one(&pixels[last], map, gain.as_array_ref()[0]);
+    }
+}
+
+/// The 8-bit sRGB RGBA of one linear RGBA pixel: `encode_srgb(tonemap(c * gain, map))`
+/// per colour channel, alpha clamped to [0, 1], times 255, rounded.
+#[must_use]
+pub(crate) fn convert_one(&[r, g, b, a]: &[f32; 4], map: Tonemap, gain: f32) -> [u8; 4] {
+    let code = |c: f32| encode_srgb(tonemap(c * gain, map));
+    [
+        code(r),
+        code(g),
+        code(b),
+        round_255(a.clamp(0.0, 1.0) * 255.0),
+    ]
+}
+
+/// The exposure in stops as the factor [`convert`] takes.
+pub(crate) fn gain(exposure: f64) -> f32 {
+    2f64.powf(exposure) as f32
+}
+
+pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>, String> {
+    let converted;
+    let rgba: &[[u8; 4]] = match film.srgb8() {
+        // Converted as the film was rendered, with these settings.
+        Some((rgba, settings)) if settings == (map, exposure) => rgba,
+        Some(_) => {
+            return Err("the film was converted for PNG with another tone map or exposure".into())
+        }
+        None => {
+            let gain = gain(exposure);
+            let mut out = vec![[0u8; 4]; film.color.len()];
+            (out.par_chunks_mut(CHUNK))
+                .zip(film.color.par_chunks(CHUNK))
+                .for_each(|(out, pixels)| convert(pixels, out, map, gain));
+            converted = out;
+            &converted
+        }
+    };
+    let rgba: &[u8] = bytemuck::cast_slice(rgba);
     let mut bytes = Vec::new();
     let encoder = image::codecs::png::PngEncoder::new(&mut bytes);
     image::ImageEncoder::write_image(
         encoder,
-        &rgba,
+        rgba,
         film.width,
         film.height,
         image::ExtendedColorType::Rgba8,
@@ -146,7 +232,71 @@ pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>
 
 #[cfg(test)]
 mod tests {
-    use super::{encode_srgb, round_255};
+    use super::{convert, convert_one, encode_srgb, round_255, Tonemap};
+
+    /// Two pixels at a time give each pixel's own codes: every tone map, random colours
+    /// over and under [0, 1], every code threshold, NaN, infinities, negative zero, odd
+    /// lengths and runs of equal pixels.
+    #[test]
+    fn pixels_converted_two_at_a_time_are_those_converted_one_by_one() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut values: Vec<f32> = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+            1e-40,
+            0.999_999_94,
+            1.000_000_1,
+            3.0e38,
+        ];
+        for &t in &super::tables().thresholds[..255] {
+            for bits in t.to_bits() - 2..=t.to_bits() + 2 {
+                values.push(f32::from_bits(bits));
+            }
+        }
+        for _ in 0..20_000 {
+            // Mostly [0, 2), some anywhere in f32.
+            let r = next();
+            values.push(if r % 8 == 0 {
+                f32::from_bits((r >> 32) as u32)
+            } else {
+                (r >> 40) as f32 / (1u64 << 23) as f32
+            });
+        }
+        let mut pixels: Vec<[f32; 4]> = (0..values.len())
+            .map(|i| std::array::from_fn(|k| values[(i * 7 + k * 13) % values.len()]))
+            .collect();
+        // Runs: the run cache must not keep a pair's codes for another pair.
+        pixels.extend([[0.25, 0.5, 0.75, 1.0]; 5]);
+        pixels.push([0.25, 0.5, 0.75, 0.5]);
+        for map in [Tonemap::Clamp, Tonemap::Reinhard, Tonemap::Aces] {
+            for gain in [1.0, 0.5, 4.0] {
+                for len in [pixels.len(), pixels.len() - 1, 1, 0] {
+                    let mut out = vec![[0u8; 4]; len];
+                    convert(&pixels[..len], &mut out, map, gain);
+                    for (i, (p, got)) in pixels.iter().zip(&out).enumerate() {
+                        assert_eq!(
+                            *got,
+                            convert_one(p, map, gain),
+                            "{map:?} {gain} pixel {i} {p:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     /// Every f32 in [0.25, 255], every 997th below, and NaN round as `f32::round` does.
     #[test]

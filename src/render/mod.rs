@@ -32,7 +32,7 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::camera::{Camera, Projection};
-use crate::film::{Film, PixelHit, Sample};
+use crate::film::{Film, PixelHit, Sample, Scratch};
 use crate::geometry::{Accel, BvhPreset, SurfacePoint};
 use crate::modes::Ramp;
 use crate::scene::{ImageDesc, LightDesc, Scene};
@@ -397,7 +397,7 @@ impl<'a> Renderer<'a> {
         if !film.fits(rx1 - rx0, ry1 - ry0, self.layers) {
             *film = Film::new(rx1 - rx0, ry1 - ry0, self.layers);
         }
-        let hits = if self.hits { film.color.len() } else { 0 };
+        let hits = if self.hits { film.pixels() } else { 0 };
         film.hits.resize(hits, PixelHit::MISS);
         if self.scene.shading.mode != Mode::Depth {
             self.render_bands_in(region, film, None, progress);
@@ -407,7 +407,11 @@ impl<'a> Renderer<'a> {
         let image = &self.scene.image;
         if shading.range.is_none() && region == [0, 0, image.width, image.height] {
             // A fitted range spans the image's hits: the film keeps every sample's quantity
-            // until all are traced, then is coloured (no ray is traced twice).
+            // until all are traced, then is coloured (no ray is traced twice), in linear
+            // colour (a film for PNG is replaced).
+            if film.srgb8().is_some() {
+                *film = Film::new(image.width, image.height, self.layers);
+            }
             self.render_deferred(film, progress);
             return;
         }
@@ -492,20 +496,23 @@ impl<'a> Renderer<'a> {
         output: impl Output,
     ) -> Span {
         let [rx0, ry0, rx1, ry1] = region;
+        let scratch = || (Block::<R, K::Shaded>::default(), Scratch::default());
         film.bands(TILE as usize)
             .into_par_iter()
             .enumerate()
-            .map_init(Block::<R, K::Shaded>::default, |block, (b, mut band)| {
+            .map_init(scratch, |(block, scratch), (b, rows)| {
                 let y0 = ry0 + b as u32 * TILE;
                 let mut kernel = kernel();
-                for x0 in (rx0..rx1).step_by(TILE as usize) {
-                    if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                        break;
+                rows.render(scratch, |band| {
+                    for x0 in (rx0..rx1).step_by(TILE as usize) {
+                        if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                            break;
+                        }
+                        let rect = [x0, y0, (x0 + TILE).min(rx1), (y0 + TILE).min(ry1)];
+                        tile::tile(self, rect, rx0, block, &mut kernel, output, band);
+                        progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
                     }
-                    let rect = [x0, y0, (x0 + TILE).min(rx1), (y0 + TILE).min(ry1)];
-                    tile::tile(self, rect, rx0, block, &mut kernel, output, &mut band);
-                    progress(((rect[2] - rect[0]) * (rect[3] - rect[1])) as u64);
-                }
+                });
                 kernel.span()
             })
             .reduce(|| Span::EMPTY, Span::union)
