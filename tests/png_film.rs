@@ -43,7 +43,10 @@ fn a_film_for_png_gives_the_png_of_linear_colour() {
         ("cornell.toml", &[("shading.mode", "\"normals\"")]),
         ("wireframe.toml", &[]),
         ("depth-cue.toml", &[]),
-        ("terrain.toml", &[("image.samples", "1")]),
+        (
+            "bunny.toml",
+            &[("image.samples", "1"), ("shading.mode", "\"depth\"")],
+        ),
     ];
     let mut compared = 0;
     for (file, extra) in cases {
@@ -66,10 +69,13 @@ fn a_film_for_png_gives_the_png_of_linear_colour() {
 
 #[test]
 fn depth_shading_with_a_fitted_range_replaces_a_film_for_png() {
-    let s = scene("terrain.toml", &[("image.samples", "1")]);
+    let s = scene(
+        "bunny.toml",
+        &[("image.samples", "1"), ("shading.mode", "\"depth\"")],
+    );
     assert!(
         s.depth_shading.range.is_none(),
-        "the terrain fits its range to the image"
+        "the bunny's depth shading fits its range to the image"
     );
     let (linear, png) = both(&s, [0, 0, 203, 151], Tonemap::Clamp, 0.0);
     assert_eq!(linear, png);
