@@ -3,20 +3,33 @@
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
-use wide::{f32x8, i32x8, CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
+use wide::{f32x8, i32x8, CmpGe, CmpGt, CmpLe};
+
+use crate::real::{Lanes, One};
 
 use super::Tonemap;
 use crate::film::Film;
 
-/// Tone-maps one linear value (after exposure) to `[0, 1]`.
+/// Tone-maps one linear value (after exposure) to `[0, 1]` (NaN only for ACES of an
+/// infinity).
 #[must_use]
 pub fn tonemap(x: f32, map: Tonemap) -> f32 {
-    let x = x.max(0.0);
+    tonemap_lanes(One(x), map).0
+}
+
+/// [`tonemap`] of each lane: negatives and NaN to 0, then the map.
+#[inline(always)]
+fn tonemap_lanes<L: Lanes<f32>>(x: L, map: Tonemap) -> L {
+    let s = L::splat;
+    let x = L::select(x.gt(s(0.0)), x, s(0.0));
+    // At most 1, NaN kept (`clamp`'s).
+    let at_most_one = |y: L| L::select(y.gt(s(1.0)), s(1.0), y);
     match map {
-        Tonemap::Clamp => x.min(1.0),
-        Tonemap::Reinhard if x.is_infinite() => 1.0,
-        Tonemap::Reinhard => x / (1.0 + x),
-        Tonemap::Aces => ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0),
+        Tonemap::Clamp => at_most_one(x),
+        Tonemap::Reinhard => L::select(x.eq(s(f32::INFINITY)), s(1.0), x / (s(1.0) + x)),
+        Tonemap::Aces => {
+            at_most_one((x * (s(2.51) * x + s(0.03))) / (x * (s(2.43) * x + s(0.59)) + s(0.14)))
+        }
     }
 }
 
@@ -131,7 +144,8 @@ pub(crate) fn convert(pixels: &[[f32; 4]], out: &mut [[u8; 4]], map: Tonemap, ga
     }
 }
 
-/// [`convert`] with the tone map `MAP` (0 clamp, 1 Reinhard, 2 ACES).
+/// [`convert`] with the tone map `MAP` (0 clamp, 1 Reinhard, 2 ACES): the map known at
+/// compile time, no branch per pixel.
 fn convert_with<const MAP: usize>(pixels: &[[f32; 4]], out: &mut [[u8; 4]], gain: f32) {
     let map = [Tonemap::Clamp, Tonemap::Reinhard, Tonemap::Aces][MAP];
     let tables = tables();
@@ -148,21 +162,7 @@ fn convert_with<const MAP: usize>(pixels: &[[f32; 4]], out: &mut [[u8; 4]], gain
         // once.
         if last != Some(bits) {
             last = Some(bits);
-            // `tonemap`: `x.max(0.0)` (0 for NaN; -0.0 gives code 0 as 0.0 does), then the
-            // map; the clamps to [0, 1] change no code and are left out.
-            let x = v * gain;
-            let x = (x.is_nan() | x.cmp_lt(zero)).blend(zero, x);
-            let y = match MAP {
-                0 => x,
-                1 => x
-                    .cmp_eq(f32x8::splat(f32::INFINITY))
-                    .blend(one, x / (one + x)),
-                _ => {
-                    let s = |c: f32| f32x8::splat(c);
-                    (x * (s(2.51) * x + s(0.03))) / (x * (s(2.43) * x + s(0.59)) + s(0.14))
-                }
-            };
-            let codes = tables.codes(y);
+            let codes = tables.codes(tonemap_lanes(v * gain, map));
             // Alpha: `round_255(a.clamp(0.0, 1.0) * 255.0)`, 0 for NaN.
             let a = v.is_nan().blend(zero, v.fast_max(zero).fast_min(one)) * f32x8::splat(255.0);
             let whole = a.trunc_int();
@@ -232,7 +232,7 @@ pub(super) fn encode(film: &Film, map: Tonemap, exposure: f64) -> Result<Vec<u8>
 
 #[cfg(test)]
 mod tests {
-    use super::{convert, convert_one, encode_srgb, round_255, Tonemap};
+    use super::{convert, convert_one, encode_srgb, round_255, tonemap, Tonemap};
 
     /// Two pixels at a time give each pixel's own codes: every tone map, random colours
     /// over and under [0, 1], every code threshold, NaN, infinities, negative zero, odd
@@ -296,6 +296,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The tone maps against their formulas in f64: clamp, Reinhard `x / (1 + x)` and
+    /// Narkowicz's ACES fit, of `max(x, 0)` (0 for NaN), within f32 rounding; the infinities.
+    #[test]
+    fn tone_maps_follow_their_formulas() {
+        let reference = |x: f64, map: Tonemap| {
+            let x = if x > 0.0 { x } else { 0.0 };
+            match map {
+                Tonemap::Clamp => x.min(1.0),
+                Tonemap::Reinhard => x / (1.0 + x),
+                Tonemap::Aces => {
+                    ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).min(1.0)
+                }
+            }
+        };
+        let mut checked = 0;
+        for k in -2000..=20_000 {
+            let x = k as f32 / 1000.0;
+            for map in [Tonemap::Clamp, Tonemap::Reinhard, Tonemap::Aces] {
+                let (got, want) = (f64::from(tonemap(x, map)), reference(f64::from(x), map));
+                assert!(
+                    (got - want).abs() <= 1e-6,
+                    "{map:?}({x}) = {got}, want {want}"
+                );
+                assert!((0.0..=1.0).contains(&got));
+                checked += 1;
+            }
+        }
+        assert!(checked > 60_000);
+        for map in [Tonemap::Clamp, Tonemap::Reinhard, Tonemap::Aces] {
+            assert_eq!(tonemap(f32::NAN, map), 0.0, "{map:?}");
+            assert_eq!(tonemap(f32::NEG_INFINITY, map), 0.0, "{map:?}");
+        }
+        assert_eq!(tonemap(f32::INFINITY, Tonemap::Clamp), 1.0);
+        assert_eq!(tonemap(f32::INFINITY, Tonemap::Reinhard), 1.0);
+        // inf x inf / inf: NaN, which the sRGB code takes as 0.
+        assert!(tonemap(f32::INFINITY, Tonemap::Aces).is_nan());
+        assert_eq!(encode_srgb(tonemap(f32::INFINITY, Tonemap::Aces)), 0);
     }
 
     /// Every f32 in [0.25, 255], every 997th below, and NaN round as `f32::round` does.

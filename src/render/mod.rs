@@ -192,10 +192,10 @@ impl<'a> Renderer<'a> {
     /// scene ([`Renderer::into_accel`]), where it was built with the preset this renderer
     /// picks and over as many faces and spheres ([`Accel::fits`]; a tree of another scene
     /// gives wrong hits): rebased to `camera`'s eye (as [`Renderer::set_camera`] moves a
-    /// renderer) instead of built again. Its leaves are then those of a tree built at that eye, bit for bit,
-    /// so are the hits, but for which of two primitives at exactly the same distance a ray
-    /// reports (a tree built there may differ in shape by rounding). Else, or with `None`,
-    /// a new tree.
+    /// renderer) instead of built again. Its leaves are then those of a tree built at that
+    /// eye, bit for bit, so are the hits, but for which of two primitives at exactly the
+    /// same distance a ray reports (a tree built there may differ in shape by rounding).
+    /// Else, or with `None`, a new tree.
     #[must_use]
     pub fn reusing(
         scene: &'a Scene,
