@@ -3,7 +3,7 @@
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
-use wide::{f32x8, i32x8, CmpGe, CmpGt, CmpLe};
+use wide::{f32x8, i32x8, CmpEq, CmpGe, CmpGt, CmpLe};
 
 use crate::real::{Lanes, One};
 
@@ -153,15 +153,18 @@ fn convert_with<const MAP: usize>(pixels: &[[f32; 4]], out: &mut [[u8; 4]], gain
     // Lanes 3 and 7 hold the two pixels' alpha.
     let alpha: f32x8 = bytemuck::cast(i32x8::from([0, 0, 0, -1, 0, 0, 0, -1]));
     let gain = f32x8::splat(gain);
-    let (mut last, mut bytes) = (None, [0u8; 8]);
-    let pairs = pixels.chunks_exact(2).zip(out.chunks_exact_mut(2));
-    for (two, o) in pairs {
-        let v = f32x8::from(bytemuck::cast::<[[f32; 4]; 2], [f32; 8]>([two[0], two[1]]));
-        let bits: [u32; 8] = bytemuck::cast(v);
+    // The bits of the last pair converted and its bytes; no pair yet (`fresh`).
+    let (mut last, mut bytes, mut fresh) = (i32x8::ZERO, [0u8; 8], true);
+    let even = pixels.len() & !1;
+    let pairs: &[[f32; 8]] = bytemuck::cast_slice(&pixels[..even]);
+    let outs: &mut [[u8; 8]] = bytemuck::cast_slice_mut(&mut out[..even]);
+    for (&two, o) in pairs.iter().zip(outs) {
+        let v = f32x8::from(two);
+        let bits: i32x8 = bytemuck::cast(v);
         // Runs of pixels with the same bits (the background, flat regions) are converted
-        // once.
-        if last != Some(bits) {
-            last = Some(bits);
+        // once: one comparison of the pair's bits with the last pair's.
+        if fresh || bits.cmp_eq(last).move_mask() != 0xff {
+            (last, fresh) = (bits, false);
             let codes = tables.codes(tonemap_lanes(v * gain, map));
             // Alpha: `round_255(a.clamp(0.0, 1.0) * 255.0)`, 0 for NaN.
             let a = v.is_nan().blend(zero, v.fast_max(zero).fast_min(one)) * f32x8::splat(255.0);
@@ -171,8 +174,7 @@ fn convert_with<const MAP: usize>(pixels: &[[f32; 4]], out: &mut [[u8; 4]], gain
             let lanes = bytemuck::cast::<f32x8, i32x8>(alpha).blend(rounded, codes);
             bytes = lanes.to_array().map(|c| c as u8);
         }
-        o[0].copy_from_slice(&bytes[..4]);
-        o[1].copy_from_slice(&bytes[4..]);
+        *o = bytes;
     }
     if pixels.len() % 2 == 1 {
         let last = pixels.len() - 1;
