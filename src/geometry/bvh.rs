@@ -18,7 +18,9 @@ use obvhs::{Boundable, BvhBuildParams};
 use rayon::prelude::*;
 use wide::{f32x8, f64x4, i32x8, CmpEq};
 
-use super::bvh4::{group_range, lanes, Bvh4, Projection, Rects, GROUPS, PACKET, WIDTH};
+use super::bvh4::{
+    group_range, lane_offset, lanes, ray_of, Bvh4, Projection, Rects, GROUPS, PACKET, WIDTH,
+};
 use super::intersect::{one_triangle, sphere, Fixed, RayShear, RayShear8, Triangles4};
 use super::leaves::{Leaves, Shape};
 use super::{Face, Sphere, SurfacePoint, Triangles, NONE};
@@ -428,29 +430,30 @@ impl Accel {
                         }
                         _ => (0xf, count),
                     };
-                    let at = WIDTH * g..(WIDTH * (g + 1)).min(rays.len());
-                    let (rays, hits) = (&rays[at.clone()], &mut hits[at]);
+                    let mut group = GroupRays {
+                        rays,
+                        hits: &mut *hits,
+                        at: ray_of(g, 0),
+                    };
                     let tmax = &mut tmax[g];
-                    match groups[g].get_or_insert_with(|| RayShear8::new(rays)) {
+                    match groups[g].get_or_insert_with(|| RayShear8::new(&group.all())) {
                         Some(wide) => wide.fixed(GroupLeaf {
                             accel: self,
                             first,
                             count,
-                            rays,
+                            group,
                             lanes,
                             slots,
                             tested,
                             tmax,
-                            hits,
                         }),
                         // Rays of different permutations (rare for camera rays: only across
                         // a 45 degree line), their shears made as needed.
                         None => {
-                            let four = |l: usize, c: &Triangles4, active: u32, tmax| {
-                                let (o, d) = rays[l];
+                            let four = |_, (o, d): (Vec3A, Vec3A), c: &Triangles4, active, tmax| {
                                 RayShear::new(o, d).triangles4(c, active & slots, tmax)
                             };
-                            self.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+                            self.leaf_hits(first, count, four, &mut group, lanes, tmax);
                         }
                     }
                 }
@@ -485,32 +488,31 @@ impl Accel {
         Some((rects, front, spheres | (triangles & !front)))
     }
 
-    /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of a group of up to eight
-    /// `rays` in turn, ray `l`'s block test being `four(l, block, lanes, tmax)`: lowers
-    /// their best distances, the lanes of `tmax`, and updates their `best`.
-    #[allow(clippy::too_many_arguments)]
+    /// [`Accel::leaf_hit`] of each of the `lanes` (bit per lane) of `group` in turn, the
+    /// block test of lane `l`'s ray being `four(l, ray, block, lanes, tmax)`: lowers their best
+    /// distances, the lanes of `tmax`, and updates their hits.
     #[inline(always)]
     fn leaf_hits(
         &self,
         first: u32,
         count: u32,
-        four: impl Fn(usize, &Triangles4, u32, f32) -> Option<(usize, f32, f32, f32)>,
-        rays: &[(Vec3A, Vec3A)],
+        four: impl Fn(usize, (Vec3A, Vec3A), &Triangles4, u32, f32) -> Option<(usize, f32, f32, f32)>,
+        group: &mut GroupRays<'_>,
         lanes: u32,
         tmax: &mut f32x8,
-        best: &mut [Option<Hit<f32>>],
     ) {
         let tmax = tmax.as_array_mut();
         for l in bits(lanes) {
-            let four = |c: &Triangles4, active, t| four(l, c, active, t);
-            tmax[l] = self.leaf_hit(first, count, four, rays[l], tmax[l], &mut best[l]);
+            let ray = group.ray(l);
+            let four = |c: &Triangles4, active, t| four(l, ray, c, active, t);
+            tmax[l] = self.leaf_hit(first, count, four, ray, tmax[l], group.hit(l));
         }
     }
 
-    /// [`Accel::leaf_hit`] for the `lanes` (bit per lane) of a group of up to eight
-    /// `rays`, each triangle against all of them at once: lowers their best distances,
-    /// the lanes of `tmax`, and updates their `best`. Tests each ray's primitives in the
-    /// same order as [`Accel::leaf_hit`], so it finds the same hits; of each block only the
+    /// [`Accel::leaf_hit`] for the `lanes` (bit per lane) of `rays`, whose shears are
+    /// `group`, each triangle against all of them at once: lowers their best distances, the
+    /// lanes of `tmax`, and updates their hits. Tests each ray's primitives in the same
+    /// order as [`Accel::leaf_hit`], so it finds the same hits; of each block only the
     /// triangles of the lanes `slots` (bit per lane: those the rays can hit).
     /// `KX, KY, KZ, AT_ZERO` are `group`'s ([`Fixed`]).
     #[allow(clippy::too_many_arguments)]
@@ -520,11 +522,10 @@ impl Accel {
         first: u32,
         count: u32,
         group: &RayShear8,
-        rays: &[(Vec3A, Vec3A)],
+        rays: &mut GroupRays<'_>,
         lanes: u32,
         slots: u32,
         tmax: &mut f32x8,
-        best: &mut [Option<Hit<f32>>],
     ) {
         let lane_bits = i32x8::from([1, 2, 4, 8, 16, 32, 64, 128]);
         let active: f32x8 =
@@ -541,7 +542,7 @@ impl Accel {
                         found.b2.as_array_ref(),
                     );
                     for l in bits(found.lanes) {
-                        best[l] = Some(Hit {
+                        *rays.hit(l) = Some(Hit {
                             t: t[l],
                             b: [b1[l], b2[l]],
                             leaf,
@@ -552,10 +553,10 @@ impl Accel {
                     let k = |j: usize| block[j].as_ref()[lane];
                     let at = |j: usize| Vec3A::new(k(3 * j), k(3 * j + 1), k(3 * j + 2));
                     let t = &mut tmax.as_array_mut()[l];
-                    let (o, d) = rays[l];
+                    let (o, d) = rays.ray(l);
                     if let Some((tl, b1, b2)) = one_triangle(o, d, &[at(0), at(1), at(2)], *t) {
                         *t = tl;
-                        best[l] = Some(Hit {
+                        *rays.hit(l) = Some(Hit {
                             t: tl,
                             b: [b1, b2],
                             leaf,
@@ -570,10 +571,10 @@ impl Accel {
                 };
                 let tmax = tmax.as_array_mut();
                 for l in bits(lanes) {
-                    let (o, d) = rays[l];
+                    let (o, d) = rays.ray(l);
                     if let Some(t) = sphere(o, d, center, radius, tmax[l]) {
                         tmax[l] = t;
-                        best[l] = Some(Hit {
+                        *rays.hit(l) = Some(Hit {
                             t,
                             b: [0.0; 2],
                             leaf: id,
@@ -917,14 +918,42 @@ struct GroupLeaf<'a> {
     accel: &'a Accel,
     first: u32,
     count: u32,
-    rays: &'a [(Vec3A, Vec3A)],
+    group: GroupRays<'a>,
     lanes: u32,
     /// The lanes of each block whose triangles are tested (bit per lane).
     slots: u32,
     /// The primitives to test against some lane.
     tested: u32,
     tmax: &'a mut f32x8,
+}
+
+/// The rays of a group of a packet and their hits so far: lane `l` is the packet's ray
+/// `at + `[`lane_offset`]`(l)` ([`ray_of`]).
+struct GroupRays<'a> {
+    rays: &'a [(Vec3A, Vec3A)],
     hits: &'a mut [Option<Hit<f32>>],
+    at: usize,
+}
+
+impl GroupRays<'_> {
+    /// The ray of lane `l` (one of the packet's).
+    #[inline(always)]
+    fn ray(&self, l: usize) -> (Vec3A, Vec3A) {
+        self.rays[self.at + lane_offset(l)]
+    }
+
+    /// The hit of lane `l`'s ray.
+    #[inline(always)]
+    fn hit(&mut self, l: usize) -> &mut Option<Hit<f32>> {
+        &mut self.hits[self.at + lane_offset(l)]
+    }
+
+    /// The rays of the lanes, those past the packet's last ray repeating it.
+    #[inline(always)]
+    fn all(&self) -> [(Vec3A, Vec3A); WIDTH] {
+        let last = self.rays.len() - 1;
+        std::array::from_fn(|l| self.rays[(self.at + lane_offset(l)).min(last)])
+    }
 }
 
 impl Fixed for GroupLeaf<'_> {
@@ -939,12 +968,11 @@ impl Fixed for GroupLeaf<'_> {
             accel,
             first,
             count,
-            rays,
+            mut group,
             lanes,
             slots,
             tested,
             tmax,
-            hits,
         } = self;
         // Each triangle against all the group's rays where that takes at most about as
         // many tests as each ray against the blocks of four (`4 rays blocks >= 3
@@ -952,13 +980,13 @@ impl Fixed for GroupLeaf<'_> {
         // sphere80k, terrain).
         if 4 * lanes.count_ones() * count.div_ceil(4) >= 3 * tested {
             accel.leaf_hits8::<KX, KY, KZ, AT_ZERO>(
-                first, count, wide, rays, lanes, slots, tmax, hits,
+                first, count, wide, &mut group, lanes, slots, tmax,
             );
         } else {
-            let four = |l: usize, c: &Triangles4, active: u32, tmax| {
-                wide.triangles4::<KX, KY, KZ, AT_ZERO>(l, rays[l], c, active & slots, tmax)
+            let four = |l: usize, ray, c: &Triangles4, active: u32, tmax| {
+                wide.triangles4::<KX, KY, KZ, AT_ZERO>(l, ray, c, active & slots, tmax)
             };
-            accel.leaf_hits(first, count, four, rays, lanes, tmax, hits);
+            accel.leaf_hits(first, count, four, &mut group, lanes, tmax);
         }
     }
 }

@@ -260,9 +260,45 @@ pub const WIDTH: usize = 8;
 pub const GROUPS: usize = PACKET / WIDTH;
 /// Words of a [`Mask`].
 const WORDS: usize = PACKET / 64;
-/// A set of a packet's rays: ray `i` is bit `i % 64` of word `i / 64`, so group `g`'s
-/// rays are byte `g % 8` of word `g / 8`.
+/// A set of a packet's rays, bit `8 g + l` for lane `l` of group `g` (byte `g % 8` of word
+/// `g / 8`); the rays of a group are a block of 4 x 2 of the packet's rows of 16
+/// ([`ray_of`]).
 pub type Mask = [u64; WORDS];
+
+/// The packet's ray in lane `l` of group `g`: the rays of a packet are rows of 16 (a block
+/// of 16 x 16 pixels, row by row), and group `g` holds columns `4 (g % 4)` to `4 (g % 4) +
+/// 3` of rows `2 (g / 4)` (lanes 0 to 3) and `2 (g / 4) + 1` (lanes 4 to 7). A small box
+/// seen from the eye meets fewer groups of 4 x 2 than of 8 x 1 (bunny 1080p frame: 240,204
+/// group tests of a leaf against 281,893).
+#[inline(always)]
+#[must_use]
+pub fn ray_of(g: usize, l: usize) -> usize {
+    32 * (g / 4) + 4 * (g % 4) + lane_offset(l)
+}
+
+/// The packet's ray in lane `l` of a group less that in its lane 0 ([`ray_of`]).
+#[inline(always)]
+#[must_use]
+pub fn lane_offset(l: usize) -> usize {
+    16 * (l / 4) + l % 4
+}
+
+/// The bit of ray `i` in a [`Mask`] (`8 g + l` where `i` is [`ray_of`]`(g, l)`).
+#[inline(always)]
+#[must_use]
+pub fn bit_of(i: usize) -> usize {
+    let (row, column) = (i / 16, i % 16);
+    8 * (4 * (row / 2) + column / 4) + 4 * (row % 2) + column % 4
+}
+
+/// The groups holding rays `0..n` (`n` in `1..=PACKET`): all of its row pairs' groups but
+/// the last pair's, of which those up to the last ray's when that ray is in the pair's first
+/// row.
+#[inline(always)]
+fn groups_of(n: usize) -> usize {
+    let (row, column) = ((n - 1) / 16, (n - 1) % 16);
+    4 * (row / 2) + if row % 2 == 1 { 4 } else { column / 4 + 1 }
+}
 
 /// The rays of group `g` in `mask`, bit per lane.
 #[inline(always)]
@@ -376,7 +412,7 @@ impl Bvh4 {
         if n > PACKET || n == 0 {
             return false;
         }
-        let groups = n.div_ceil(WIDTH);
+        let groups = groups_of(n);
         let Scratch {
             packet: p,
             view,
@@ -400,12 +436,15 @@ impl Bvh4 {
         let row =
             |&(o, d): &(Vec3A, Vec3A)| -> f32x8 { bytemuck::cast([o.extend(0.0), d.extend(0.0)]) };
         for g in 0..groups {
-            let at = WIDTH * g;
-            let full = at + WIDTH <= n;
+            // Lane 7 holds the group's last ray.
+            let full = ray_of(g, WIDTH - 1) < n;
             let rows: [f32x8; WIDTH] = if full {
-                std::array::from_fn(|l| row(&rays[at + l]))
+                // Two runs of four rays.
+                let at = ray_of(g, 0);
+                let (a, b) = (&rays[at..at + 4], &rays[at + 16..at + 20]);
+                std::array::from_fn(|l| row(if l < 4 { &a[l] } else { &b[l - 4] }))
             } else {
-                std::array::from_fn(|l| row(&rays[(at + l).min(n - 1)]))
+                std::array::from_fn(|l| row(&rays[ray_of(g, l).min(n - 1)]))
             };
             let [ox, oy, oz, _, dx, dy, dz, _] = f32x8::transpose(rows);
             for (axis, (o, d)) in [(ox, dx), (oy, dy), (oz, dz)].into_iter().enumerate() {
@@ -419,7 +458,7 @@ impl Bvh4 {
                 f32x8::splat(f32::INFINITY)
             } else {
                 f32x8::from(std::array::from_fn::<f32, WIDTH, _>(|l| {
-                    if at + l < n {
+                    if ray_of(g, l) < n {
                         f32::INFINITY
                     } else {
                         f32::NEG_INFINITY
@@ -496,14 +535,16 @@ impl Bvh4 {
             }
         });
         let far = near.map(|k| (k + 3) % 6);
-        let all: Mask = std::array::from_fn(|w| {
-            let bits = n.saturating_sub(64 * w).min(64);
-            if bits == 64 {
-                u64::MAX
-            } else {
-                (1u64 << bits) - 1
+        let all: Mask = if n == PACKET {
+            [u64::MAX; WORDS]
+        } else {
+            let mut all = [0; WORDS];
+            for i in 0..n {
+                let bit = bit_of(i);
+                all[bit / 64] |= 1 << (bit % 64);
             }
-        });
+            all
+        };
         // The largest best distance of any ray (entries beyond it reach no ray) and the
         // smallest, after the rays of `mask` have lowered theirs: lanes without a ray hold
         // `-inf`, the others distances `>= 0` (or `inf`), so the absolute values leave the
@@ -952,6 +993,29 @@ fn safe_inverse(x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each of a packet's rays is one lane of one group ([`ray_of`] and [`bit_of`] are
+    /// inverse), the lanes of a group are a block of 4 x 2 of its rows of 16, and
+    /// `groups_of(n)` groups hold rays `0..n` and no fewer, for every `n`.
+    #[test]
+    fn groups_are_blocks_of_four_by_two_rays() {
+        let mut seen = [false; PACKET];
+        for g in 0..GROUPS {
+            let (row, column) = (ray_of(g, 0) / 16, ray_of(g, 0) % 16);
+            assert!(row % 2 == 0 && column % 4 == 0, "group {g}");
+            for l in 0..WIDTH {
+                let i = ray_of(g, l);
+                assert_eq!((i / 16, i % 16), (row + l / 4, column + l % 4), "{g} {l}");
+                assert_eq!(bit_of(i), WIDTH * g + l);
+                assert!(!seen[i], "ray {i} twice");
+                seen[i] = true;
+            }
+        }
+        for n in 1..=PACKET {
+            let most = (0..n).map(|i| bit_of(i) / WIDTH).max().unwrap();
+            assert_eq!(groups_of(n), most + 1, "{n} rays");
+        }
+    }
 
     /// A projected packet takes its inverse directions' extremes from its directions'
     /// (`safe_inverse` of the greatest is the least and of the least the greatest): rays of

@@ -9,10 +9,10 @@
 use glam::{DVec3, Vec3A, Vec4};
 use wide::{f32x8, CmpGe, CmpGt, CmpLt};
 
-use super::{Mask, GROUPS, WIDTH, WORDS};
+use super::{groups_of, Mask, GROUPS, WORDS};
 
 /// Rays to a row of a packet (ray `i` is in column `i % COLUMNS` and row `i / COLUMNS`):
-/// two groups of [`WIDTH`].
+/// half of each of four groups ([`super::ray_of`]).
 pub const COLUMNS: usize = 16;
 /// Rows of a full packet.
 const ROWS: usize = super::PACKET / COLUMNS;
@@ -28,8 +28,9 @@ const TAU: f32 = 1.0 / 1024.0;
 /// A ray is projected when its `d . F` is at least `LEAN` times its largest coordinate.
 const LEAN: f32 = 0.25;
 
-/// Bit `16 j` for each bit `j` of the index: a nibble of row bits spread to the rows of a
-/// mask word (four rows of [`COLUMNS`] rays).
+/// Bit `32 (j / 2) + 4 (j % 2)` for each bit `j` of the index: a nibble of row bits spread
+/// to the rows of a mask word (four rows of [`COLUMNS`] rays, two pairs of rows in groups of
+/// 4 x 2, [`super::ray_of`]), where a row's columns are the bits `0x0f0f_0f0f` shifted by it.
 const SPREAD: [u64; 16] = {
     let mut t = [0u64; 16];
     let mut n = 0;
@@ -37,7 +38,7 @@ const SPREAD: [u64; 16] = {
         let mut j = 0;
         while j < 4 {
             if n >> j & 1 != 0 {
-                t[n] |= 1 << (16 * j);
+                t[n] |= 1 << (32 * (j / 2) + 4 * (j % 2));
             }
             j += 1;
         }
@@ -76,8 +77,8 @@ pub struct Rects {
 
 impl Projection {
     /// The projection of `rays` (all from one origin; at most [`super::PACKET`]), whose
-    /// directions are also `dirs` by coordinate, eight to a group (lanes past the last ray
-    /// repeat it); `None` when some ray leans too far from the frame's `F` (or is not
+    /// directions are also `dirs` by coordinate, by group ([`super::ray_of`]; lanes past
+    /// the last ray repeat it); `None` when some ray leans too far from the frame's `F` (or is not
     /// finite). The frame: for rays through a pinhole camera's pixels, its forward, right
     /// and up directions (the column planes through the origin meet in the up line, the row
     /// planes in the right line), found from the four corner rays in f64; any frame serves
@@ -85,11 +86,12 @@ impl Projection {
     #[must_use]
     pub fn new(rays: &[(Vec3A, Vec3A)], dirs: &[[f32x8; GROUPS]; 3]) -> Option<Projection> {
         let [r, u, f] = frame(rays)?;
-        let groups = rays.len().div_ceil(WIDTH);
+        let groups = groups_of(rays.len());
         let splat = |v: Vec3A| [v.x, v.y, v.z].map(f32x8::splat);
         let ([rx, ry, rz], [ux, uy, uz], [fx, fy, fz]) = (splat(r), splat(u), splat(f));
         let inf = f32x8::splat(f32::INFINITY);
-        let mut cols = [[inf; 2], [-inf; 2]];
+        // Per column block (`g % 4`), the least and greatest `x` lane by lane.
+        let mut blocks = [[inf; 4], [-inf; 4]];
         let (mut xs, mut ys) = ([f32x8::ZERO; GROUPS], [f32x8::ZERO; GROUPS]);
         let (mut bad, mut most) = (f32x8::ZERO, f32x8::ZERO);
         for g in 0..groups {
@@ -102,9 +104,9 @@ impl Projection {
             let x = (dx * rx + dy * ry + dz * rz) * inv;
             let y = (dx * ux + dy * uy + dz * uz) * inv;
             most = most.fast_max(x.abs()).fast_max(y.abs());
-            let h = g % 2;
-            cols[0][h] = cols[0][h].fast_min(x);
-            cols[1][h] = cols[1][h].fast_max(x);
+            let b = g % 4;
+            blocks[0][b] = blocks[0][b].fast_min(x);
+            blocks[1][b] = blocks[1][b].fast_max(x);
             (xs[g], ys[g]) = (x, y);
         }
         if bad.move_mask() != 0 {
@@ -135,19 +137,40 @@ impl Projection {
                 ranges[8 * eight + j] = [x0[j] - w, x1[j] + w, y0[j] - w, y1[j] + w];
             }
         }
-        // A row's range from its two groups'.
-        let row = |k: usize, h: usize| {
-            let of = |g: usize| {
-                f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
-                    ranges[2 * (8 * h + l) + g][k]
-                }))
-            };
-            (of(0), of(1))
+        // A column's range from its block's lanes of both rows of a group; a row's from its
+        // four groups' lanes of that row (lanes past the last ray repeat it), a row pair's
+        // four groups folded lane by lane first.
+        let halves = |v: f32x8, f: fn(f32, f32) -> f32| {
+            let v = v.to_array();
+            std::array::from_fn::<f32, 4, _>(|c| f(v[c], v[4 + c]))
         };
-        let (lo, hi) = (
-            |(a, b): (f32x8, f32x8)| a.fast_min(b),
-            |(a, b): (f32x8, f32x8)| a.fast_max(b),
-        );
+        let cols: [[f32x8; 2]; 2] = std::array::from_fn(|k| {
+            let f = [f32::min, f32::max][k];
+            std::array::from_fn(|h| {
+                let (a, b) = (halves(blocks[k][2 * h], f), halves(blocks[k][2 * h + 1], f));
+                f32x8::from([a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]])
+            })
+        });
+        let (mut row_lo, mut row_hi) = ([f32::INFINITY; ROWS], [f32::NEG_INFINITY; ROWS]);
+        for pair in 0..groups.div_ceil(4) {
+            let four = &ys[4 * pair..(4 * pair + 4).min(groups)];
+            let lo = four[1..]
+                .iter()
+                .fold(four[0], |m, &v| m.fast_min(v))
+                .to_array();
+            let hi = four[1..]
+                .iter()
+                .fold(four[0], |m, &v| m.fast_max(v))
+                .to_array();
+            let fold = |v: &[f32], f: fn(f32, f32) -> f32| f(f(v[0], v[1]), f(v[2], v[3]));
+            for r in 0..2 {
+                row_lo[2 * pair + r] = fold(&lo[4 * r..4 * r + 4], f32::min);
+                row_hi[2 * pair + r] = fold(&hi[4 * r..4 * r + 4], f32::max);
+            }
+        }
+        let rows = [row_lo, row_hi].map(|v| {
+            [0, 1].map(|h| f32x8::from(std::array::from_fn::<f32, 8, _>(|l| v[8 * h + l])))
+        });
         let w = f32x8::splat(w);
         let low = |v: Vec3A| [0, 1, 2].map(|k| if v[k] >= 0.0 { k } else { k + 3 });
         let high = |v: Vec3A| low(v).map(|k| (k + 3) % 6);
@@ -156,10 +179,7 @@ impl Projection {
             low: [low(r), low(u), low(f)],
             high: [high(r), high(u), high(f)],
             cols: [cols[0].map(|v| v - w), cols[1].map(|v| v + w)],
-            rows: [
-                [lo(row(2, 0)), lo(row(2, 1))],
-                [hi(row(3, 0)), hi(row(3, 1))],
-            ],
+            rows: [rows[0].map(|v| v - w), rows[1].map(|v| v + w)],
             groups: ranges.map(Vec4::from_array),
         })
     }
@@ -230,9 +250,11 @@ impl Projection {
         let at = |v: &Vec4| v.as_ref()[lane];
         let cols = !out(&self.cols, at(&rects.x0), at(&rects.x1)) & 0xffff;
         let rows = !out(&self.rows, at(&rects.y0), at(&rects.y1));
-        std::array::from_fn(|w| {
-            parent[w] & (u64::from(cols) * SPREAD[(rows >> (4 * w)) as usize & 15])
-        })
+        // Column block `b`'s four bits to byte `b` of a row of groups.
+        let cols = u64::from(cols);
+        let cols = (cols | cols << 8) & 0x00ff_00ff;
+        let cols = (cols | cols << 4) & 0x0f0f_0f0f;
+        std::array::from_fn(|w| parent[w] & (cols * SPREAD[(rows >> (4 * w)) as usize & 15]))
     }
 }
 
@@ -282,7 +304,7 @@ const _: () = assert!(ROWS == 16 && WORDS * 4 == ROWS && GROUPS == 2 * ROWS);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::bvh4::PACKET;
+    use crate::geometry::bvh4::{bit_of, ray_of, PACKET};
 
     /// Floats in `[0, 1)` from `seed`.
     fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
@@ -321,7 +343,7 @@ mod tests {
         std::array::from_fn(|k| {
             std::array::from_fn(|g| {
                 f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
-                    rays[(WIDTH * g + l).min(rays.len() - 1)].1[k]
+                    rays[ray_of(g, l).min(rays.len() - 1)].1[k]
                 }))
             })
         })
@@ -372,14 +394,10 @@ mod tests {
             let Some(view) = Projection::new(&rays, &dirs(&rays)) else {
                 continue;
             };
-            let all: Mask = std::array::from_fn(|w| {
-                let n = (rays.len().saturating_sub(64 * w)).min(64);
-                if n == 64 {
-                    u64::MAX
-                } else {
-                    (1 << n) - 1
-                }
-            });
+            let mut all: Mask = [0; WORDS];
+            for i in 0..rays.len() {
+                all[bit_of(i) / 64] |= 1 << (bit_of(i) % 64);
+            }
             for _ in 0..20 {
                 // Four boxes around points along the block's rays, of sizes from a
                 // thousandth of a pixel's footprint to many blocks.
@@ -406,7 +424,7 @@ mod tests {
                     }
                     let mask = view.rays(&rects, lane, &all);
                     for (i, r) in rays.iter().enumerate() {
-                        let inside = mask[i / 64] >> (i % 64) & 1 != 0;
+                        let inside = mask[bit_of(i) / 64] >> (bit_of(i) % 64) & 1 != 0;
                         if meets(r.1, lo, hi) {
                             assert!(inside, "case {case} lane {lane} ray {i}");
                             met += 1;
