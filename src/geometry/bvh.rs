@@ -951,8 +951,14 @@ impl GroupRays<'_> {
     /// The rays of the lanes, those past the packet's last ray repeating it.
     #[inline(always)]
     fn all(&self) -> [(Vec3A, Vec3A); WIDTH] {
-        let last = self.rays.len() - 1;
-        std::array::from_fn(|l| self.rays[(self.at + lane_offset(l)).min(last)])
+        let (at, last) = (self.at, self.rays.len() - 1);
+        if at + 19 <= last {
+            // Two runs of four rays.
+            let (a, b) = (&self.rays[at..at + 4], &self.rays[at + 16..at + 20]);
+            std::array::from_fn(|l| if l < 4 { a[l] } else { b[l - 4] })
+        } else {
+            std::array::from_fn(|l| self.rays[(at + lane_offset(l)).min(last)])
+        }
     }
 }
 

@@ -280,7 +280,8 @@ pub fn ray_of(g: usize, l: usize) -> usize {
 #[inline(always)]
 #[must_use]
 pub fn lane_offset(l: usize) -> usize {
-    16 * (l / 4) + l % 4
+    const OFFSETS: [usize; WIDTH] = [0, 1, 2, 3, 16, 17, 18, 19];
+    OFFSETS[l % WIDTH]
 }
 
 /// The bit of ray `i` in a [`Mask`] (`8 g + l` where `i` is [`ray_of`]`(g, l)`).
