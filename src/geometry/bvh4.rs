@@ -267,9 +267,9 @@ pub type Mask = [u64; WORDS];
 
 /// The packet's ray in lane `l` of group `g`: the rays of a packet are rows of 16 (a block
 /// of 16 x 16 pixels, row by row), and group `g` holds columns `4 (g % 4)` to `4 (g % 4) +
-/// 3` of rows `2 (g / 4)` (lanes 0 to 3) and `2 (g / 4) + 1` (lanes 4 to 7). A small box
-/// seen from the eye meets fewer groups of 4 x 2 than of 8 x 1 (bunny 1080p frame: 240,204
-/// group tests of a leaf against 281,893).
+/// 3` of rows `2 (g / 4)` (lanes 0 to 3) and `2 (g / 4) + 1` (lanes 4 to 7). The rays of a
+/// small box seen from the eye fill fewer groups of 4 x 2 than of 8 x 1 (the bunny's 1080p
+/// frame: its leaf visits' rays occupy 240,204 groups against 281,893).
 #[inline(always)]
 #[must_use]
 pub fn ray_of(g: usize, l: usize) -> usize {
