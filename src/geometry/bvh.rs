@@ -952,7 +952,7 @@ impl GroupRays<'_> {
     #[inline(always)]
     fn all(&self) -> [(Vec3A, Vec3A); WIDTH] {
         let (at, last) = (self.at, self.rays.len() - 1);
-        if at + 19 <= last {
+        if at + lane_offset(WIDTH - 1) <= last {
             // Two runs of four rays.
             let (a, b) = (&self.rays[at..at + 4], &self.rays[at + 16..at + 20]);
             std::array::from_fn(|l| if l < 4 { a[l] } else { b[l - 4] })
