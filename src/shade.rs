@@ -706,14 +706,34 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
     /// colour times its factor, per lane).
     #[inline(always)]
     fn add(&self, x: &Point<R, L>, sums: &mut [[L; 3]; 3]) {
+        // One straight-line body per kind.
+        match self.kind {
+            Kind::Directional => self.add_as::<0>(x, sums),
+            Kind::DirectionalHalf => self.add_as::<1>(x, sums),
+            Kind::Point => self.add_as::<2>(x, sums),
+            Kind::Spot => self.add_as::<3>(x, sums),
+            Kind::Mixed => self.add_as::<4>(x, sums),
+        }
+    }
+
+    /// [`Group::add`] for the kind `K` (`Kind` as its index).
+    #[inline(always)]
+    fn add_as<const K: u8>(&self, x: &Point<R, L>, sums: &mut [[L; 3]; 3]) {
+        let kind = match K {
+            0 => Kind::Directional,
+            1 => Kind::DirectionalHalf,
+            2 => Kind::Point,
+            3 => Kind::Spot,
+            _ => Kind::Mixed,
+        };
         let zero = L::splat(R::zero());
         let one = L::splat(R::one());
         // L, the factor `att spot` of all three terms, and whether the light is at the
         // point (L undefined: only a point light's ambient term remains).
-        let (l, scale, at_light) = match self.kind {
+        let (l, scale, at_light) = match kind {
             Kind::Directional | Kind::DirectionalHalf => (self.at, one, None),
             Kind::Point | Kind::Spot | Kind::Mixed => {
-                let mixed = self.kind == Kind::Mixed;
+                let mixed = kind == Kind::Mixed;
                 let to = if mixed {
                     [0, 1, 2].map(|k| self.at[k] - x.p[k] * self.w)
                 } else {
@@ -747,7 +767,7 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
                 }
                 // A denominator that underflows would give inf, and 0 * inf = NaN.
                 .min(L::splat(R::max_value()));
-                let scale = if self.kind == Kind::Spot || (mixed && self.spots) {
+                let scale = if kind == Kind::Spot || (mixed && self.spots) {
                     let t = -dot(l, self.axis);
                     let inside = t.ge(self.cos_cutoff);
                     let t = t.min(one);
@@ -791,7 +811,7 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
                 dot(x.v, r)
             }
             SpecularModel::Blinn => {
-                let (h, len) = if self.kind == Kind::DirectionalHalf {
+                let (h, len) = if kind == Kind::DirectionalHalf {
                     (self.half, self.half_length)
                 } else {
                     let h = [0, 1, 2].map(|k| l[k] + x.v[k]);
