@@ -134,7 +134,7 @@ def main():
     print(f"100 views, first calls: raylit render_batch {first:.3f} s (fresh memory, tree built), "
           f"Open3D loop {first_o3d:.3f} s")
     ours, theirs = [], []
-    for _ in range(max(1, args.rounds // 2)):
+    for _ in range(args.rounds):
         ours.append(timed(lambda: scene.render_batch(cams, outputs=outputs, threads=threads)))
         theirs.append(timed(open3d_loop))
     a, b = statistics.median(ours), statistics.median(theirs)
