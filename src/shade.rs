@@ -706,24 +706,25 @@ impl<R: Real, L: Lanes<R>> Group<R, L> {
     /// colour times its factor, per lane).
     #[inline(always)]
     fn add(&self, x: &Point<R, L>, sums: &mut [[L; 3]; 3]) {
-        // One straight-line body per kind.
+        // One straight-line body per kind (a body testing the kind at each step keeps every
+        // kind's values live, and spills them).
         match self.kind {
-            Kind::Directional => self.add_as::<0>(x, sums),
-            Kind::DirectionalHalf => self.add_as::<1>(x, sums),
-            Kind::Point => self.add_as::<2>(x, sums),
-            Kind::Spot => self.add_as::<3>(x, sums),
-            Kind::Mixed => self.add_as::<4>(x, sums),
+            Kind::Directional => self.add_as::<{ Kind::Directional as u8 }>(x, sums),
+            Kind::DirectionalHalf => self.add_as::<{ Kind::DirectionalHalf as u8 }>(x, sums),
+            Kind::Point => self.add_as::<{ Kind::Point as u8 }>(x, sums),
+            Kind::Spot => self.add_as::<{ Kind::Spot as u8 }>(x, sums),
+            Kind::Mixed => self.add_as::<{ Kind::Mixed as u8 }>(x, sums),
         }
     }
 
-    /// [`Group::add`] for the kind `K` (`Kind` as its index).
+    /// [`Group::add`] for the kind `K` (`Kind as u8`), known at compile time.
     #[inline(always)]
     fn add_as<const K: u8>(&self, x: &Point<R, L>, sums: &mut [[L; 3]; 3]) {
         let kind = match K {
-            0 => Kind::Directional,
-            1 => Kind::DirectionalHalf,
-            2 => Kind::Point,
-            3 => Kind::Spot,
+            k if k == Kind::Directional as u8 => Kind::Directional,
+            k if k == Kind::DirectionalHalf as u8 => Kind::DirectionalHalf,
+            k if k == Kind::Point as u8 => Kind::Point,
+            k if k == Kind::Spot as u8 => Kind::Spot,
             _ => Kind::Mixed,
         };
         let zero = L::splat(R::zero());
