@@ -58,16 +58,22 @@ struct Tables {
 }
 
 impl Tables {
-    /// [`Tables::code`] of each lane (as an integer).
+    /// [`Tables::code`] of each lane (as an integer) but lanes 3 and 7 (two pixels' alpha,
+    /// which take no code: 0 there), whose table lookups are skipped.
     #[inline]
     fn codes(&self, v: f32x8) -> i32x8 {
         // `v * BUCKETS` is exact; lanes outside (0, 1) or NaN take any bucket (their code
         // is set below).
         let b = ((v * f32x8::splat(BUCKETS as f32)).trunc_int() & i32x8::splat(BUCKETS as i32 - 1))
             .to_array();
-        let k: [i32; 8] = std::array::from_fn(|l| i32::from(self.start[b[l] as usize]));
-        let t = f32x8::from(std::array::from_fn::<f32, 8, _>(|l| {
-            self.thresholds[k[l] as usize]
+        let colour = |l: usize| l % 4 != 3;
+        let k: [i32; 8] = std::array::from_fn(|l| match colour(l) {
+            true => i32::from(self.start[b[l] as usize]),
+            false => 0,
+        });
+        let t = f32x8::from(std::array::from_fn::<f32, 8, _>(|l| match colour(l) {
+            true => self.thresholds[k[l] as usize],
+            false => 0.0,
         }));
         let k = i32x8::from(k) - bytemuck::cast::<f32x8, i32x8>(t.cmp_le(v));
         let low: i32x8 = bytemuck::cast(!v.cmp_gt(f32x8::ZERO));
