@@ -57,6 +57,12 @@ struct Tables {
     start: [u8; BUCKETS],
 }
 
+/// Whether lane `l` of a pair of RGBA pixels in an `f32x8` is an alpha (3 and 7).
+#[inline(always)]
+const fn is_alpha(l: usize) -> bool {
+    l % 4 == 3
+}
+
 impl Tables {
     /// [`Tables::code`] of each lane (as an integer) but lanes 3 and 7 (two pixels' alpha,
     /// which take no code: 0 there), whose table lookups are skipped.
@@ -66,14 +72,13 @@ impl Tables {
         // is set below).
         let b = ((v * f32x8::splat(BUCKETS as f32)).trunc_int() & i32x8::splat(BUCKETS as i32 - 1))
             .to_array();
-        let colour = |l: usize| l % 4 != 3;
-        let k: [i32; 8] = std::array::from_fn(|l| match colour(l) {
-            true => i32::from(self.start[b[l] as usize]),
-            false => 0,
+        let k: [i32; 8] = std::array::from_fn(|l| match is_alpha(l) {
+            false => i32::from(self.start[b[l] as usize]),
+            true => 0,
         });
-        let t = f32x8::from(std::array::from_fn::<f32, 8, _>(|l| match colour(l) {
-            true => self.thresholds[k[l] as usize],
-            false => 0.0,
+        let t = f32x8::from(std::array::from_fn::<f32, 8, _>(|l| match is_alpha(l) {
+            false => self.thresholds[k[l] as usize],
+            true => 0.0,
         }));
         let k = i32x8::from(k) - bytemuck::cast::<f32x8, i32x8>(t.cmp_le(v));
         let low: i32x8 = bytemuck::cast(!v.cmp_gt(f32x8::ZERO));
@@ -156,8 +161,9 @@ fn convert_with<const MAP: usize>(pixels: &[[f32; 4]], out: &mut [[u8; 4]], gain
     let map = [Tonemap::Clamp, Tonemap::Reinhard, Tonemap::Aces][MAP];
     let tables = tables();
     let (zero, one) = (f32x8::ZERO, f32x8::ONE);
-    // Lanes 3 and 7 hold the two pixels' alpha.
-    let alpha: f32x8 = bytemuck::cast(i32x8::from([0, 0, 0, -1, 0, 0, 0, -1]));
+    let alpha: f32x8 = bytemuck::cast(i32x8::from(std::array::from_fn::<i32, 8, _>(|l| {
+        -i32::from(is_alpha(l))
+    })));
     let gain = f32x8::splat(gain);
     // The bits of the last pair converted and its bytes; no pair yet (`fresh`).
     let (mut last, mut bytes, mut fresh) = (i32x8::ZERO, [0u8; 8], true);
